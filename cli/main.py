@@ -1,0 +1,51 @@
+"""The ``objsearch`` command group. Built-in commands are registered explicitly below."""
+
+from __future__ import annotations
+
+import click
+
+from objsearch import __version__
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.version_option(__version__, "--version", prog_name="objsearch")
+@click.option("-q", "--quiet", is_flag=True, help="No notices or progress on stderr.")
+@click.pass_context
+def cli(ctx, quiet):
+    """Find an object that is not on the map: co-occurrence priors, probability heat maps,
+    viewpoints and segments scored by eq. (1)-(10) of Hernandez et al., IROS 2020.
+
+    \b
+    Quick start on the bundled example house:
+      objsearch search examples/small_house/world.yaml --target cup -o out/ --overwrite
+    \b
+    A pipeline, one step per command:
+      objsearch probmap examples/small_house/world.yaml --target cup -o cup.yaml
+      objsearch viewpoints generate cup.yaml --seed 1 \\
+        | objsearch viewpoints score cup.yaml - \\
+        | objsearch viewpoints select - --from -1.9,-0.8 \\
+        | objsearch goals - --format yaml
+    """
+    ctx.ensure_object(dict)
+    ctx.obj["quiet"] = quiet
+
+
+from .map_cmd import map_group  # noqa: E402
+from .world_cmd import world_group  # noqa: E402
+from .priors_cmd import priors_group  # noqa: E402
+from .probmap_cmd import probmap  # noqa: E402
+from .plot_cmd import plot  # noqa: E402
+from .viewpoints_cmd import viewpoints_group, goals  # noqa: E402
+
+
+cli.add_command(map_group)
+cli.add_command(world_group)
+cli.add_command(priors_group)
+cli.add_command(probmap)
+cli.add_command(plot)
+cli.add_command(viewpoints_group)
+cli.add_command(goals)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    cli()

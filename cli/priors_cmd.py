@@ -1,0 +1,152 @@
+"""``objsearch priors build | show | table | merge``."""
+
+from __future__ import annotations
+
+import json
+import shlex
+import sys
+
+import click
+
+from .options import fail, handle_errors, json_opt, note, output_opt, overwrite_opt
+
+
+@click.group("priors")
+def priors_group():
+    """Build and inspect co-occurrence priors (object-object from COCO, object-room from NYU)."""
+
+
+@priors_group.command("build")
+@click.option("--coco", "coco_files", multiple=True, type=click.Path(dir_okay=False), help="COCO instances_*.json (repeat: counts add up).")
+@click.option("--coco-counts", "coco_counts", multiple=True, type=click.Path(file_okay=False), help="Folder with *category_images.csv and *pair_images.csv.")
+@click.option("--nyu", "nyu_files", multiple=True, type=click.Path(dir_okay=False), help="nyu_depth_v2_labeled.mat (MATLAB v7.3).")
+@click.option("--scene-objects", "scene_files", multiple=True, type=click.Path(dir_okay=False), help="CSV: image|room id, scene_type|room_type, object.")
+@click.option("--vocabulary", type=click.Path(dir_okay=False), default=None, help="Vocabulary YAML [default: priors/vocabulary.yaml].")
+@click.option("--smoothing", type=float, default=1.0, show_default=True, help="Additive smoothing alpha in p = (n_og + a) / (n_g + 2a).")
+@click.option("--crowd/--no-crowd", default=True, show_default=True, help="Count COCO crowd annotations as presence.")
+@output_opt
+@overwrite_opt
+@handle_errors
+def build(coco_files, coco_counts, nyu_files, scene_files, vocabulary, smoothing, crowd, output, overwrite):
+    """Build priors from dataset annotations; counts are kept so builds can be merged.
+
+    \b
+    Example (the shipped priors, from ../shared/data):
+      objsearch priors build --coco-counts data/coco \\
+        --scene-objects data/nyuv2/test654_scene_objects13.csv \\
+        --scene-objects data/ithor/room_objects.csv -o priors/default.json
+    """
+    from objsearch import datasets
+    from objsearch.priors import Priors, save_priors
+    from objsearch.vocabulary import load_vocabulary
+
+    if not (coco_files or coco_counts or nyu_files or scene_files):
+        raise click.UsageError("give at least one source: --coco, --coco-counts, --nyu or --scene-objects")
+    if not smoothing > 0:
+        raise click.BadParameter(f"must be positive, got {smoothing}", param_hint="--smoothing")
+    vocab = load_vocabulary(vocabulary)
+    progress = (lambda m: None) if click.get_current_context().find_root().obj.get("quiet") else datasets.stderr_progress
+    sources = []
+    if coco_files:
+        coco = [datasets.read_coco(p, vocab, include_crowd=crowd, progress=progress)[0] for p in coco_files]
+        sources.append(coco[0] if len(coco) == 1 else datasets.merge_sources(coco, "coco:" + "+".join(s.meta["file"] for s in coco)))
+    for d in coco_counts:
+        sources.append(datasets.read_coco_counts(d, vocab))
+    for p in nyu_files:
+        sources.append(datasets.read_nyu_mat(p, vocab, progress=progress))
+    for p in scene_files:
+        sources.append(datasets.read_scene_objects(p, vocab))
+    for s in sources:
+        s.validate(s.name)
+    priors = Priors(sources, alpha=smoothing, proxies=vocab.proxies)
+    manifest = {
+        "command": "objsearch priors build " + " ".join(shlex.quote(a) for a in sys.argv[3:]) if len(sys.argv) > 3 else None,
+        "vocabulary": vocab.path,
+        "sources": [{"name": s.name, "kind": s.kind, "unit": s.unit, "classes": len(s.classes),
+                     "givens": len(s.givens), "total": sum(s.givens.values()) if s.kind == "object-room" else s.meta.get("images")}
+                    for s in sources],
+        "not_in_vocabulary": dict(vocab.unknown),
+    }
+    for line in vocab.report():
+        note(line)
+    save_priors(priors, output, manifest=manifest, overwrite=overwrite)
+    note(f"wrote {output}: {len(sources)} source(s), {len(priors.targets())} target classes")
+
+
+def _load(path):
+    from objsearch.priors import load_priors
+
+    return load_priors(path)
+
+
+@priors_group.command("show")
+@click.argument("priors_file", type=click.Path(dir_okay=False), required=False)
+@click.option("--target", required=True, help="Target class, e.g. cup.")
+@click.option("--top", type=click.IntRange(min=1), default=15, show_default=True, help="Rows per table.")
+@json_opt
+@handle_errors
+def show(priors_file, target, top, as_json):
+    """Rooms and mapped-object classes ranked by p(target | .).
+
+    \b
+    Example:
+      objsearch priors show priors/default.json --target cup
+    """
+    from objsearch.vocabulary import normalise
+
+    p = _load(priors_file)
+    target = normalise(target)
+    p.check_target(target)
+    ranked = p.ranked(target)
+    if as_json:
+        out = {k.replace("-", "_"): [vars(e) for e in v] for k, v in ranked.items()}
+        click.echo(json.dumps({"target": target, **out}, indent=2))
+        return
+    for kind, title in (("object-room", "room type"), ("object-object", "given object")):
+        rows = ranked[kind][:top]
+        click.echo(f"p({target} | {title})")
+        for e in rows:
+            click.echo(f"  {e.given:<20} {e.probability:8.4f}   ({e.count_both:g} / {e.count_given:g})")
+        if not rows:
+            click.echo("  (no source observes this target)")
+        click.echo()
+
+
+@priors_group.command("table")
+@click.argument("priors_file", type=click.Path(dir_okay=False), required=False)
+@click.option("--kind", type=click.Choice(["object-object", "object-room"]), required=True)
+@handle_errors
+def table(priors_file, kind):
+    """CSV on stdout: target,given,count_both,count_given,probability.
+
+    \b
+    Example:
+      objsearch priors table priors/default.json --kind object-room | grep '^cup,'
+    """
+    p = _load(priors_file)
+    out = click.get_text_stream("stdout")
+    out.write("target,given,count_both,count_given,probability\n")
+    for e in p.rows(kind):
+        t = f'"{e.target}"' if "," in e.target else e.target
+        g = f'"{e.given}"' if "," in e.given else e.given
+        out.write(f"{t},{g},{e.count_both:g},{e.count_given:g},{e.probability:.10g}\n")
+
+
+@priors_group.command("merge")
+@click.argument("priors_files", type=click.Path(dir_okay=False), nargs=-1, required=True)
+@click.option("--smoothing", type=float, default=None, help="Alpha of the result [default: the first input's].")
+@output_opt
+@overwrite_opt
+@handle_errors
+def merge_cmd(priors_files, smoothing, output, overwrite):
+    """Merge priors files: counts of all their sources add up in every estimate.
+
+    \b
+    Example:
+      objsearch priors merge coco.json nyu.json -o merged.json
+    """
+    from objsearch.priors import merge, save_priors
+
+    merged = merge([_load(p) for p in priors_files], alpha=smoothing)
+    save_priors(merged, output, manifest={"merged": list(priors_files)}, overwrite=overwrite)
+    note(f"wrote {output}")

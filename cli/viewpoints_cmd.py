@@ -1,0 +1,230 @@
+"""``objsearch viewpoints generate | score | select`` and ``objsearch goals``: eq. (3)-(9)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+
+import click
+
+from .options import fail, handle_errors, note, parse_xy, seed_opt, sensor_from, sensor_options
+
+
+def _space(probmap_yaml, world_yaml, kwargs):
+    from objsearch.probmap import load_probmap
+    from objsearch.viewpoints import search_space
+    from objsearch.world import load_world
+
+    pm = load_probmap(probmap_yaml)
+    wpath = world_yaml or pm.world_path
+    if wpath is None:
+        raise click.UsageError(f"{probmap_yaml} names no world: give --world")
+    world = load_world(wpath)
+    if (world.map.info.width, world.map.info.height) != (pm.info.width, pm.info.height):
+        raise click.UsageError(f"{probmap_yaml}: its grid does not match the map of {wpath}")
+    sensor, radius = sensor_from(kwargs)
+    return pm, world, search_space(world, pm.values, pm.room, sensor, radius), radius
+
+
+def _emit(records):
+    from objsearch.fileio import dumps_record
+
+    out = click.get_text_stream("stdout")
+    for r in records:
+        out.write(dumps_record(r) + "\n")
+
+
+@click.group("viewpoints")
+def viewpoints_group():
+    """Candidate viewpoints (eq. 3-4), their scores (eq. 5-6) and the selection (eq. 7-9)."""
+
+
+world_opt = click.option("--world", "world_yaml", type=click.Path(dir_okay=False), default=None,
+                         help="World [default: the one the probability map names].")
+
+
+@viewpoints_group.command("generate")
+@click.argument("probmap_yaml", type=click.Path(dir_okay=False))
+@world_opt
+@click.option("--coverage", "rho", type=float, default=0.85, show_default=True, help="Stop when C(r) > rho (eq. 4).")
+@click.option("--allow-partial", is_flag=True, help="Emit the viewpoints even when rho cannot be reached.")
+@seed_opt
+@sensor_options
+@handle_errors
+def generate_cmd(probmap_yaml, world_yaml, rho, allow_partial, seed, **kwargs):
+    """Random viewpoints in the room's free space until the coverage exceeds rho; JSON Lines.
+
+    One record per viewpoint (id, x, y, row, col, cells covered); the coverage goes to stderr.
+
+    \b
+    Example:
+      objsearch viewpoints generate cup.yaml --seed 1 > viewpoints.jsonl
+    """
+    from objsearch.viewpoints import generate
+
+    if not 0 < rho <= 1:
+        raise click.BadParameter(f"must lie in (0, 1], got {rho}", param_hint="--coverage")
+    pm, world, space, _ = _space(probmap_yaml, world_yaml, kwargs)
+    gen = generate(space, rho=rho, rng=seed)
+    msg = f"{len(gen.viewpoints)} viewpoints, coverage {gen.coverage:.3f} of room {pm.room or 'all'}"
+    if not gen.reached:
+        text = (f"coverage {rho} cannot be reached: {msg} (no free cell is left at least "
+                f"d_min = {space.sensor.d_min_m} m from the others)")
+        if not allow_partial:
+            fail(text + "; use --allow-partial to emit them anyway")
+        note("warning: " + text)
+    else:
+        note(msg)
+    _emit(v.record() for v in gen.viewpoints)
+
+
+@viewpoints_group.command("score")
+@click.argument("probmap_yaml", type=click.Path(dir_okay=False))
+@click.argument("viewpoints", type=click.Path(allow_dash=True, dir_okay=False), default="-", required=False)
+@world_opt
+@click.option("--dense", is_flag=True, help="Score every free cell of the room as a candidate (ignores VIEWPOINTS).")
+@sensor_options
+@handle_errors
+def score_cmd(probmap_yaml, viewpoints, world_yaml, dense, **kwargs):
+    """p(target | V) (eq. 5) and the Q segment probabilities (eq. 6) of each viewpoint.
+
+    \b
+    Examples:
+      objsearch viewpoints generate cup.yaml | objsearch viewpoints score cup.yaml -
+      objsearch viewpoints score cup.yaml --dense --occlusion > dense.jsonl
+    """
+    from objsearch.fileio import read_jsonl
+    from objsearch.mapio import in_bounds, world_to_cell
+    from objsearch.viewpoints import Viewpoint, dense_viewpoints, score
+
+    pm, world, space, _ = _space(probmap_yaml, world_yaml, kwargs)
+    if dense:
+        vps = dense_viewpoints(space)
+        note(f"scoring {len(vps)} free cells")
+    else:
+        recs = read_jsonl(viewpoints, "viewpoints")
+        vps = []
+        for i, r in enumerate(recs, 1):
+            try:
+                x, y, vid = float(r["x"]), float(r["y"]), int(r.get("id", i - 1))
+            except (KeyError, TypeError, ValueError):
+                raise click.UsageError(f"{viewpoints}: line {i}: expected a viewpoint record with x and y") from None
+            row, col = world_to_cell(world.map.info, x, y)
+            if not in_bounds(world.map.info, row, col):
+                raise click.UsageError(f"{viewpoints}: line {i}: viewpoint ({x:g}, {y:g}) lies outside the map")
+            vps.append(Viewpoint(vid, x, y, int(row), int(col)))
+    src = str(Path(probmap_yaml))
+    _emit({**v.record(), "probmap": src} for v in score(space, vps))
+
+
+@viewpoints_group.command("select")
+@click.argument("scored", type=click.Path(allow_dash=True, dir_okay=False), default="-", required=False)
+@click.option("--from", "start", required=True, callback=parse_xy, help="Robot position X,Y [m] in the map frame.")
+@click.option("--beta", type=float, default=1.0, show_default=True, help="beta of eq. (7): U = p (1 + beta / d).")
+@click.option("--sigma", type=float, default=0.9, show_default=True, help="Best-segment threshold of eq. (9).")
+@click.option("--sigma-mode", type=click.Choice(["relative", "absolute"]), default="relative", show_default=True,
+              help="relative: p(segment) >= sigma * best segment's p; absolute: p(segment) > sigma (the paper).")
+@click.option("--distance", type=click.Choice(["euclidean", "path"]), default="euclidean", show_default=True,
+              help="d(V): straight line (the paper) or shortest path on the grid.")
+@click.option("--probmap", "probmap_yaml", type=click.Path(dir_okay=False), default=None,
+              help="Probability map [default: the one the scored records name].")
+@click.option("--robot-radius-m", type=float, default=0.18, show_default=True)
+@handle_errors
+def select_cmd(scored, start, beta, sigma, sigma_mode, distance, probmap_yaml, robot_radius_m):
+    """Utility (eq. 7) of each viewpoint, the ranking, V* (eq. 8) and its best segments (eq. 9).
+
+    Prints one JSON record: best viewpoint, best segments in visiting order, full ranking.
+
+    \b
+    Example:
+      objsearch viewpoints score cup.yaml vps.jsonl | objsearch viewpoints select - --from -1.9,-0.8
+    """
+    from objsearch.fileio import read_jsonl
+    from objsearch.probmap import load_probmap
+    from objsearch.search import distances_from
+    from objsearch.utility import select
+    from objsearch.viewpoints import viewpoint_from_record
+    from objsearch.world import load_world
+
+    if beta < 0 or not math.isfinite(beta):
+        raise click.BadParameter(f"must be non-negative, got {beta}", param_hint="--beta")
+    recs = read_jsonl(scored, "scored viewpoints")
+    if not recs:
+        raise click.UsageError(f"{scored}: no viewpoints")
+    vps = [viewpoint_from_record(r, f"{scored}: line {i}") for i, r in enumerate(recs, 1)]
+    pm_path = probmap_yaml or recs[0].get("probmap")
+    if pm_path is None:
+        raise click.UsageError("the records name no probability map: give --probmap")
+    pm = load_probmap(pm_path)
+    if pm.world_path is None:
+        raise click.UsageError(f"{pm_path} names no world")
+    world = load_world(pm.world_path)
+    d = distances_from(world, vps, start[0], start[1], distance, robot_radius_m)
+    sel = select(vps, d, beta=beta, sigma=sigma, sigma_mode=sigma_mode, d_floor_m=world.map.info.resolution)
+    if sel.best is None:
+        fail("no viewpoint is reachable from --from")
+    best_d = next(dd for v, dd, u in sel.ranking if v.id == sel.best.id)
+    out = {
+        "from": list(start[:2]),
+        "beta": beta,
+        "sigma": sigma,
+        "sigma_mode": sigma_mode,
+        "distance": distance,
+        "target": pm.target,
+        "room": pm.room,
+        "best": {**sel.best.record(), "d_m": best_d, "utility": sel.ranking[0][2]},
+        "best_segments": [{"q": s.q, "yaw": s.yaw, "p": s.p} for s in sel.best_segments],
+        "ranking": [{"id": v.id, "x": v.x, "y": v.y, "p": v.p, "d_m": dd, "utility": u if math.isfinite(u) else None}
+                    for v, dd, u in sel.ranking],
+    }
+    note(f"V* = viewpoint {sel.best.id} at ({sel.best.x:.2f}, {sel.best.y:.2f}), d = {best_d:.2f} m, "
+         f"{len(sel.best_segments)} best segment(s)")
+    _emit([out])
+
+
+def goal_list(selection: dict, frame: str) -> list[dict]:
+    """One pose per best segment, in visiting order: (x, y, yaw, frame_id) and a quaternion."""
+    b = selection["best"]
+    out = []
+    for i, s in enumerate(selection.get("best_segments", [])):
+        yaw = float(s["yaw"])
+        out.append({"seq": i, "x": b["x"], "y": b["y"], "yaw": yaw, "frame_id": frame,
+                    "qz": math.sin(yaw / 2), "qw": math.cos(yaw / 2), "viewpoint": b["id"], "segment": s["q"]})
+    return out
+
+
+@click.command("goals")
+@click.argument("selected", type=click.Path(allow_dash=True, dir_okay=False), default="-", required=False)
+@click.option("--format", "fmt", type=click.Choice(["yaml", "json", "csv"]), default="yaml", show_default=True)
+@click.option("--frame", default="map", show_default=True, help="frame_id of the poses.")
+@handle_errors
+def goals(selected, fmt, frame):
+    """The goal list: one pose per best segment, in visiting order, for move_base or a waypoint follower.
+
+    Each pose is (x, y, yaw, frame_id) with the orientation also as a quaternion (qz, qw).
+
+    \b
+    Example:
+      objsearch viewpoints select scored.jsonl --from 0,0 | objsearch goals - --format csv
+    """
+    import yaml
+
+    from objsearch.fileio import dumps_record, read_jsonl
+
+    recs = read_jsonl(selected, "selection")
+    if not recs or "best" not in recs[-1]:
+        raise click.UsageError(f"{selected}: expected the output of `objsearch viewpoints select`")
+    poses = goal_list(recs[-1], frame)
+    out = click.get_text_stream("stdout")
+    if fmt == "json":
+        for p in poses:
+            out.write(dumps_record(p) + "\n")
+    elif fmt == "csv":
+        w = csv.DictWriter(out, fieldnames=list(poses[0]) if poses else ["seq", "x", "y", "yaw", "frame_id"], lineterminator="\n")
+        w.writeheader()
+        w.writerows(poses)
+    else:
+        out.write(yaml.safe_dump({"goals": poses}, sort_keys=False))

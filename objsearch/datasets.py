@@ -1,0 +1,369 @@
+"""Readers that turn datasets into co-occurrence counts (:class:`objsearch.priors.Source`).
+
+* COCO instance annotations (JSON): which categories appear in each image → object–object counts.
+* Pre-counted COCO tables (``*category_images.csv`` + ``*pair_images.csv``).
+* The labelled NYU-Depth V2 ``.mat`` (MATLAB v7.3 = HDF5), read with h5py one label image at a time.
+* Long "scene objects" tables (id, scene/room type, object), e.g. NYU 13-class or iTHOR rooms.
+
+Every reader maps names through a :class:`~objsearch.vocabulary.Vocabulary`.
+"""
+
+from __future__ import annotations
+
+import json
+import mmap
+import re
+import sys
+from collections import defaultdict
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .errors import InputError, MissingFileError
+from .priors import Source
+from .vocabulary import Vocabulary
+
+Progress = Callable[[str], None]
+
+
+def _quiet(msg: str) -> None:
+    pass
+
+
+def _require(path) -> Path:
+    path = Path(path)
+    if not path.is_file():
+        raise MissingFileError(f"{path}: file not found")
+    return path
+
+
+# ---------------------------------------------------------------------------------------------
+# COCO instance annotations
+
+_TOP_KEYS = (b"info", b"licenses", b"images", b"annotations", b"categories")
+_IMAGE_ID = re.compile(rb'"image_id"\s*:\s*(-?\d+)')
+_CATEGORY_ID = re.compile(rb'"category_id"\s*:\s*(-?\d+)')
+_ISCROWD = re.compile(rb'"iscrowd"\s*:\s*(\d+)')
+_IMG_ID = re.compile(rb'"id"\s*:\s*(-?\d+)')
+
+
+def _sections(buf, path: Path) -> dict[bytes, tuple[int, int]]:
+    """Byte spans of the values of COCO's top-level keys.
+
+    COCO's top-level key names never occur inside an image, annotation or category record (those
+    use ``image_id``, ``category_id``, ...), so each value runs from its key to the next key.
+    """
+    found = []
+    for key in _TOP_KEYS:
+        m = re.search(rb'"' + key + rb'"\s*:', buf)
+        if m:
+            found.append((m.start(), m.end(), key))
+    found.sort()
+    spans = {}
+    for i, (_, value_start, key) in enumerate(found):
+        end = found[i + 1][0] if i + 1 < len(found) else len(buf)
+        spans[key] = (value_start, end)
+    return spans
+
+
+def _array_section(buf, span, path, key) -> bytes:
+    raw = bytes(buf[span[0] : span[1]]).strip()
+    raw = raw.rstrip(b"}, \t\r\n")
+    return raw
+
+
+def read_coco(path, vocab: Vocabulary, include_crowd: bool = True, progress: Progress = _quiet) -> tuple[Source, np.ndarray, list[str]]:
+    """Count, per image, which COCO categories appear; returns the source, the image×class
+    presence matrix and its class names.
+
+    Images without annotations count as images. ``include_crowd`` (default True) counts crowd
+    annotations (``iscrowd: 1``) as presence: a crowd of cups is cups in the image.
+
+    The annotations array of a 448 MB train2017 file is not parsed into Python objects: the
+    ``image_id``, ``category_id`` and ``iscrowd`` fields are scanned with regular expressions over a
+    memory map (each annotation has exactly one of each), which is what makes this several times
+    faster and smaller than ``pycocotools.coco.COCO`` (benchmarks/priors_coco.py).
+    """
+    path = _require(path)
+    with open(path, "rb") as fh:
+        try:
+            buf = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+        except ValueError:
+            raise InputError(f"{path}: not JSON (empty file)") from None
+    try:
+        head = buf[:64].lstrip()
+        tail = buf[max(0, len(buf) - 64) :].rstrip()
+        if not head.startswith(b"{") or not tail.endswith(b"}"):
+            raise InputError(f"{path}: not a COCO annotation file (expected a JSON object)")
+        spans = _sections(buf, path)
+        for key in (b"images", b"annotations", b"categories"):
+            if key not in spans:
+                raise InputError(f"{path}: {key.decode()}: missing (not a COCO instances file)")
+        progress(f"{path.name}: reading categories and images")
+        try:
+            categories = json.loads(_array_section(buf, spans[b"categories"], path, "categories"))
+            images = json.loads(_array_section(buf, spans[b"images"], path, "images"))
+        except json.JSONDecodeError as exc:
+            raise InputError(f"{path}: not valid JSON ({exc.msg} in images or categories)") from None
+        if not isinstance(categories, list) or not isinstance(images, list):
+            raise InputError(f"{path}: images and categories must be JSON arrays")
+        try:
+            cat_ids = np.array([c["id"] for c in categories], dtype=np.int64)
+            cat_names = [str(c["name"]) for c in categories]
+            img_ids = np.array([im["id"] for im in images], dtype=np.int64)
+        except (KeyError, TypeError):
+            raise InputError(f"{path}: categories and images need an id (and categories a name)") from None
+        progress(f"{path.name}: scanning annotations of {len(images):,} images")
+        a0, a1 = spans[b"annotations"]
+        ann = memoryview(buf)[a0:a1]
+        try:
+            ann_img = np.array(_IMAGE_ID.findall(ann), dtype=np.int64)
+            ann_cat = np.array(_CATEGORY_ID.findall(ann), dtype=np.int64)
+            crowd = np.array(_ISCROWD.findall(ann), dtype=np.int64)
+        finally:
+            ann.release()
+    finally:
+        buf.close()
+    if len(ann_img) != len(ann_cat):
+        raise InputError(f"{path}: annotations: {len(ann_img)} image_id fields but {len(ann_cat)} category_id fields")
+    if len(crowd) not in (0, len(ann_img)):
+        raise InputError(f"{path}: annotations: iscrowd is present on some annotations only")
+    if not include_crowd and len(crowd):
+        keep = crowd == 0
+        ann_img, ann_cat = ann_img[keep], ann_cat[keep]
+
+    img_order = np.argsort(img_ids, kind="stable")
+    sorted_imgs = img_ids[img_order]
+    pos = np.searchsorted(sorted_imgs, ann_img)
+    pos_c = np.clip(pos, 0, max(len(sorted_imgs) - 1, 0))
+    bad = (len(sorted_imgs) == 0) | (sorted_imgs[pos_c] != ann_img) if len(ann_img) else np.zeros(0, bool)
+    if np.any(bad):
+        raise InputError(f"{path}: annotations: image_id {int(ann_img[np.argmax(bad)])} is not in images")
+    cat_order = np.argsort(cat_ids, kind="stable")
+    sorted_cats = cat_ids[cat_order]
+    cpos = np.searchsorted(sorted_cats, ann_cat)
+    cpos_c = np.clip(cpos, 0, max(len(sorted_cats) - 1, 0))
+    bad = sorted_cats[cpos_c] != ann_cat if len(ann_cat) else np.zeros(0, bool)
+    if np.any(bad):
+        raise InputError(f"{path}: annotations: category_id {int(ann_cat[np.argmax(bad)])} is not in categories")
+
+    # classes after the vocabulary (two COCO names may map to one class: presence is OR-ed)
+    mapped = [vocab.map(n) for n in cat_names]
+    classes = sorted({m for m in mapped if m is not None})
+    col_of = {c: j for j, c in enumerate(classes)}
+    cat_col = np.array([col_of[m] if m is not None else -1 for m in mapped], dtype=np.int64)
+    cols = cat_col[cat_order][cpos]
+    rows = pos
+    keep = cols >= 0
+    presence = np.zeros((len(img_ids), len(classes)), dtype=np.uint8)
+    presence[rows[keep], cols[keep]] = 1
+    source = presence_source(
+        presence,
+        classes,
+        name=f"coco:{path.name}",
+        meta={"file": str(path), "images": len(img_ids), "annotations": int(len(ann_img)),
+              "crowd": "included" if include_crowd else "excluded"},
+    )
+    return source, presence, classes
+
+
+def presence_source(presence: np.ndarray, classes: list[str], name: str, meta: dict) -> Source:
+    """Object–object counts from an (images × classes) 0/1 matrix: n(g) and n(o, g) = (MᵀM)."""
+    m = presence.astype(np.float32)
+    both = (m.T @ m).astype(np.int64)  # exact: counts are far below 2**24
+    givens = {c: int(both[j, j]) for j, c in enumerate(classes)}
+    pairs = {}
+    for i, t in enumerate(classes):
+        for j, g in enumerate(classes):
+            if i != j and both[i, j]:
+                pairs[(t, g)] = int(both[i, j])
+    return Source(name, "object-object", "images", set(classes), givens, pairs, meta)
+
+
+def merge_sources(sources: list[Source], name: str) -> Source:
+    """Add up sources of the same kind (several COCO files → one count table)."""
+    givens: dict[str, float] = defaultdict(float)
+    pairs: dict[tuple[str, str], float] = defaultdict(float)
+    classes: set[str] = set()
+    for s in sources:
+        classes |= s.classes
+        for g, n in s.givens.items():
+            givens[g] += n
+        for k, n in s.pairs.items():
+            pairs[k] += n
+    meta = {"merged": [s.meta for s in sources]}
+    return Source(name, sources[0].kind, sources[0].unit, classes, dict(givens), dict(pairs), meta)
+
+
+# ---------------------------------------------------------------------------------------------
+# Pre-counted COCO tables
+
+
+def read_coco_counts(folder, vocab: Vocabulary) -> Source:
+    """Read ``*category_images.csv`` (category, images) and ``*pair_images.csv``
+    (category_a, category_b, images_with_both) from ``folder``; pairs count in both orders."""
+    import pandas as pd
+
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise MissingFileError(f"{folder}: folder of COCO count tables not found")
+    cat_files = sorted(folder.glob("*category_images.csv"))
+    pair_files = sorted(folder.glob("*pair_images.csv"))
+    if len(cat_files) != 1 or len(pair_files) != 1:
+        raise InputError(f"{folder}: expected one *category_images.csv and one *pair_images.csv, found {len(cat_files)} and {len(pair_files)}")
+    cats = _read_csv(cat_files[0], ["category", "images"])
+    pairs_df = _read_csv(pair_files[0], ["category_a", "category_b", "images_with_both"])
+    givens: dict[str, float] = {}
+    classes = set()
+    for name, n in zip(cats["category"], cats["images"]):
+        c = vocab.map(name)
+        if c is None:
+            continue
+        if c in givens:
+            raise InputError(f"{cat_files[0]}: category: two categories map to {c!r}; counts cannot be merged")
+        givens[c] = _count(n, cat_files[0], f"images of {name!r}")
+        classes.add(c)
+    pairs: dict[tuple[str, str], float] = {}
+    for a, b, n in zip(pairs_df["category_a"], pairs_df["category_b"], pairs_df["images_with_both"]):
+        ca, cb = vocab.map(a), vocab.map(b)
+        if ca is None or cb is None:
+            continue
+        for key in ((ca, cb), (cb, ca)):
+            if key[1] not in givens:
+                raise InputError(f"{pair_files[0]}: category_b: {key[1]!r} has no row in {cat_files[0].name}")
+            pairs[key] = _count(n, pair_files[0], f"images_with_both of {a!r}, {b!r}")
+    src = Source(f"coco-counts:{cat_files[0].name}", "object-object", "images", classes, givens, pairs,
+                 {"files": [str(cat_files[0]), str(pair_files[0])]})
+    src.validate(str(folder))
+    return src
+
+
+def _read_csv(path, columns):
+    import pandas as pd
+
+    try:
+        df = pd.read_csv(path)
+    except Exception as exc:  # pandas raises many types for malformed CSV
+        raise InputError(f"{path}: not a readable CSV ({type(exc).__name__})") from None
+    missing = [c for c in columns if c not in df.columns]
+    if missing:
+        raise InputError(f"{path}: missing column(s) {', '.join(missing)} (has {', '.join(map(str, df.columns))})")
+    return df
+
+
+def _count(n, path, what) -> float:
+    try:
+        v = float(n)
+    except (TypeError, ValueError):
+        raise InputError(f"{path}: {what}: not a number ({n!r})") from None
+    if not np.isfinite(v) or v < 0:
+        raise InputError(f"{path}: {what}: count must be finite and non-negative, got {n!r}")
+    return v
+
+
+# ---------------------------------------------------------------------------------------------
+# Scene/room object tables
+
+
+ID_COLUMNS = ("image", "room", "id", "scene", "image_id", "room_id")
+TYPE_COLUMNS = ("scene_type", "room_type", "type", "scene type", "room type")
+
+
+def read_scene_objects(path, vocab: Vocabulary) -> Source:
+    """Object–room counts from a long table: one row per (id, room type, object) present.
+
+    n(r) = number of distinct ids of type r; n(o, r) = those ids of type r listing o.
+    The classes the source observes are the objects it lists.
+    """
+    path = _require(path)
+    import pandas as pd
+
+    try:
+        df = pd.read_csv(path, dtype=str, keep_default_na=False)
+    except Exception as exc:
+        raise InputError(f"{path}: not a readable CSV ({type(exc).__name__})") from None
+    cols = {c.lower(): c for c in df.columns}
+    id_col = next((cols[c] for c in ID_COLUMNS if c in cols), None)
+    type_col = next((cols[c] for c in TYPE_COLUMNS if c in cols), None)
+    obj_col = cols.get("object")
+    if id_col is None or type_col is None or obj_col is None:
+        raise InputError(f"{path}: expected columns (image|room|id, scene_type|room_type, object), got {', '.join(df.columns)}")
+    rooms_of_type: dict[str, set] = defaultdict(set)
+    present: dict[tuple[str, str], set] = defaultdict(set)
+    classes = set()
+    for rid, rtype, obj in zip(df[id_col], df[type_col], df[obj_col]):
+        rt = vocab.map(rtype)
+        if rt is None or rtype == "":
+            continue
+        rooms_of_type[rt].add(rid)
+        o = vocab.map(obj) if obj else None
+        if o is None:
+            continue
+        classes.add(o)
+        present[(o, rt)].add(rid)
+    givens = {r: float(len(ids)) for r, ids in rooms_of_type.items()}
+    pairs = {k: float(len(ids)) for k, ids in present.items()}
+    unit = "rooms" if "room" in id_col.lower() else "images"
+    return Source(f"scene-objects:{path.name}", "object-room", unit, classes, givens, pairs,
+                  {"file": str(path), unit: int(sum(givens.values()))})
+
+
+# ---------------------------------------------------------------------------------------------
+# NYU-Depth V2 labelled set
+
+
+def _mat_string(f, ref) -> str:
+    arr = np.asarray(f[ref]).ravel()
+    return "".join(chr(int(c)) for c in arr)
+
+
+def read_nyu_mat(path, vocab: Vocabulary, progress: Progress = _quiet) -> Source:
+    """Object–room counts from ``nyu_depth_v2_labeled.mat``: per image its scene type and the
+    classes (of 894) present in its label image.
+
+    ``labels`` (1449 × 640 × 480 uint16, 0 = unlabelled, k = ``names[k-1]``) is read one image at a
+    time, so memory stays at one label image whatever the file size.
+    """
+    path = _require(path)
+    import h5py
+
+    try:
+        f = h5py.File(path, "r")
+    except OSError:
+        raise InputError(f"{path}: not a MATLAB v7.3 (HDF5) file") from None
+    with f:
+        for key in ("sceneTypes", "names", "labels"):
+            if key not in f:
+                raise InputError(f"{path}: {key}: missing (not the labelled NYU-Depth V2 file)")
+        names = [_mat_string(f, r) for r in np.asarray(f["names"]).ravel()]
+        scene_refs = np.asarray(f["sceneTypes"]).ravel()
+        labels = f["labels"]
+        n_images = labels.shape[0]
+        if len(scene_refs) != n_images:
+            raise InputError(f"{path}: sceneTypes: {len(scene_refs)} entries for {n_images} label images")
+        mapped_names = [vocab.map(n) for n in names]
+        rooms_of_type: dict[str, int] = defaultdict(int)
+        pairs: dict[tuple[str, str], int] = defaultdict(int)
+        classes = {m for m in mapped_names if m is not None}
+        for i in range(n_images):
+            rt = vocab.map(_mat_string(f, scene_refs[i]))
+            ks = np.unique(labels[i])
+            if rt is None:
+                continue
+            rooms_of_type[rt] += 1
+            objs = {mapped_names[k - 1] for k in ks if 0 < k <= len(names)}
+            if any(k > len(names) for k in ks):
+                raise InputError(f"{path}: labels[{i}]: label {int(ks.max())} beyond the {len(names)} names")
+            for o in objs:
+                if o is not None:
+                    pairs[(o, rt)] += 1
+            if (i + 1) % 100 == 0 or i + 1 == n_images:
+                progress(f"{path.name}: {i + 1}/{n_images} label images")
+    return Source(f"nyu:{path.name}", "object-room", "images", classes,
+                  {k: float(v) for k, v in rooms_of_type.items()}, {k: float(v) for k, v in pairs.items()},
+                  {"file": str(path), "images": n_images})
+
+
+def stderr_progress(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)

@@ -1,0 +1,141 @@
+"""Figures: worlds and probability heat maps (the only module that imports matplotlib.pyplot)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .fileio import atomic_path
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def extent(info):
+    """imshow extent (left, right, bottom, top) in metres of a map with yaw 0."""
+    return (info.origin_x, info.origin_x + info.width * info.resolution,
+            info.origin_y, info.origin_y + info.height * info.resolution)
+
+
+def _occupancy_rgb(omap) -> np.ndarray:
+    grey = np.full(omap.data.shape, 0.80)
+    grey[omap.free] = 1.0
+    grey[omap.occupied] = 0.15
+    return grey
+
+
+def draw_world(ax, world, labels=True, objects=True):
+    """Map in grey, room outlines and names, mapped objects as hatched footprints."""
+    from matplotlib.patches import Polygon
+
+    ax.imshow(_occupancy_rgb(world.map), cmap="gray", vmin=0, vmax=1, extent=extent(world.map.info),
+              interpolation="nearest", zorder=0)
+    for room in world.rooms:
+        ax.add_patch(Polygon(room.polygon, closed=True, fill=False, ec="#1f5fa8", lw=1.2, zorder=3))
+        if labels:
+            pts = np.asarray(room.polygon)
+            ax.text(pts[:, 0].mean(), pts[:, 1].max() - 0.25, room.id.replace("_", " "), ha="center", va="top",
+                    fontsize=7, color="#1f5fa8", zorder=5,
+                    bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.7})
+    if objects:
+        for obj in world.objects:
+            ax.add_patch(Polygon(obj.footprint, closed=True, fc="#2e8b57", ec="#1b5e3a", alpha=0.35, lw=0.6, zorder=2))
+            if labels:
+                pts = np.asarray(obj.footprint)
+                ax.text(pts[:, 0].mean(), pts[:, 1].mean(), obj.cls, ha="center", va="center", fontsize=4.5,
+                        color="#0b3d20", zorder=4)
+    _frame(ax, world)
+
+
+def _frame(ax, world):
+    rows, cols = np.nonzero(world.room_labels >= 0)
+    if rows.size:
+        from .mapio import cell_to_world
+
+        xs, ys = cell_to_world(world.map.info, rows, cols)
+        m = 0.6
+        ax.set_xlim(xs.min() - m, xs.max() + m)
+        ax.set_ylim(ys.min() - m, ys.max() + m)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+
+
+def draw_overlays(ax, records, sensor=None):
+    """Overlays from JSON Lines records: viewpoints, selected segments, goals, paths, targets."""
+    from matplotlib.patches import Wedge
+
+    d_min = getattr(sensor, "d_min_m", 0.8)
+    d_max = getattr(sensor, "d_max_m", 3.5)
+    fov = getattr(sensor, "fov_deg", 58.0)
+    vps = [r for r in records if "x" in r and "y" in r and "segments" in r or ("row" in r and "x" in r)]
+    if vps:
+        ax.scatter([v["x"] for v in vps], [v["y"] for v in vps], s=14, c="#00bcd4", ec="k", lw=0.4, zorder=6, label="viewpoints")
+    for r in records:
+        if "path" in r and r["path"]:
+            p = np.asarray(r["path"], dtype=float)
+            ax.plot(p[:, 0], p[:, 1], "-", color="#00e5ff", lw=1.4, zorder=7, label="path")
+        if "best" in r and r.get("best"):
+            b = r["best"]
+            ax.scatter([b["x"]], [b["y"]], s=60, marker="*", c="#00e5ff", ec="k", lw=0.5, zorder=8, label="best viewpoint V*")
+            for s in r.get("best_segments", []):
+                yaw = math.degrees(s["yaw"])
+                ax.add_patch(Wedge((b["x"], b["y"]), d_max, yaw - fov / 2, yaw + fov / 2, width=d_max - d_min,
+                                   fc="#00e5ff", ec="#006064", alpha=0.25, zorder=6))
+        if "frame_id" in r and "yaw" in r:
+            ax.annotate("", xy=(r["x"] + 0.5 * math.cos(r["yaw"]), r["y"] + 0.5 * math.sin(r["yaw"])), xytext=(r["x"], r["y"]),
+                        arrowprops={"arrowstyle": "->", "color": "#00e5ff", "lw": 1.2}, zorder=8)
+        if "target" in r and "x" in r and ("support" in r or r.get("kind") == "ground-truth"):
+            ax.scatter([r["x"]], [r["y"]], s=90, marker="X", c="#ff1744", ec="white", lw=0.6, zorder=9, label=f"{r['target']} (truth)")
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        uniq = dict(zip(labels, handles))
+        ax.legend(uniq.values(), uniq.keys(), fontsize=6, loc="lower right", framealpha=0.8)
+
+
+def plot_world(world, path, dpi=150, overwrite=True):
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 6))
+    draw_world(ax, world)
+    ax.set_title(f"{world.path.name if world.path else 'world'}: {len(world.rooms)} rooms, {len(world.objects)} objects", fontsize=9)
+    _save(fig, path, dpi, overwrite)
+
+
+def plot_probmap(pm, world, path, overlays=(), sensor=None, dpi=150, overwrite=True, title=None, log=False):
+    """Heat map of p(target | cell) over the map, with a colour bar, rooms, objects and overlays."""
+    from matplotlib.colors import LogNorm
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 6))
+    if world is not None:
+        draw_world(ax, world, labels=True, objects=True)
+    values = np.ma.masked_where(pm.values <= 0, pm.values)
+    norm = None
+    if log and values.count():
+        norm = LogNorm(vmin=max(values.min(), values.max() * 1e-4), vmax=values.max())
+    im = ax.imshow(values, cmap="inferno", extent=extent(pm.info), interpolation="nearest", alpha=0.85, zorder=1, norm=norm)
+    cb = fig.colorbar(im, ax=ax, shrink=0.8)
+    cb.set_label(f"p({pm.target} | cell)")
+    if overlays:
+        draw_overlays(ax, overlays, sensor)
+    where = pm.room or "all rooms"
+    ax.set_title(title or f"p({pm.target} | cell), {where}", fontsize=10)
+    if world is None:
+        ax.set_aspect("equal")
+    _save(fig, path, dpi, overwrite)
+
+
+def _save(fig, path, dpi, overwrite):
+    plt = _plt()
+    try:
+        with atomic_path(path, overwrite=overwrite) as tmp:
+            fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format="png")
+    finally:
+        plt.close(fig)

@@ -1,0 +1,255 @@
+"""Co-occurrence priors p(o | o') (object–object) and p(o | r) (object–room), METHOD.md §1.
+
+Counts are kept per source, in the unit the source counts (images, rooms), so that priors from
+several builds can be merged and audited. Probabilities come from counts by additive smoothing of
+a Bernoulli event ("target appears where ``given`` appears")::
+
+    p(o | g) = (n(o, g) + α) / (n(g) + 2α)
+
+with n(g) the number of images (or rooms) containing ``given`` (a class, or a room type) and
+n(o, g) those that also contain ``o``. Counts are summed over the sources that can observe both
+``o`` and ``g``: NYU's 13 coarse classes have no ``cup``, so NYU's kitchen images do not count as
+kitchens without a cup. A room type that no source covers falls back to the target's marginal over
+all rooms of the sources that observe it, never to zero (docs/method.md).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import InputError, MissingFileError
+from .fileio import atomic_text
+
+KINDS = ("object-object", "object-room")
+FORMAT = "objsearch-priors"
+DEFAULT_ALPHA = 1.0
+
+
+@dataclass
+class Source:
+    """Counts from one dataset.
+
+    ``classes``: target classes the source can observe. ``givens``: given name → n(g).
+    ``pairs``: (target, given) → n(target, given).
+    """
+
+    name: str
+    kind: str
+    unit: str
+    classes: set[str]
+    givens: dict[str, float]
+    pairs: dict[tuple[str, str], float]
+    meta: dict = field(default_factory=dict)
+
+    def validate(self, where: str) -> None:
+        if self.kind not in KINDS:
+            raise InputError(f"{where}: kind: expected one of {', '.join(KINDS)}, got {self.kind!r}")
+        for g, n in self.givens.items():
+            if not isinstance(n, (int, float)) or not math.isfinite(n) or n < 0:
+                raise InputError(f"{where}: givens[{g!r}]: count must be a finite non-negative number, got {n!r}")
+        for (t, g), n in self.pairs.items():
+            if not isinstance(n, (int, float)) or not math.isfinite(n) or n < 0:
+                raise InputError(f"{where}: pairs[{t!r}, {g!r}]: count must be a finite non-negative number, got {n!r}")
+            if g not in self.givens:
+                raise InputError(f"{where}: pairs[{t!r}, {g!r}]: given {g!r} has no count")
+            if n > self.givens[g] + 1e-9:
+                raise InputError(
+                    f"{where}: pairs[{t!r}, {g!r}]: count {n:g} exceeds the count of {g!r} ({self.givens[g]:g})"
+                )
+
+
+@dataclass
+class Estimate:
+    """One prior with the counts behind it."""
+
+    target: str
+    given: str
+    count_both: float
+    count_given: float
+    probability: float
+    fallback: str | None = None  # why a fallback was used, None when estimated directly
+
+
+@dataclass
+class Priors:
+    sources: list[Source]
+    alpha: float = DEFAULT_ALPHA
+    proxies: dict[str, str] = field(default_factory=dict)
+    path: str | None = None
+    manifest: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if not (isinstance(self.alpha, (int, float)) and math.isfinite(self.alpha) and self.alpha > 0):
+            raise InputError(f"{self.path or 'priors'}: smoothing: alpha must be a positive number, got {self.alpha!r}")
+        self._sum: dict[str, dict[tuple[str, str], list[float]]] = {k: {} for k in KINDS}
+        self._marginal: dict[str, dict[str, list[float]]] = {k: {} for k in KINDS}
+        for s in self.sources:
+            agg = self._sum[s.kind]
+            marg = self._marginal[s.kind]
+            total = sum(s.givens.values())
+            for t in s.classes:
+                m = marg.setdefault(t, [0.0, 0.0])
+                m[1] += total
+            for g, n in s.givens.items():
+                for t in s.classes:
+                    if t == g:
+                        continue
+                    cell = agg.setdefault((t, g), [0.0, 0.0])
+                    cell[0] += s.pairs.get((t, g), 0.0)
+                    cell[1] += n
+            for (t, g), n in s.pairs.items():
+                if t in s.classes and t != g:
+                    marg[t][0] += n
+
+    # -- queries ------------------------------------------------------------------------------
+
+    def targets(self, kind: str | None = None) -> set[str]:
+        kinds = [kind] if kind else list(KINDS)
+        return {t for k in kinds for s in self.sources if s.kind == k for t in s.classes}
+
+    def givens(self, kind: str) -> set[str]:
+        return {g for s in self.sources if s.kind == kind for g in s.givens}
+
+    def _p(self, n_both, n_given):
+        return (n_both + self.alpha) / (n_given + 2.0 * self.alpha)
+
+    def estimate(self, kind: str, target: str, given: str) -> Estimate | None:
+        """p(target | given) with its counts, or None when no source observes the pair.
+
+        For ``object-object`` an unknown ``given`` is looked up through the vocabulary's proxies.
+        """
+        cell = self._sum[kind].get((target, given))
+        if cell is None and kind == "object-object" and given in self.proxies:
+            proxy = self.proxies[given]
+            e = self.estimate(kind, target, proxy)
+            if e is not None:
+                e.given, e.fallback = given, f"proxy {proxy!r}"
+            return e
+        if cell is None:
+            return None
+        return Estimate(target, given, cell[0], cell[1], self._p(cell[0], cell[1]))
+
+    def object_room(self, target: str, room_type: str) -> Estimate:
+        """p(o_τ | l_j) of eq. (1); falls back to the target's marginal over rooms (never 0)."""
+        e = self.estimate("object-room", target, room_type)
+        if e is not None:
+            return e
+        m = self._marginal["object-room"].get(target)
+        if m is None:
+            raise InputError(
+                f"{self.path or 'priors'}: target {target!r} is in no object–room source ({self.nearest(target)})"
+            )
+        return Estimate(target, room_type, m[0], m[1], self._p(m[0], m[1]), fallback="room type in no source: marginal over all rooms")
+
+    def object_object(self, target: str, given: str) -> Estimate | None:
+        """p(o_τ | o_s) of eq. (2), or None when neither ``given`` nor its proxy is known."""
+        if target == given:
+            return None
+        return self.estimate("object-object", target, given)
+
+    def nearest(self, name: str, n: int = 5) -> str:
+        import difflib
+
+        known = sorted(self.targets())
+        close = difflib.get_close_matches(name, known, n=n, cutoff=0.5)
+        return "nearest known: " + ", ".join(close) if close else f"{len(known)} known targets, see `objsearch priors show`"
+
+    def check_target(self, target: str) -> None:
+        if target not in self.targets():
+            raise InputError(f"unknown target class {target!r} in {self.path or 'priors'} ({self.nearest(target)})")
+
+    def rows(self, kind: str) -> list[Estimate]:
+        """Every (target, given) pair the sources observe, sorted, for ``priors table``."""
+        out = []
+        for (t, g), (nb, ng) in sorted(self._sum[kind].items()):
+            out.append(Estimate(t, g, nb, ng, self._p(nb, ng)))
+        return out
+
+    def ranked(self, target: str) -> dict[str, list[Estimate]]:
+        """Rooms and object classes ranked by p(target | ·), highest first (ties by name)."""
+        out = {}
+        for kind in KINDS:
+            rows = [Estimate(t, g, nb, ng, self._p(nb, ng)) for (t, g), (nb, ng) in self._sum[kind].items() if t == target]
+            rows.sort(key=lambda e: (-e.probability, e.given))
+            out[kind] = rows
+        return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Files
+
+
+def _source_to_json(s: Source) -> dict:
+    return {
+        "name": s.name,
+        "kind": s.kind,
+        "unit": s.unit,
+        "meta": s.meta,
+        "classes": sorted(s.classes),
+        "givens": {g: s.givens[g] for g in sorted(s.givens)},
+        "pairs": [[t, g, n] for (t, g), n in sorted(s.pairs.items()) if n],
+    }
+
+
+def save_priors(priors: Priors, path: str | os.PathLike, manifest: dict | None = None, overwrite: bool = True) -> None:
+    doc = {
+        "format": FORMAT,
+        "version": 1,
+        "smoothing": {"method": "additive (Bernoulli)", "alpha": priors.alpha,
+                      "formula": "p(o|g) = (n(o,g) + alpha) / (n(g) + 2 alpha)"},
+        "proxies": priors.proxies,
+        "manifest": manifest or priors.manifest,
+        "sources": [_source_to_json(s) for s in priors.sources],
+    }
+    with atomic_text(path, overwrite=overwrite) as fh:
+        json.dump(doc, fh, indent=1, allow_nan=False)
+        fh.write("\n")
+
+
+def load_priors(path: str | os.PathLike | None = None) -> Priors:
+    """Load a priors file; ``None`` loads the shipped default (priors/default.json)."""
+    if path is None:
+        from importlib import resources
+
+        ref = resources.files("objsearch_priors").joinpath("default.json")
+        with resources.as_file(ref) as p:
+            return load_priors(p)
+    path = Path(path)
+    if not path.is_file():
+        raise MissingFileError(f"{path}: priors file not found")
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"), parse_constant=lambda c: float("nan"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: not a priors file (invalid JSON: {exc})") from None
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise InputError(f"{path}: format: not an objsearch priors file (build one with `objsearch priors build`)")
+    sources = []
+    for i, sd in enumerate(doc.get("sources", [])):
+        where = f"{path}: sources[{i}]"
+        try:
+            pairs = {}
+            for t, g, n in sd["pairs"]:
+                pairs[(t, g)] = n
+            s = Source(sd["name"], sd["kind"], sd.get("unit", "images"), set(sd["classes"]),
+                       dict(sd["givens"]), pairs, sd.get("meta", {}))
+        except (KeyError, TypeError, ValueError):
+            raise InputError(f"{where}: malformed source (needs name, kind, classes, givens, pairs)") from None
+        s.validate(where)
+        sources.append(s)
+    alpha = doc.get("smoothing", {}).get("alpha", DEFAULT_ALPHA)
+    if not isinstance(alpha, (int, float)) or not math.isfinite(alpha) or alpha <= 0:
+        raise InputError(f"{path}: smoothing.alpha: must be a positive number, got {alpha!r}")
+    return Priors(sources, alpha=alpha, proxies=doc.get("proxies", {}), path=str(path), manifest=doc.get("manifest", {}))
+
+
+def merge(priors: list[Priors], alpha: float | None = None) -> Priors:
+    """Priors whose sources are those of all inputs (counts add up in every estimate)."""
+    sources = [s for p in priors for s in p.sources]
+    proxies = {}
+    for p in priors:
+        proxies.update(p.proxies)
+    return Priors(sources, alpha=alpha if alpha is not None else priors[0].alpha, proxies=proxies)

@@ -1,0 +1,263 @@
+"""The room probability map p(o_τ | P) of METHOD.md §1: eq. (1) room choice, eq. (2) pixels.
+
+The probability map is the *belief*; the :class:`~objsearch.world.World` is the truth it is built
+on. Arrays are (H, W) float64 in the map's image order (row 0 = top), 0 outside the room, in
+walls and in unknown space.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError, MissingFileError
+from .fileio import atomic_path, atomic_text, read_yaml_mapping
+from .mapio import MapInfo
+from .priors import Estimate, Priors
+from .world import World
+
+DEFAULT_SIGMA_M = 0.3  # [m] Gaussian spread of object probabilities (METHOD.md §1 decision)
+
+
+@dataclass
+class RankedRoom:
+    room_id: str
+    room_type: str
+    probability: float  # p(o_τ | l_j)
+    fallback: str | None = None
+
+
+@dataclass
+class ProbMap:
+    """A probability map over a world's grid, with where it came from."""
+
+    values: np.ndarray  # (H, W) float64, image order
+    info: MapInfo
+    target: str
+    room: str | None  # None: the whole house (--all-rooms)
+    ranked_rooms: list[RankedRoom] = field(default_factory=list)
+    meta: dict = field(default_factory=dict)
+    world_path: Path | None = None
+    path: Path | None = None
+
+
+def rank_rooms(world: World, priors: Priors, target: str) -> list[RankedRoom]:
+    """Eq. (1): rooms sorted by p(o_τ | l_j), highest first; ties keep the world's room order.
+
+    r* = argmax_j p(o_τ | l_j) is the first entry. Room types no source covers use the target's
+    marginal over rooms (see :meth:`objsearch.priors.Priors.object_room`).
+    """
+    priors.check_target(target)
+    ranked = []
+    for room in world.rooms:
+        e = priors.object_room(target, room.type)
+        ranked.append(RankedRoom(room.id, room.type, e.probability, e.fallback))
+    order = sorted(range(len(ranked)), key=lambda k: (-ranked[k].probability, k))
+    return [ranked[k] for k in order]
+
+
+def object_weights(world: World, priors: Priors, target: str, room_prior: float) -> list[tuple[float, Estimate | None]]:
+    """p(o_τ | o_s) for each mapped object (the room prior where the priors know nothing of c_s)."""
+    out = []
+    for obj in world.objects:
+        e = priors.object_object(target, obj.cls)
+        out.append((e.probability if e is not None else room_prior, e))
+    return out
+
+
+def gaussian_spread(values: np.ndarray, support: np.ndarray, sigma_px: float) -> np.ndarray:
+    """Spread probability with a Gaussian of ``sigma_px`` cells, keep it on ``support``, renormalise.
+
+    One filter pass over the support's bounding box (padded by 4σ), whatever the number of
+    objects: the convolution is linear, so blurring the sum equals summing the blurred objects.
+    Mass that the blur moves off the support (into walls) is returned by renormalising, so the
+    result sums to what ``values`` summed to over the support.
+    """
+    from scipy.ndimage import gaussian_filter
+
+    if sigma_px <= 0 or not support.any():
+        return values * support
+    rows = np.flatnonzero(support.any(axis=1))
+    cols = np.flatnonzero(support.any(axis=0))
+    pad = int(math.ceil(4 * sigma_px)) + 1
+    r0, r1 = max(rows[0] - pad, 0), min(rows[-1] + pad + 1, values.shape[0])
+    c0, c1 = max(cols[0] - pad, 0), min(cols[-1] + pad + 1, values.shape[1])
+    window = (slice(r0, r1), slice(c0, c1))
+    sub = values[window] * support[window]
+    total = sub.sum()
+    blurred = gaussian_filter(sub, sigma_px, mode="constant", truncate=4.0) * support[window]
+    out = np.zeros_like(values, dtype=np.float64)
+    s = blurred.sum()
+    if s > 0:
+        out[window] = blurred * (total / s)
+    return out
+
+
+def room_probability(
+    world: World,
+    priors: Priors,
+    target: str,
+    room_id: str,
+    sigma_m: float = DEFAULT_SIGMA_M,
+    room_prior: float | None = None,
+) -> tuple[np.ndarray, list[str]]:
+    """Eq. (2): p(o_τ | P) over the cells of room ``room_id``, summing to 1 over the room.
+
+    With f(o_s, P) = g(o_s, P) · p(o_s)::
+
+        p(o_τ | P) = Σ_s f(o_s, P) · p(o_τ | o_s)   where Σ_s f(o_s, P) > 0
+        p(o_τ | P) = p(o_τ | r*)                   elsewhere in the room
+
+    then normalised over the room and spread by a Gaussian of ``sigma_m`` metres. The room's cells
+    are R(r) = :meth:`World.searchable`. Returns the map and a list of notices (fallbacks used).
+
+    Examples
+    --------
+    A room whose single object has p(o_s) = 0.5 and p(o_τ | o_s) = 0.6, room prior 0.1: the
+    object's cells get 0.5 · 0.6 = 0.3, the rest 0.1, before normalisation (tests/test_probmap.py).
+    """
+    notices = []
+    support = world.searchable(room_id)
+    if not support.any():
+        raise InputError(f"{world.path}: rooms: room {room_id!r} has no free cell to search")
+    if room_prior is None:
+        room_prior = priors.object_room(target, world.room(room_id).type).probability
+    f_sum = np.zeros(support.shape, dtype=np.float64)
+    weighted = np.zeros(support.shape, dtype=np.float64)
+    unknown = set()
+    for obj, fp, (p_to, est) in zip(world.objects, world.object_footprints, object_weights(world, priors, target, room_prior)):
+        if fp.cells == 0:
+            continue
+        win = fp.window
+        f = fp.mask * obj.confidence
+        f_sum[win] += f
+        weighted[win] += f * p_to
+        if est is None and (support[win] & fp.mask).any():
+            unknown.add(obj.cls)
+    if unknown:
+        notices.append(f"no object–object prior for {', '.join(sorted(unknown))}: their cells use p({target} | room)")
+    raw = np.where(f_sum > 0, weighted, room_prior) * support
+    total = raw.sum()
+    if not total > 0:
+        notices.append(f"priors give 0 everywhere in room {room_id!r}: using a uniform map")
+        raw = support.astype(np.float64)
+        total = raw.sum()
+    raw /= total
+    sigma_px = sigma_m / world.map.info.resolution
+    return gaussian_spread(raw, support, sigma_px), notices
+
+
+def build_probmap(
+    world: World,
+    priors: Priors,
+    target: str,
+    room_id: str | None = None,
+    all_rooms: bool = False,
+    sigma_m: float = DEFAULT_SIGMA_M,
+) -> tuple[ProbMap, list[str]]:
+    """The probability map a search starts from: room r* by eq. (1) unless ``room_id`` is given.
+
+    With ``all_rooms`` the map covers the house: each room's eq.-(2) map weighted by
+    p(o_τ | r) / Σ_r' p(o_τ | r'), so the whole map sums to 1.
+    """
+    if not (isinstance(sigma_m, (int, float)) and math.isfinite(sigma_m) and sigma_m >= 0):
+        raise InputError(f"sigma_m: must be a non-negative number of metres, got {sigma_m!r}")
+    ranked = rank_rooms(world, priors, target)
+    notices = [f"{r.room_id} ({r.room_type}): no object–room prior, {r.fallback}" for r in ranked if r.fallback]
+    if all_rooms:
+        values = np.zeros(world.map.data.shape, dtype=np.float64)
+        total = sum(r.probability for r in ranked if world.searchable(r.room_id).any())
+        for r in ranked:
+            if not world.searchable(r.room_id).any():
+                notices.append(f"room {r.room_id!r} has no free cell: left out")
+                continue
+            m, n = room_probability(world, priors, target, r.room_id, sigma_m, r.probability)
+            notices.extend(n)
+            values += m * (r.probability / total)
+        room = None
+    else:
+        room = room_id if room_id is not None else ranked[0].room_id
+        world.room(room)  # raises for an unknown id
+        rp = next(r.probability for r in ranked if r.room_id == room)
+        values, n = room_probability(world, priors, target, room, sigma_m, rp)
+        notices.extend(n)
+    meta = {"sigma_m": sigma_m, "priors": priors.path, "smoothing_alpha": priors.alpha}
+    return ProbMap(values, world.map.info, target, room, ranked, meta, world.path), notices
+
+
+# ---------------------------------------------------------------------------------------------
+# Files: a map-server-style YAML beside a .npy of float64 (lossless)
+
+
+def save_probmap(pm: ProbMap, yaml_path: str | os.PathLike, overwrite: bool = True) -> Path:
+    """Write ``NAME.yaml`` + ``NAME.npy``; the YAML keeps the map's geometry and the provenance."""
+    import yaml
+
+    yaml_path = Path(yaml_path)
+    npy_path = yaml_path.with_suffix(".npy")
+    i = pm.info
+    world_rel = None
+    if pm.world_path is not None:
+        world_rel = os.path.relpath(Path(pm.world_path).resolve(), yaml_path.resolve().parent)
+    doc = {
+        "image": npy_path.name,
+        "resolution": i.resolution,
+        "origin": [i.origin_x, i.origin_y, i.origin_yaw],
+        "width": i.width,
+        "height": i.height,
+        "objsearch": {
+            "kind": "probability-map",
+            "target": pm.target,
+            "room": pm.room,
+            "world": world_rel,
+            "rooms_ranked": [
+                {"id": r.room_id, "type": r.room_type, "p": float(r.probability), **({"fallback": r.fallback} if r.fallback else {})}
+                for r in pm.ranked_rooms
+            ],
+            "sum": float(pm.values.sum()),
+            **pm.meta,
+        },
+    }
+    with atomic_path(npy_path, overwrite=overwrite) as tmp:
+        with open(tmp, "wb") as fh:
+            np.save(fh, pm.values.astype(np.float64))
+        with atomic_text(yaml_path, overwrite=overwrite) as fh:
+            fh.write("# objsearch probability map: p(target | cell), image order (row 0 = top), float64 in the .npy\n")
+            yaml.safe_dump(doc, fh, sort_keys=False)
+    return npy_path
+
+
+def load_probmap(yaml_path: str | os.PathLike) -> ProbMap:
+    yaml_path = Path(yaml_path)
+    doc = read_yaml_mapping(yaml_path, "probability map")
+    meta = doc.get("objsearch")
+    if not isinstance(meta, dict) or meta.get("kind") != "probability-map":
+        raise InputError(f"{yaml_path}: objsearch.kind: not an objsearch probability map (make one with `objsearch probmap`)")
+    npy = Path(str(doc.get("image", "")))
+    if not npy.is_absolute():
+        npy = yaml_path.parent / npy
+    if not npy.is_file():
+        raise MissingFileError(f"{yaml_path}: image: file {npy} not found")
+    try:
+        values = np.load(npy, allow_pickle=False)
+    except (ValueError, OSError):
+        raise InputError(f"{yaml_path}: image: {npy} is not a .npy array") from None
+    if values.ndim != 2 or values.shape != (doc.get("height"), doc.get("width")):
+        raise InputError(f"{yaml_path}: image: array of shape {values.shape} does not match width/height")
+    if not np.isfinite(values).all() or (values < 0).any():
+        raise InputError(f"{yaml_path}: image: probabilities must be finite and non-negative")
+    res = doc.get("resolution")
+    origin = doc.get("origin")
+    if not isinstance(res, (int, float)) or res <= 0 or not isinstance(origin, list) or len(origin) != 3:
+        raise InputError(f"{yaml_path}: resolution/origin: missing or malformed")
+    info = MapInfo(values.shape[1], values.shape[0], float(res), *map(float, origin))
+    ranked = [RankedRoom(r["id"], r["type"], r["p"], r.get("fallback")) for r in meta.get("rooms_ranked", [])]
+    world_path = None
+    if meta.get("world"):
+        world_path = (yaml_path.parent / meta["world"]).resolve()
+    extra = {k: v for k, v in meta.items() if k not in {"kind", "target", "room", "world", "rooms_ranked", "sum"}}
+    return ProbMap(values.astype(np.float64), info, meta.get("target"), meta.get("room"), ranked, extra, world_path, yaml_path)

@@ -1,0 +1,120 @@
+"""Utility and selection, METHOD.md §4: eq. (7) U(V), eq. (8) V*, eq. (9) best segments θ*."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError
+from .viewpoints import Segment, Viewpoint
+
+DEFAULT_BETA = 1.0  # Shubina & Tsotsos 2010, the paper's source for eq. (7)
+DEFAULT_SIGMA = 0.9  # best segments: p(θ_q) > σ · max_q p(θ_q) (relative mode)
+SIGMA_MODES = ("relative", "absolute")
+
+
+def utility(p_v: np.ndarray, d_m: np.ndarray, beta: float, d_floor_m: float) -> np.ndarray:
+    """Eq. (7): U(V) = p(o_τ | V) · (1 + β / d(V)).
+
+    ``d(V)`` is clamped below at ``d_floor_m`` (one map cell) so that a viewpoint under the robot
+    (d = 0) has a large but finite utility; an unreachable viewpoint (d = inf) gets U = −inf and
+    is never selected.
+    """
+    p_v = np.asarray(p_v, dtype=float)
+    d = np.maximum(np.asarray(d_m, dtype=float), d_floor_m)
+    u = p_v * (1.0 + beta / d)
+    return np.where(np.isfinite(d), u, -np.inf)
+
+
+def euclidean_distances(viewpoints: list[Viewpoint], x: float, y: float) -> np.ndarray:
+    return np.array([math.hypot(v.x - x, v.y - y) for v in viewpoints])
+
+
+def path_distances(viewpoints: list[Viewpoint], distance_field: np.ndarray) -> np.ndarray:
+    """d(V) as the path length [m] on the grid, read from a geodesic distance field."""
+    return np.array([distance_field[v.row, v.col] for v in viewpoints], dtype=float)
+
+
+def geodesic_distance(passable: np.ndarray, start: tuple[int, int], resolution: float) -> np.ndarray:
+    """Shortest 8-connected path length [m] from ``start`` to every passable cell (inf elsewhere).
+
+    Dijkstra (scipy.sparse.csgraph) over the passable cells only; diagonal steps cost √2 cells.
+    The start cell is always treated as passable (the robot is standing on it).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    H, W = passable.shape
+    sr, sc = start
+    if not (0 <= sr < H and 0 <= sc < W):
+        raise InputError(f"start cell {start} lies outside the map")
+    passable = passable.copy()
+    passable[sr, sc] = True
+    ids = -np.ones((H, W), dtype=np.int64)
+    cells = np.flatnonzero(passable)
+    ids.ravel()[cells] = np.arange(len(cells))
+    rows_i, cols_i, w = [], [], []
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        # shifted views: a holds cell (r, c), b its neighbour (r + dr, c + dc)
+        r_lo, r_hi = max(0, -dr), H - max(0, dr)
+        c_lo, c_hi = max(0, -dc), W - max(0, dc)
+        a = ids[r_lo:r_hi, c_lo:c_hi]
+        b = ids[r_lo + dr : r_hi + dr, c_lo + dc : c_hi + dc]
+        ok = (a >= 0) & (b >= 0)
+        rows_i.append(a[ok])
+        cols_i.append(b[ok])
+        w.append(np.full(int(ok.sum()), math.hypot(dr, dc) * resolution))
+    n = len(cells)
+    g = coo_matrix((np.concatenate(w), (np.concatenate(rows_i), np.concatenate(cols_i))), shape=(n, n)).tocsr()
+    dist = dijkstra(g, directed=False, indices=int(ids[sr, sc]))
+    out = np.full((H, W), np.inf)
+    out.ravel()[cells] = dist
+    return out
+
+
+@dataclass(frozen=True)
+class Selection:
+    """The outcome of eq. (7)–(9): every viewpoint's utility, V*, and its best segments θ*."""
+
+    ranking: tuple[tuple[Viewpoint, float, float], ...]  # (viewpoint, d [m], U), best first
+    best: Viewpoint | None
+    best_segments: tuple[Segment, ...]
+
+
+def best_segments(v: Viewpoint, sigma: float, mode: str = "relative") -> tuple[Segment, ...]:
+    """Eq. (9): θ* = {θ_q of V* : p(θ_q) > σ}, in visiting order (highest probability first).
+
+    ``relative`` (default): the threshold is σ · max_q p(θ_q), so σ ∈ (0, 1] is scale-free and the
+    best segment is always kept. ``absolute``: the paper's literal rule, p(θ_q) > σ.
+    """
+    if mode not in SIGMA_MODES:
+        raise InputError(f"sigma mode: expected one of {', '.join(SIGMA_MODES)}, got {mode!r}")
+    if not v.segments:
+        return ()
+    top = max(s.p for s in v.segments)
+    if mode == "relative":
+        if not 0 < sigma <= 1:
+            raise InputError(f"sigma: in relative mode it must lie in (0, 1], got {sigma}")
+        chosen = [s for s in v.segments if s.p >= sigma * top and s.p > 0] if top > 0 else []
+    else:
+        chosen = [s for s in v.segments if s.p > sigma]
+    return tuple(sorted(chosen, key=lambda s: (-s.p, s.q)))
+
+
+def select(viewpoints: list[Viewpoint], distances_m: np.ndarray, beta: float = DEFAULT_BETA,
+           sigma: float = DEFAULT_SIGMA, sigma_mode: str = "relative", d_floor_m: float = 0.05) -> Selection:
+    """Eq. (7)–(9) over scored viewpoints; ties broken by lower viewpoint id."""
+    if not math.isfinite(beta) or beta < 0:
+        raise InputError(f"beta: must be a non-negative number, got {beta}")
+    if any(v.p is None for v in viewpoints):
+        raise InputError("viewpoints: not scored (run `objsearch viewpoints score` first)")
+    if not viewpoints:
+        return Selection((), None, ())
+    u = utility([v.p for v in viewpoints], distances_m, beta, d_floor_m)
+    order = sorted(range(len(viewpoints)), key=lambda k: (-u[k], viewpoints[k].id))
+    ranking = tuple((viewpoints[k], float(distances_m[k]), float(u[k])) for k in order)
+    best = ranking[0][0] if np.isfinite(ranking[0][2]) else None
+    segs = best_segments(best, sigma, sigma_mode) if best is not None else ()
+    return Selection(ranking, best, segs)

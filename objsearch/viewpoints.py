@@ -1,0 +1,195 @@
+"""Candidate viewpoints (eq. 3–4) and their probabilities (eq. 5–6), METHOD.md §2–3."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.ndimage import distance_transform_edt
+
+from .errors import InputError
+from .mapio import cell_to_world
+from .visibility import Scene, SensorModel, covered_cells, look, stencil
+
+DEFAULT_COVERAGE = 0.85  # ρ
+DEFAULT_ROBOT_RADIUS_M = 0.18  # [m] TurtleBot 2 (Kobuki base, 354 mm diameter)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """Camera segment θ_q of a viewpoint: facing ``yaw`` [rad], with p(o_τ | θ_q) by eq. (6)."""
+
+    q: int
+    yaw: float
+    p: float
+    cells: int
+
+
+@dataclass(frozen=True)
+class Viewpoint:
+    """A candidate viewpoint V at a cell centre, with p(o_τ | V) by eq. (5) once scored."""
+
+    id: int
+    x: float  # [m]
+    y: float  # [m]
+    row: int
+    col: int
+    cells: int = 0  # |A(V) ∩ R(r)|
+    p: float | None = None
+    segments: tuple[Segment, ...] = ()
+
+    def record(self) -> dict:
+        rec = {"id": self.id, "x": round(self.x, 6), "y": round(self.y, 6), "row": self.row, "col": self.col,
+               "cells": self.cells}
+        if self.p is not None:
+            rec["p"] = self.p
+            rec["segments"] = [{"q": s.q, "yaw": round(s.yaw, 6), "p": s.p, "cells": s.cells} for s in self.segments]
+        return rec
+
+
+def viewpoint_from_record(rec: dict, where: str) -> Viewpoint:
+    try:
+        segs = tuple(Segment(int(s["q"]), float(s["yaw"]), float(s["p"]), int(s.get("cells", 0))) for s in rec.get("segments", []))
+        return Viewpoint(int(rec["id"]), float(rec["x"]), float(rec["y"]), int(rec["row"]), int(rec["col"]),
+                         int(rec.get("cells", 0)), None if rec.get("p") is None else float(rec["p"]), segs)
+    except (KeyError, TypeError, ValueError):
+        raise InputError(f"{where}: expected a viewpoint record with id, x, y, row, col") from None
+
+
+@dataclass
+class SearchSpace:
+    """The grids the viewpoint functions work on, for one room (or the house)."""
+
+    prob: np.ndarray  # p(o_τ | P), (H, W)
+    searchable: np.ndarray  # R(r), (H, W) bool
+    standable: np.ndarray  # F(r) with the robot radius respected, (H, W) bool
+    opaque: np.ndarray  # (H, W) bool: blocks the camera
+    info: object  # MapInfo
+    sensor: SensorModel = field(default_factory=SensorModel)
+
+    def __post_init__(self):
+        st = stencil(self.info.resolution, self.sensor, self.info.origin_yaw)
+        self.stencil = st
+        self.scene = Scene.build(self.prob, self.searchable, self.opaque, st.radius)
+
+    def with_prob(self, prob: np.ndarray) -> "SearchSpace":
+        s = SearchSpace(prob, self.searchable, self.standable, self.opaque, self.info, self.sensor)
+        return s
+
+
+def standable_cells(free_of_obstacles: np.ndarray, region: np.ndarray, resolution: float, robot_radius_m: float) -> np.ndarray:
+    """F(r) of eq. (3) with the robot's radius: cells of ``region`` farther than the radius from
+    every cell that is not free of obstacles (walls, unknown space, object footprints)."""
+    if robot_radius_m <= 0:
+        return region & free_of_obstacles
+    clearance = distance_transform_edt(free_of_obstacles) * resolution  # [m] to the nearest blocked cell centre
+    return region & (clearance > robot_radius_m)
+
+
+def search_space(world, prob: np.ndarray, room_id: str | None, sensor: SensorModel,
+                 robot_radius_m: float = DEFAULT_ROBOT_RADIUS_M) -> SearchSpace:
+    """The search space of ``room_id`` (None: every room) on a world."""
+    omap = world.map
+    passable = omap.free & ~world.object_mask
+    region = world.room_mask(room_id)
+    standable = standable_cells(passable, region, omap.info.resolution, robot_radius_m)
+    searchable = world.searchable(room_id)
+    if not standable.any():
+        where = f"room {room_id!r}" if room_id else "the world"
+        raise InputError(f"{world.path}: {where} has no free cell a robot of radius {robot_radius_m} m can stand on")
+    opaque = omap.occupied | omap.unknown
+    return SearchSpace(prob * searchable, searchable, standable, opaque, omap.info, sensor)
+
+
+@dataclass
+class Generation:
+    viewpoints: list[Viewpoint]
+    coverage: float
+    reached: bool
+    covered: np.ndarray  # padded flat indices of ∪ A(V)
+
+
+def coverage_fraction(space: SearchSpace, covered_flat: np.ndarray) -> float:
+    """Eq. (4): C(r) = |∪_V A(V)| / |R(r)|."""
+    return len(covered_flat) / float(space.searchable.sum())
+
+
+def generate(space: SearchSpace, rho: float = DEFAULT_COVERAGE, rng=None, already_covered: np.ndarray | None = None,
+             max_viewpoints: int = 10_000) -> Generation:
+    """Eq. (3)–(4): random viewpoints in F(r), each at least d_min from the others, until C(r) > ρ.
+
+    Viewpoints are drawn uniformly among standable cells not within d_min of an earlier one; when
+    none is left before ρ is reached, generation stops with ``reached=False`` (it cannot loop).
+    ``already_covered`` (padded flat indices) counts as covered from the start, for re-planning.
+    """
+    if not 0 < rho <= 1:
+        raise InputError(f"coverage: rho must lie in (0, 1], got {rho}")
+    rng = np.random.default_rng(rng)
+    st, scene, info = space.stencil, space.scene, space.info
+    cand = space.standable.copy()
+    total = float(space.searchable.sum())
+    covered = np.zeros(scene.searchable.shape, dtype=bool)
+    if already_covered is not None and len(already_covered):
+        covered[already_covered] = True
+    n_cov = int(covered.sum())
+    vps: list[Viewpoint] = []
+    H, W = cand.shape
+    rad = space.sensor.d_min_m / info.resolution
+    R = int(math.ceil(rad))
+    dd_r, dd_c = np.mgrid[-R : R + 1, -R : R + 1]
+    disk = (np.hypot(dd_r, dd_c) < rad - 1e-9)
+    while n_cov / total <= rho and len(vps) < max_viewpoints:
+        idx = np.flatnonzero(cand)
+        if idx.size == 0:
+            break
+        pick = int(idx[rng.integers(idx.size)])
+        r, c = divmod(pick, W)
+        cells = covered_cells(scene, st, int(scene.flat(r, c)), space.sensor.occlusion)
+        new = cells[~covered[cells]]
+        covered[new] = True
+        n_cov += len(new)
+        x, y = cell_to_world(info, r, c)
+        vps.append(Viewpoint(len(vps), float(x), float(y), r, c, len(cells)))
+        r0, r1, c0, c1 = max(r - R, 0), min(r + R + 1, H), max(c - R, 0), min(c + R + 1, W)
+        cand[r0:r1, c0:c1] &= ~disk[r0 - r + R : r1 - r + R, c0 - c + R : c1 - c + R]
+    cov = n_cov / total
+    return Generation(vps, cov, cov > rho, np.flatnonzero(covered))
+
+
+def score(space: SearchSpace, viewpoints: list[Viewpoint]) -> list[Viewpoint]:
+    """Eq. (5)–(6): p(o_τ | V) = mean p over A(V); p(o_τ | θ_q) = mean p over S(θ_q).
+
+    A viewpoint (or segment) that covers no searchable cell gets p = 0.
+    """
+    if not viewpoints:
+        return []
+    scene, st = space.scene, space.stencil
+    origins = scene.flat([v.row for v in viewpoints], [v.col for v in viewpoints])
+    p_sum, n, sp, sn = look(scene, st, origins, space.sensor.occlusion)
+    yaws = space.sensor.segment_yaws()
+    out = []
+    with np.errstate(invalid="ignore", divide="ignore"):
+        pv = np.where(n > 0, p_sum / np.maximum(n, 1), 0.0)
+        ps = np.where(sn > 0, sp / np.maximum(sn, 1), 0.0)
+    for k, v in enumerate(viewpoints):
+        segs = tuple(Segment(q, float(yaws[q]), float(ps[k, q]), int(sn[k, q])) for q in range(len(yaws)))
+        out.append(Viewpoint(v.id, v.x, v.y, v.row, v.col, int(n[k]), float(pv[k]), segs))
+    return out
+
+
+def dense_viewpoints(space: SearchSpace) -> list[Viewpoint]:
+    """Every standable cell as a candidate (for heat maps of viewpoint quality)."""
+    rows, cols = np.nonzero(space.standable)
+    xs, ys = cell_to_world(space.info, rows, cols)
+    return [Viewpoint(i, float(x), float(y), int(r), int(c)) for i, (x, y, r, c) in enumerate(zip(xs, ys, rows, cols))]
+
+
+def score_dense(space: SearchSpace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Arrays for every standable cell: (rows, cols), p(V) and p(θ_q) of shape (N,) and (N, Q)."""
+    rows, cols = np.nonzero(space.standable)
+    origins = space.scene.flat(rows, cols)
+    p_sum, n, sp, sn = look(space.scene, space.stencil, origins, space.sensor.occlusion)
+    pv = np.where(n > 0, p_sum / np.maximum(n, 1), 0.0)
+    ps = np.where(sn > 0, sp / np.maximum(sn, 1), 0.0)
+    return np.column_stack([rows, cols]), pv, ps

@@ -1,0 +1,258 @@
+"""The camera model: which cells a viewpoint covers, A(V), and its Q segments S(θ_q) (METHOD.md §2–3).
+
+A cell P is covered from viewpoint V when ``d_min ≤ |P − V| ≤ d_max`` (cell centres, metres) and,
+with occlusion on, when the line of sight reaches it. Segment q (q = 0..Q−1) faces yaw
+ψ_q = 2π q / Q in the map frame and holds the covered cells whose bearing lies within ±FOV/2 of
+ψ_q; with Q = 8 and a 58° FOV neighbouring segments overlap by 13°.
+
+Line of sight is defined on the grid by a *parent chain*: the parent of offset (dr, dc) with
+n = max(|dr|, |dc|) is ``round_half_away((dr, dc) · (n − 1) / n)``, one ring closer to V along the
+straight line. P is visible when no cell strictly between V and P on its chain is opaque
+(occupied or unknown, or off the map). The chain is a digital line (each link within half a cell
+of the true ray), and the same rule is used by the fast stencil code and the per-cell reference,
+which is what lets them agree exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from .errors import InputError
+
+# TurtleBot 2's Asus Xtion Pro Live
+D_MIN_M = 0.8  # [m]
+D_MAX_M = 3.5  # [m]
+FOV_DEG = 58.0  # [deg] horizontal
+SEGMENTS = 8
+
+
+@dataclass(frozen=True)
+class SensorModel:
+    d_min_m: float = D_MIN_M
+    d_max_m: float = D_MAX_M
+    fov_deg: float = FOV_DEG
+    segments: int = SEGMENTS
+    occlusion: bool = False
+
+    def __post_init__(self):
+        if not (0 <= self.d_min_m < self.d_max_m) or not math.isfinite(self.d_max_m):
+            raise InputError(f"sensor: need 0 <= d_min_m < d_max_m, got {self.d_min_m}, {self.d_max_m}")
+        if not (0 < self.fov_deg <= 360):
+            raise InputError(f"sensor: fov_deg must lie in (0, 360], got {self.fov_deg}")
+        if not (isinstance(self.segments, int) and self.segments >= 1):
+            raise InputError(f"sensor: segments must be a positive integer, got {self.segments}")
+
+    def segment_yaws(self, map_yaw: float = 0.0) -> np.ndarray:
+        """ψ_q [rad] in the map frame, q = 0..Q−1."""
+        return np.array([wrap_angle(2 * math.pi * q / self.segments) for q in range(self.segments)])
+
+
+def wrap_angle(a):
+    """Angle(s) wrapped to [−π, π)."""
+    return (np.asarray(a) + math.pi) % (2 * math.pi) - math.pi
+
+
+def _round_half_away(x: np.ndarray) -> np.ndarray:
+    return np.sign(x) * np.floor(np.abs(x) + 0.5)
+
+
+def parent_offset(dr: int, dc: int) -> tuple[int, int]:
+    """The parent of offset (dr, dc) on its line of sight to (0, 0) (see module docstring)."""
+    n = max(abs(dr), abs(dc))
+    if n <= 1:
+        return 0, 0
+    f = (n - 1) / n
+    return int(_round_half_away(np.array(dr * f))), int(_round_half_away(np.array(dc * f)))
+
+
+@dataclass(frozen=True)
+class Stencil:
+    """Offsets around a viewpoint, sorted by ring, with parents and sector membership.
+
+    ``dr, dc``: every offset with max(|dr|, |dc|) ≤ radius (ring order, origin first).
+    ``parent``: index of each offset's parent. ``annulus``: indices whose distance lies in
+    [d_min, d_max]. ``sectors``: (len(annulus), Q) float 0/1 membership of S(θ_q).
+    """
+
+    radius: int
+    dr: np.ndarray
+    dc: np.ndarray
+    parent: np.ndarray
+    ring_starts: np.ndarray
+    annulus: np.ndarray
+    distance_m: np.ndarray  # of the annulus offsets
+    sectors: np.ndarray
+
+
+@lru_cache(maxsize=16)
+def stencil(resolution: float, sensor: SensorModel, map_yaw: float = 0.0) -> Stencil:
+    """Build (and cache) the stencil of a sensor model at a map resolution [m/cell]."""
+    R = int(math.floor(sensor.d_max_m / resolution + 1e-9))
+    rr, cc = np.mgrid[-R : R + 1, -R : R + 1]
+    dr, dc = rr.ravel(), cc.ravel()
+    ring = np.maximum(np.abs(dr), np.abs(dc))
+    order = np.lexsort((dc, dr, ring))
+    dr, dc, ring = dr[order], dc[order], ring[order]
+    index = {(int(a), int(b)): i for i, (a, b) in enumerate(zip(dr, dc))}
+    n = np.maximum(ring, 1)
+    f = (n - 1) / n
+    pr = _round_half_away(dr * f).astype(int)
+    pc = _round_half_away(dc * f).astype(int)
+    parent = np.array([index[(int(a), int(b))] for a, b in zip(pr, pc)], dtype=np.int64)
+    parent[0] = 0
+    ring_starts = np.searchsorted(ring, np.arange(R + 2))
+    dist = resolution * np.hypot(dr, dc)
+    eps = 1e-9
+    annulus = np.flatnonzero((dist >= sensor.d_min_m - eps) & (dist <= sensor.d_max_m + eps) & (ring > 0))
+    # bearing in the map frame: +col is +x, −row is +y (image order), plus the map's own yaw
+    bearing = np.arctan2(-dr[annulus], dc[annulus]) + map_yaw
+    half = math.radians(sensor.fov_deg) / 2
+    yaws = sensor.segment_yaws()
+    diff = np.abs(wrap_angle(bearing[:, None] - yaws[None, :]))
+    sectors = (diff <= half + eps).astype(np.float64)
+    return Stencil(R, dr, dc, parent, ring_starts, annulus, dist[annulus], sectors)
+
+
+@dataclass
+class Scene:
+    """Everything a viewpoint needs to look at a probability map: padded flat arrays."""
+
+    prob: np.ndarray  # padded, flat
+    searchable: np.ndarray  # padded, flat float 0/1
+    opaque: np.ndarray  # padded, flat bool
+    width: int  # padded width
+    pad: int
+    shape: tuple[int, int]
+
+    @classmethod
+    def build(cls, prob: np.ndarray, searchable: np.ndarray, opaque: np.ndarray, pad: int) -> "Scene":
+        H, W = prob.shape
+        P = pad + 1
+        def padded(a, fill, dtype):
+            out = np.full((H + 2 * P, W + 2 * P), fill, dtype=dtype)
+            out[P : P + H, P : P + W] = a
+            return out.ravel()
+        return cls(padded(prob, 0.0, np.float64), padded(searchable, 0.0, np.float64), padded(opaque, True, bool),
+                   W + 2 * P, P, (H, W))
+
+    def flat(self, rows, cols) -> np.ndarray:
+        return (np.asarray(rows) + self.pad) * self.width + (np.asarray(cols) + self.pad)
+
+    def unflat(self, idx):
+        r, c = np.divmod(np.asarray(idx), self.width)
+        return r - self.pad, c - self.pad
+
+
+def visible_mask(scene: Scene, st: Stencil, origins: np.ndarray) -> np.ndarray:
+    """(B, len(st.dr)) bool: whether each stencil cell is in line of sight of each origin.
+
+    Computed ring by ring: the path to a cell is clear when its parent's path is clear and the
+    parent is not opaque; one vectorised step per ring, for all B viewpoints at once.
+    """
+    off = st.dr * scene.width + st.dc
+    B = len(origins)
+    clear = np.zeros((B, len(off)), dtype=bool)  # path clear up to and including the cell
+    vis = np.zeros((B, len(off)), dtype=bool)
+    clear[:, 0] = True
+    vis[:, 0] = True
+    for k in range(1, st.radius + 1):
+        a, b = st.ring_starts[k], st.ring_starts[k + 1]
+        par = st.parent[a:b]
+        vis[:, a:b] = clear[:, par]
+        clear[:, a:b] = vis[:, a:b] & ~scene.opaque[origins[:, None] + off[None, a:b]]
+    return vis
+
+
+def look(scene: Scene, st: Stencil, origins: np.ndarray, occlusion: bool, chunk: int = 256):
+    """Sums over A(V) and over each S(θ_q) for viewpoints at padded flat indices ``origins``.
+
+    Returns ``(p_sum, n_cells, seg_p_sum, seg_n_cells)`` of shapes (B,), (B,), (B, Q), (B, Q):
+    the sum of p(o_τ | P) and the number of searchable cells covered.
+    """
+    origins = np.asarray(origins, dtype=np.int64)
+    B, Q = len(origins), st.sectors.shape[1]
+    p_sum, n_sum = np.zeros(B), np.zeros(B)
+    sp, sn = np.zeros((B, Q)), np.zeros((B, Q))
+    off_a = (st.dr * scene.width + st.dc)[st.annulus]
+    for s in range(0, B, chunk):
+        o = origins[s : s + chunk]
+        cells = o[:, None] + off_a[None, :]
+        w = scene.searchable[cells]
+        if occlusion:
+            w = w * visible_mask(scene, st, o)[:, st.annulus]
+        p = scene.prob[cells] * w
+        p_sum[s : s + chunk] = p.sum(axis=1)
+        n_sum[s : s + chunk] = w.sum(axis=1)
+        sp[s : s + chunk] = p @ st.sectors
+        sn[s : s + chunk] = w @ st.sectors
+    return p_sum, n_sum, sp, sn
+
+
+def covered_cells(scene: Scene, st: Stencil, origin: int, occlusion: bool) -> np.ndarray:
+    """Padded flat indices of A(V) ∩ R(r): the searchable cells viewpoint ``origin`` covers."""
+    off_a = (st.dr * scene.width + st.dc)[st.annulus]
+    cells = origin + off_a
+    keep = scene.searchable[cells] > 0
+    if occlusion:
+        keep &= visible_mask(scene, st, np.array([origin]))[0, st.annulus]
+    return cells[keep]
+
+
+def segment_cells(scene: Scene, st: Stencil, origin: int, q: int, occlusion: bool) -> np.ndarray:
+    """Padded flat indices of the searchable cells of segment q of a viewpoint."""
+    off_a = (st.dr * scene.width + st.dc)[st.annulus]
+    cells = origin + off_a
+    keep = (scene.searchable[cells] > 0) & (st.sectors[:, q] > 0)
+    if occlusion:
+        keep &= visible_mask(scene, st, np.array([origin]))[0, st.annulus]
+    return cells[keep]
+
+
+# ---------------------------------------------------------------------------------------------
+# Reference implementation: per viewpoint, per cell, plain Python. Slow and obvious on purpose;
+# tests/test_viewpoints.py checks the stencil code above against it.
+
+
+def reference_look(prob, searchable, opaque, resolution, sensor: SensorModel, row, col, map_yaw=0.0):
+    """p sums and cell counts over A(V) and each S(θ_q) for one viewpoint at cell (row, col)."""
+    H, W = prob.shape
+    half = math.radians(sensor.fov_deg) / 2
+    yaws = [2 * math.pi * q / sensor.segments for q in range(sensor.segments)]
+    p_sum = n = 0.0
+    sp = [0.0] * sensor.segments
+    sn = [0.0] * sensor.segments
+    for r in range(H):
+        for c in range(W):
+            if not searchable[r, c]:
+                continue
+            dr, dc = r - row, c - col
+            d = resolution * math.hypot(dr, dc)
+            if max(abs(dr), abs(dc)) == 0 or d < sensor.d_min_m - 1e-9 or d > sensor.d_max_m + 1e-9:
+                continue
+            if sensor.occlusion and not reference_line_of_sight(opaque, row, col, r, c):
+                continue
+            p_sum += prob[r, c]
+            n += 1
+            bearing = math.atan2(-dr, dc) + map_yaw
+            for q, yaw in enumerate(yaws):
+                diff = abs((bearing - yaw + math.pi) % (2 * math.pi) - math.pi)
+                if diff <= half + 1e-9:
+                    sp[q] += prob[r, c]
+                    sn[q] += 1
+    return p_sum, n, sp, sn
+
+
+def reference_line_of_sight(opaque, r0, c0, r1, c1) -> bool:
+    """Walk the parent chain from (r1, c1) back to (r0, c0); any opaque cell in between blocks."""
+    H, W = opaque.shape
+    dr, dc = parent_offset(r1 - r0, c1 - c0)
+    while (dr, dc) != (0, 0):
+        r, c = r0 + dr, c0 + dc
+        if not (0 <= r < H and 0 <= c < W) or opaque[r, c]:
+            return False
+        dr, dc = parent_offset(dr, dc)
+    return True

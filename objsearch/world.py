@@ -1,0 +1,491 @@
+"""Semantic worlds: a map_server map plus rooms and mapped objects (METHOD.md "Inputs").
+
+A world file is YAML (docs/formats.md)::
+
+    map: map.yaml                 # map_server YAML, relative to this file
+    home: {x: 6.0, y: -4.9, yaw: 1.57}
+    rooms:
+      - {id: kitchen, type: kitchen, polygon: [[4.7, -5.55], [9.4, -5.55], ...], entrance: [5.2, -3.5]}
+    objects:
+      - {id: table_1, class: dining table, confidence: 0.9, footprint: [[x, y], ...]}
+      - {id: tv_1, class: tv, box: {x: 1.0, y: 2.0, yaw: 0.0, length: 1.2, width: 0.4}}
+
+Rooms and objects are rasterised at the map's resolution by the cell-centre rule: a cell belongs
+to a polygon when its centre lies inside it.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError, ObjsearchError
+from .fileio import read_yaml_mapping
+from .mapio import OccupancyMap, cell_to_world, load_map, world_to_fractional_cell
+
+WORLD_KEYS = {"map", "rooms", "objects", "home", "name", "description", "provenance"}
+ROOM_KEYS = {"id", "type", "polygon", "entrance", "name"}
+OBJECT_KEYS = {"id", "class", "confidence", "footprint", "box", "height_m", "source"}
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A planar pose in the map frame: metres and radians."""
+
+    x: float
+    y: float
+    yaw: float = 0.0
+
+
+@dataclass(frozen=True)
+class Room:
+    id: str
+    type: str
+    polygon: tuple[tuple[float, float], ...]  # [m], map frame
+    entrance: tuple[float, float] | None = None  # [m]
+
+
+@dataclass(frozen=True)
+class MappedObject:
+    """A mapped object o_s: class c_s, detector confidence p(o_s), footprint polygon g(o_s, P)."""
+
+    id: str
+    cls: str
+    confidence: float
+    footprint: tuple[tuple[float, float], ...]  # [m], map frame
+
+
+@dataclass
+class Footprint:
+    """A rasterised polygon: a boolean mask over the window ``rows × cols`` of the map."""
+
+    row0: int
+    col0: int
+    mask: np.ndarray
+
+    @property
+    def window(self) -> tuple[slice, slice]:
+        h, w = self.mask.shape
+        return slice(self.row0, self.row0 + h), slice(self.col0, self.col0 + w)
+
+    @property
+    def cells(self) -> int:
+        return int(self.mask.sum())
+
+
+@dataclass
+class World:
+    """The known part of a house: the map (truth about walls), its rooms and mapped objects."""
+
+    map: OccupancyMap
+    rooms: list[Room]
+    objects: list[MappedObject]
+    home: Pose | None = None
+    path: Path | None = None
+    warnings: list[str] = field(default_factory=list)
+
+    def room(self, room_id: str) -> Room:
+        for r in self.rooms:
+            if r.id == room_id:
+                return r
+        known = ", ".join(r.id for r in self.rooms)
+        raise InputError(f"{self.path}: rooms: no room with id {room_id!r} (known: {known})")
+
+    def room_index(self, room_id: str) -> int:
+        return self.rooms.index(self.room(room_id))
+
+    @cached_property
+    def room_footprints(self) -> list[Footprint]:
+        return [rasterise_polygon(self.map.info, r.polygon) for r in self.rooms]
+
+    @cached_property
+    def object_footprints(self) -> list[Footprint]:
+        return [rasterise_polygon(self.map.info, o.footprint) for o in self.objects]
+
+    @cached_property
+    def room_labels(self) -> np.ndarray:
+        """(H, W) int16: index of the room each cell belongs to, -1 outside every room.
+
+        Where polygons overlap the first room listed wins (``world check`` reports overlaps).
+        """
+        labels = np.full(self.map.data.shape, -1, dtype=np.int16)
+        for k in range(len(self.rooms) - 1, -1, -1):
+            fp = self.room_footprints[k]
+            win = labels[fp.window]
+            win[fp.mask] = k
+        return labels
+
+    @cached_property
+    def object_mask(self) -> np.ndarray:
+        """(H, W) bool: cells covered by any mapped object's footprint."""
+        mask = np.zeros(self.map.data.shape, dtype=bool)
+        for fp in self.object_footprints:
+            mask[fp.window] |= fp.mask
+        return mask
+
+    def room_mask(self, room_id: str | None) -> np.ndarray:
+        """Cells of room ``room_id`` (all rooms when None)."""
+        if room_id is None:
+            return self.room_labels >= 0
+        return self.room_labels == self.room_index(room_id)
+
+    def searchable(self, room_id: str | None = None) -> np.ndarray:
+        """R(r): the room's cells where the target can be, i.e. free or under a mapped object.
+
+        Walls and unknown space are excluded; object footprints stay in even where the map marks
+        them occupied, since targets stand on furniture. (The paper's R(r) is "all pixels of the
+        room"; walls can never be seen into, so counting them would make ρ unreachable.)
+        """
+        return self.room_mask(room_id) & (self.map.free | self.object_mask)
+
+    def standable(self, room_id: str | None = None) -> np.ndarray:
+        """F(r), eq. (3): room cells that are free on the map and under no object footprint."""
+        return self.room_mask(room_id) & self.map.free & ~self.object_mask
+
+    def room_at(self, x: float, y: float) -> Room | None:
+        from .mapio import in_bounds, world_to_cell
+
+        r, c = world_to_cell(self.map.info, x, y)
+        if not in_bounds(self.map.info, r, c):
+            return None
+        k = int(self.room_labels[r, c])
+        return self.rooms[k] if k >= 0 else None
+
+    def summary(self) -> dict:
+        """Plain data for ``objsearch world show``: rooms with areas, objects with footprints."""
+        cell_area = self.map.info.resolution**2
+        rooms = []
+        for k, r in enumerate(self.rooms):
+            in_room = self.room_labels == k
+            rooms.append(
+                {
+                    "id": r.id,
+                    "type": r.type,
+                    "area_m2": round(float(in_room.sum()) * cell_area, 4),
+                    "free_area_m2": round(float((in_room & self.map.free).sum()) * cell_area, 4),
+                    "standable_area_m2": round(float((in_room & self.map.free & ~self.object_mask).sum()) * cell_area, 4),
+                    "entrance": list(r.entrance) if r.entrance else None,
+                    "objects": sum(1 for o in self.objects if self.object_room(o) == r.id),
+                }
+            )
+        objects = []
+        for o, fp in zip(self.objects, self.object_footprints):
+            objects.append(
+                {
+                    "id": o.id,
+                    "class": o.cls,
+                    "confidence": o.confidence,
+                    "room": self.object_room(o),
+                    "footprint_m2": round(fp.cells * cell_area, 4),
+                    "footprint": [list(p) for p in o.footprint],
+                }
+            )
+        return {
+            "world": str(self.path) if self.path else None,
+            "map": self.map.summary(),
+            "home": vars(self.home) if self.home else None,
+            "rooms": rooms,
+            "objects": objects,
+        }
+
+    def object_room(self, obj: MappedObject) -> str | None:
+        """The room holding most of the object's footprint cells (None when outside every room)."""
+        fp = self.object_footprints[self.objects.index(obj)]
+        labels = self.room_labels[fp.window][fp.mask]
+        labels = labels[labels >= 0]
+        if labels.size == 0:
+            return None
+        return self.rooms[int(np.bincount(labels).argmax())].id
+
+
+# ---------------------------------------------------------------------------------------------
+# Geometry
+
+
+def rasterise_polygon(info, polygon) -> Footprint:
+    """Cells whose centres lie inside ``polygon`` (map-frame metres), as a windowed mask."""
+    from matplotlib.path import Path as MplPath
+
+    pts = np.asarray(polygon, dtype=float)
+    rows, cols = world_to_fractional_cell(info, pts[:, 0], pts[:, 1])
+    r0 = max(int(math.floor(rows.min())), 0)
+    r1 = min(int(math.ceil(rows.max())), info.height - 1)
+    c0 = max(int(math.floor(cols.min())), 0)
+    c1 = min(int(math.ceil(cols.max())), info.width - 1)
+    if r1 < r0 or c1 < c0:
+        return Footprint(0, 0, np.zeros((0, 0), dtype=bool))
+    rr, cc = np.mgrid[r0 : r1 + 1, c0 : c1 + 1]
+    path = MplPath(np.column_stack([cols, rows]))
+    inside = path.contains_points(np.column_stack([cc.ravel(), rr.ravel()]))
+    return Footprint(r0, c0, inside.reshape(rr.shape))
+
+
+def box_polygon(x: float, y: float, yaw: float, length: float, width: float):
+    """Corners of an oriented box centred at (x, y), ``length`` along yaw, ``width`` across [m]."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    hl, hw = length / 2.0, width / 2.0
+    corners = [(hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw)]
+    return tuple((x + c * a - s * b, y + s * a + c * b) for a, b in corners)
+
+
+def _segments_cross(p1, p2, p3, p4) -> bool:
+    def orient(a, b, c):
+        v = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+        return 0 if abs(v) < 1e-12 else (1 if v > 0 else -1)
+
+    o1, o2, o3, o4 = orient(p1, p2, p3), orient(p1, p2, p4), orient(p3, p4, p1), orient(p3, p4, p2)
+    return o1 * o2 < 0 and o3 * o4 < 0
+
+
+def self_intersects(polygon) -> bool:
+    """True when two non-adjacent edges of the closed polygon cross."""
+    n = len(polygon)
+    edges = [(polygon[i], polygon[(i + 1) % n]) for i in range(n)]
+    for i in range(n):
+        for j in range(i + 2, n):
+            if i == 0 and j == n - 1:
+                continue
+            if _segments_cross(*edges[i], *edges[j]):
+                return True
+    return False
+
+
+def polygon_area(polygon) -> float:
+    pts = np.asarray(polygon, dtype=float)
+    x, y = pts[:, 0], pts[:, 1]
+    return 0.5 * float(abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
+# ---------------------------------------------------------------------------------------------
+# Parsing
+
+
+class _Problems:
+    """Collects every problem found, so ``world check`` can list them all."""
+
+    def __init__(self, path):
+        self.path = path
+        self.errors: list[str] = []
+        self.warnings: list[str] = []
+
+    def error(self, fieldname, msg):
+        self.errors.append(f"{self.path}: {fieldname}: {msg}")
+
+    def warn(self, fieldname, msg):
+        self.warnings.append(f"{self.path}: {fieldname}: {msg}")
+
+
+def _point(value, probs, fieldname):
+    if (
+        not isinstance(value, (list, tuple))
+        or len(value) != 2
+        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+    ):
+        probs.error(fieldname, f"expected [x, y] in metres, got {value!r}")
+        return None
+    return (float(value[0]), float(value[1]))
+
+
+def _polygon(value, probs, fieldname):
+    if not isinstance(value, (list, tuple)) or len(value) < 3:
+        probs.error(fieldname, "expected a list of at least 3 [x, y] points")
+        return None
+    pts = [_point(v, probs, f"{fieldname}[{i}]") for i, v in enumerate(value)]
+    if any(p is None for p in pts):
+        return None
+    if self_intersects(pts):
+        probs.error(fieldname, "polygon intersects itself")
+        return None
+    if polygon_area(pts) <= 0:
+        probs.error(fieldname, "polygon has zero area")
+        return None
+    return tuple(pts)
+
+
+def _inside_map(info, polygon, probs, fieldname):
+    pts = np.asarray(polygon)
+    rows, cols = world_to_fractional_cell(info, pts[:, 0], pts[:, 1])
+    tol = 1e-6
+    bad = (rows < -0.5 - tol) | (rows > info.height - 0.5 + tol) | (cols < -0.5 - tol) | (cols > info.width - 0.5 + tol)
+    if bad.any():
+        x, y = pts[np.argmax(bad)]
+        x0, y0, x1, y1 = info.bounds
+        probs.error(fieldname, f"point ({x:g}, {y:g}) lies outside the map [{x0:g}, {x1:g}] x [{y0:g}, {y1:g}]")
+
+
+def _parse(path: Path, probs: _Problems):
+    doc = read_yaml_mapping(path, "world file")
+    for k in sorted(set(doc) - WORLD_KEYS):
+        probs.warn(k, "unknown key, ignored")
+    if "map" not in doc or not isinstance(doc["map"], str):
+        probs.error("map", "missing (expected the path of a map_server YAML)")
+        return None
+    map_path = Path(doc["map"])
+    if not map_path.is_absolute():
+        map_path = path.parent / map_path
+    try:
+        omap = load_map(map_path)
+    except ObjsearchError as exc:
+        probs.error("map", str(exc))
+        return None
+    probs.warnings.extend(omap.warnings)
+
+    rooms: list[Room] = []
+    raw_rooms = doc.get("rooms")
+    if not isinstance(raw_rooms, list) or not raw_rooms:
+        probs.error("rooms", "expected a non-empty list of rooms")
+        raw_rooms = []
+    seen = set()
+    for i, rr in enumerate(raw_rooms):
+        f = f"rooms[{i}]"
+        if not isinstance(rr, dict):
+            probs.error(f, "expected a mapping")
+            continue
+        for k in sorted(set(rr) - ROOM_KEYS):
+            probs.warn(f"{f}.{k}", "unknown key, ignored")
+        rid = rr.get("id")
+        if not isinstance(rid, (str, int)) or isinstance(rid, bool) or str(rid) == "":
+            probs.error(f"{f}.id", "missing")
+            continue
+        rid = str(rid)
+        if rid in seen:
+            probs.error(f"{f}.id", f"duplicate room id {rid!r}")
+        seen.add(rid)
+        rtype = rr.get("type")
+        if not isinstance(rtype, str) or not rtype:
+            probs.error(f"{f}.type", "missing (e.g. kitchen, bedroom)")
+            continue
+        poly = _polygon(rr.get("polygon"), probs, f"{f}.polygon")
+        if poly is None:
+            continue
+        _inside_map(omap.info, poly, probs, f"{f}.polygon")
+        entrance = None
+        if rr.get("entrance") is not None:
+            entrance = _point(rr["entrance"], probs, f"{f}.entrance")
+        rooms.append(Room(rid, rtype.strip().lower(), poly, entrance))
+
+    objects: list[MappedObject] = []
+    raw_objects = doc.get("objects") or []
+    if not isinstance(raw_objects, list):
+        probs.error("objects", "expected a list")
+        raw_objects = []
+    seen = set()
+    for i, ro in enumerate(raw_objects):
+        f = f"objects[{i}]"
+        if not isinstance(ro, dict):
+            probs.error(f, "expected a mapping")
+            continue
+        for k in sorted(set(ro) - OBJECT_KEYS):
+            probs.warn(f"{f}.{k}", "unknown key, ignored")
+        oid = str(ro.get("id", f"object_{i}"))
+        if oid in seen:
+            probs.error(f"{f}.id", f"duplicate object id {oid!r}")
+        seen.add(oid)
+        cls = ro.get("class")
+        if not isinstance(cls, str) or not cls:
+            probs.error(f"{f}.class", "missing")
+            continue
+        conf = ro.get("confidence", 1.0)
+        if isinstance(conf, bool) or not isinstance(conf, (int, float)) or not (0.0 <= conf <= 1.0):
+            probs.error(f"{f}.confidence", f"expected a probability in [0, 1], got {conf!r}")
+            continue
+        if "footprint" in ro and "box" in ro:
+            probs.error(f, "give either footprint or box, not both")
+            continue
+        if "box" in ro:
+            b = ro["box"]
+            keys = ("x", "y", "length", "width")
+            if not isinstance(b, dict) or not all(
+                isinstance(b.get(k), (int, float)) and math.isfinite(b.get(k)) for k in keys
+            ):
+                probs.error(f"{f}.box", "expected {x, y, yaw, length, width} in metres and radians")
+                continue
+            if b["length"] <= 0 or b["width"] <= 0:
+                probs.error(f"{f}.box", "length and width must be positive")
+                continue
+            poly = box_polygon(b["x"], b["y"], float(b.get("yaw", 0.0)), b["length"], b["width"])
+        else:
+            poly = _polygon(ro.get("footprint"), probs, f"{f}.footprint")
+            if poly is None:
+                continue
+        _inside_map(omap.info, poly, probs, f"{f}.footprint")
+        objects.append(MappedObject(oid, cls.strip().lower(), float(conf), poly))
+
+    home = None
+    if doc.get("home") is not None:
+        h = doc["home"]
+        if isinstance(h, dict) and all(isinstance(h.get(k), (int, float)) for k in ("x", "y")):
+            home = Pose(float(h["x"]), float(h["y"]), float(h.get("yaw", 0.0)))
+        else:
+            probs.error("home", "expected {x, y, yaw}")
+    return World(omap, rooms, objects, home, path)
+
+
+def _semantic_checks(world: World, probs: _Problems) -> None:
+    """Problems that need the rasters: overlapping rooms, empty rooms, stray objects."""
+    counts = np.zeros(world.map.data.shape, dtype=np.int16)
+    for fp in world.room_footprints:
+        counts[fp.window] += fp.mask
+    for k, (room, fp) in enumerate(zip(world.rooms, world.room_footprints)):
+        if fp.cells == 0:
+            probs.error(f"rooms[{k}].polygon", f"room {room.id!r} covers no cell of the map")
+            continue
+        shared = int((counts[fp.window][fp.mask] > 1).sum())
+        if shared:
+            others = set()
+            for j, other in enumerate(world.room_footprints):
+                if j != k and other.cells:
+                    overlap = np.zeros(world.map.data.shape, bool)
+                    overlap[fp.window] |= fp.mask
+                    o2 = np.zeros_like(overlap)
+                    o2[other.window] |= other.mask
+                    if (overlap & o2).any():
+                        others.add(world.rooms[j].id)
+            probs.error(f"rooms[{k}].polygon", f"room {room.id!r} overlaps {', '.join(sorted(others))} on {shared} cells")
+        if not world.standable(room.id).any():
+            probs.error(f"rooms[{k}]", f"room {room.id!r} has no free cell a robot can stand on")
+        if room.entrance is not None:
+            r = world.room_at(*room.entrance)
+            if r is None or r.id != room.id:
+                probs.error(f"rooms[{k}].entrance", f"entrance {room.entrance} is not inside room {room.id!r}")
+    for i, (o, fp) in enumerate(zip(world.objects, world.object_footprints)):
+        if fp.cells == 0:
+            probs.error(f"objects[{i}].footprint", f"object {o.id!r} covers no cell of the map")
+        elif world.object_room(o) is None:
+            probs.error(f"objects[{i}].footprint", f"object {o.id!r} lies outside every room")
+
+
+def check_world(path: str | os.PathLike) -> tuple[list[str], list[str]]:
+    """Validate a world file; returns ``(errors, warnings)``, each a list of one-line messages."""
+    path = Path(path)
+    probs = _Problems(path)
+    try:
+        world = _parse(path, probs)
+    except ObjsearchError as exc:
+        return [str(exc)], probs.warnings
+    if world is not None and not probs.errors:
+        _semantic_checks(world, probs)
+    return probs.errors, probs.warnings
+
+
+def load_world(path: str | os.PathLike, check: bool = True) -> World:
+    """Load and validate a world file; the first problem found raises :class:`InputError`."""
+    path = Path(path)
+    probs = _Problems(path)
+    world = _parse(path, probs)
+    if not probs.errors and check:
+        _semantic_checks(world, probs)
+    if probs.errors:
+        extra = f" (and {len(probs.errors) - 1} more: run `objsearch world check`)" if len(probs.errors) > 1 else ""
+        raise InputError(probs.errors[0] + extra)
+    world.warnings = probs.warnings
+    return world
+
+
+def cell_centres(world: World, rows, cols):
+    return cell_to_world(world.map.info, rows, cols)

@@ -1,0 +1,1 @@
+"""Priors shipped with objsearch (installed as the package ``objsearch_priors``); see MANIFEST.md."""

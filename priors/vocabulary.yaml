@@ -1,0 +1,233 @@
+description: >
+  objsearch's default vocabulary: COCO's 80 class names, room types and furniture classes as the
+  canonical set; aliases from COCO (2014 names), NYU-Depth V2, iTHOR/ProcTHOR and common synonyms.
+  Names are normalised first (CamelCase split, underscores to spaces, lower case).
+canonical:
+  # COCO 2017 names
+  - person
+  - bicycle
+  - car
+  - motorcycle
+  - airplane
+  - bus
+  - train
+  - truck
+  - boat
+  - traffic light
+  - fire hydrant
+  - stop sign
+  - parking meter
+  - bench
+  - bird
+  - cat
+  - dog
+  - horse
+  - sheep
+  - cow
+  - elephant
+  - bear
+  - zebra
+  - giraffe
+  - backpack
+  - umbrella
+  - handbag
+  - tie
+  - suitcase
+  - frisbee
+  - skis
+  - snowboard
+  - sports ball
+  - kite
+  - baseball bat
+  - baseball glove
+  - skateboard
+  - surfboard
+  - tennis racket
+  - bottle
+  - wine glass
+  - cup
+  - fork
+  - knife
+  - spoon
+  - bowl
+  - banana
+  - apple
+  - sandwich
+  - orange
+  - broccoli
+  - carrot
+  - hot dog
+  - pizza
+  - donut
+  - cake
+  - chair
+  - couch
+  - potted plant
+  - bed
+  - dining table
+  - toilet
+  - tv
+  - laptop
+  - mouse
+  - remote
+  - keyboard
+  - cell phone
+  - microwave
+  - oven
+  - toaster
+  - sink
+  - refrigerator
+  - book
+  - clock
+  - vase
+  - scissors
+  - teddy bear
+  - hair drier
+  - toothbrush
+  # room types
+  - kitchen
+  - living room
+  - bedroom
+  - bathroom
+  - dining room
+  - playroom
+  - office
+  - home office
+  - study
+  - classroom
+  - bookstore
+  - exercise room
+  - corridor
+  - foyer
+  - child room
+  - reception room
+  - computer lab
+  - office kitchen
+  - study room
+  - cafe
+  # furniture and other mapped classes
+  - table
+  - coffee table
+  - side table
+  - desk
+  - nightstand
+  - wardrobe
+  - dresser
+  - shelf
+  - cabinet
+  - drawer
+  - kitchen counter
+  - tv stand
+  - shoe rack
+  - trash can
+  - armchair
+  - ottoman
+  - lamp
+  - desk lamp
+  - floor lamp
+  - window
+  - mirror
+  - picture
+  - dumbbell
+  - exercise machine
+  - bathtub
+  - furniture
+  - plate
+  - pot
+  - pan
+  - pillow
+  - box
+  - pen
+  - pencil
+  - candle
+  - statue
+  - towel
+  - cloth
+  - newspaper
+  - watch
+  - key chain
+  - credit card
+  - soap bottle
+  - spray bottle
+  - tomato
+  - potato
+  - lettuce
+  - bread
+  - egg
+  - kettle
+  - coffee machine
+  - tissue box
+  - alarm clock
+  - cd
+  - spatula
+  - ladle
+aliases:
+  tvmonitor: tv
+  tv monitor: tv
+  television: tv
+  sofa: couch
+  motorbike: motorcycle
+  aeroplane: airplane
+  diningtable: dining table
+  pottedplant: potted plant
+  house plant: potted plant
+  fridge: refrigerator
+  mug: cup
+  laptop computer: laptop
+  remote control: remote
+  books: book
+  cellphone: cell phone
+  phone: cell phone
+  wine bottle: bottle
+  glassbottle: bottle
+  glass bottle: bottle
+  basket ball: sports ball
+  basketball: sports ball
+  garbage can: trash can
+  counter top: kitchen counter
+  countertop: kitchen counter
+  sink basin: sink
+  arm chair: armchair
+  night stand: nightstand
+  t v stand: tv stand
+  tvstand: tv stand
+  painting: picture
+  poster: picture
+  stove burner: oven
+  microwave oven: microwave
+  child's room: child room
+  childs room: child room
+  kids room: child room
+  hallway: corridor
+  hall: corridor
+  lounge: living room
+ignore:
+  # NYU 13-class labels that are structure or catch-alls, iTHOR fixtures
+  - wall
+  - floor
+  - ceiling
+  - objects
+  - object
+  - light switch
+  - blinds
+  - curtains
+  - faucet
+  - stove knob
+  - towel holder
+  - hand towel holder
+  - toilet paper hanger
+  - shower door
+  - shower glass
+  - shower curtain
+  - shower head
+  - bathtub basin
+  - laundry hamper lid
+proxies:
+  # object–object look-ups for mapped classes COCO has no category for
+  coffee table: dining table
+  side table: dining table
+  table: dining table
+  desk: dining table
+  kitchen counter: dining table
+  tv stand: tv
+  armchair: chair
