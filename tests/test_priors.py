@@ -1,0 +1,188 @@
+"""Priors: COCO counts against pycocotools, NYU layout round trip, smoothing, bad input."""
+
+from __future__ import annotations
+
+import json
+from itertools import combinations
+
+import numpy as np
+import pytest
+
+from objsearch import datasets
+from objsearch.errors import InputError
+from objsearch.priors import Priors, Source, load_priors, merge, save_priors
+from objsearch.vocabulary import load_vocabulary, normalise
+
+from .conftest import DATA, PRIORS
+
+COCO100 = DATA / "coco" / "instances_val2014_100.json"
+
+
+@pytest.fixture
+def vocab():
+    return load_vocabulary()
+
+
+def test_coco_counts_equal_pycocotools(vocab, capsys):
+    from pycocotools.coco import COCO
+
+    coco = COCO(str(COCO100))
+    capsys.readouterr()
+    names = {c["id"]: normalise(c["name"]) for c in coco.loadCats(coco.getCatIds())}
+    per_image = {i: {names[a["category_id"]] for a in coco.loadAnns(coco.getAnnIds(imgIds=i))} for i in coco.getImgIds()}
+    src, presence, classes = datasets.read_coco(COCO100, vocab)
+    assert presence.shape == (100, 80)
+    for name in set(names.values()):
+        assert src.givens[name] == sum(name in s for s in per_image.values())
+    for a, b in combinations(sorted(set(names.values())), 2):
+        both = sum(a in s and b in s for s in per_image.values())
+        assert src.pairs.get((a, b), 0) == both == src.pairs.get((b, a), 0)
+    assert src.givens["person"] == 55
+
+
+def test_crowd_option(vocab):
+    doc = json.loads(COCO100.read_text())
+    crowd = [a for a in doc["annotations"] if a["iscrowd"]]
+    assert len(crowd) == 9
+    with_c = datasets.read_coco(COCO100, vocab, include_crowd=True)[0]
+    without = datasets.read_coco(COCO100, vocab, include_crowd=False)[0]
+    # recount by hand without crowd annotations
+    per = {}
+    for a in doc["annotations"]:
+        if not a["iscrowd"]:
+            per.setdefault(a["image_id"], set()).add(a["category_id"])
+    person_id = next(c["id"] for c in doc["categories"] if c["name"] == "person")
+    assert without.givens["person"] == sum(person_id in s for s in per.values())
+    assert with_c.givens["person"] >= without.givens["person"]
+
+
+def test_images_without_annotations_count(vocab, tmp_path):
+    doc = {"images": [{"id": 1}, {"id": 2}, {"id": 3}], "categories": [{"id": 7, "name": "cup"}, {"id": 9, "name": "tvmonitor"}],
+           "annotations": [{"id": 1, "image_id": 1, "category_id": 7, "iscrowd": 0}, {"id": 2, "image_id": 1, "category_id": 9, "iscrowd": 0},
+                           {"id": 3, "image_id": 2, "category_id": 7, "iscrowd": 0}]}
+    p = tmp_path / "c.json"
+    p.write_text(json.dumps(doc))
+    src = datasets.read_coco(p, vocab)[0]
+    assert src.meta["images"] == 3
+    assert src.givens == {"cup": 2, "tv": 1}
+    assert src.pairs == {("cup", "tv"): 1, ("tv", "cup"): 1}
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("not json", "expected a JSON object"),
+        ('{"images": [], "categories": []}', "annotations"),
+        ('{"annotations": [], "categories": []}', "images"),
+        ('{"images": [{"id": 1}], "categories": [{"id": 1, "name": "cup"}], "annotations": [{"image_id": 5, "category_id": 1}]}', "image_id 5"),
+        ('{"images": [{"id": 1}], "categories": [{"id": 1, "name": "cup"}], "annotations": [{"image_id": 1, "category_id": 3}]}', "category_id 3"),
+    ],
+)
+def test_bad_coco(vocab, tmp_path, text, match):
+    p = tmp_path / "bad.json"
+    p.write_text(text)
+    with pytest.raises(InputError, match=match):
+        datasets.read_coco(p, vocab)
+
+
+def test_nyu13_bed_given_bedroom(vocab):
+    src = datasets.read_scene_objects(DATA / "scene_objects" / "test654_scene_objects13.csv", vocab)
+    assert src.givens["bedroom"] == 191 and src.pairs[("bed", "bedroom")] == 154
+    p = Priors([src], alpha=1e-9)
+    assert p.object_room("bed", "bedroom").probability == pytest.approx(154 / 191, abs=1e-6)  # ≈ 0.81
+    assert "objects" not in src.classes and "couch" in src.classes  # NYU 'sofa' → couch, 'objects' ignored
+
+
+def write_nyu_mat(path, scenes, names, labels):
+    """A .mat in the exact NYU v7.3 layout: object references to uint16 char arrays."""
+    import h5py
+
+    with h5py.File(path, "w") as f:
+        refs = f.create_group("#refs#")
+        def strings(key, values):
+            ds = f.create_dataset(key, (1, len(values)), dtype=h5py.ref_dtype)
+            for i, s in enumerate(values):
+                d = refs.create_dataset(f"{key}{i}", data=np.array([[ord(c)] for c in s], dtype=np.uint16))
+                ds[0, i] = d.ref
+        strings("sceneTypes", scenes)
+        strings("names", names)
+        f.create_dataset("labels", data=labels, chunks=(1,) + labels.shape[1:])
+
+
+def test_nyu_mat_round_trip(vocab, tmp_path):
+    labels = np.zeros((3, 8, 6), dtype=np.uint16)
+    labels[0, 1, 1] = 1  # bed in image 0
+    labels[0, 2, 2] = 3  # cup
+    labels[1, 0, 0] = 3  # cup in image 1
+    labels[2, 4, 4] = 2  # sofa in image 2
+    p = tmp_path / "nyu.mat"
+    write_nyu_mat(p, ["bedroom", "kitchen", "living_room"], ["bed", "sofa", "cup"], labels)
+    src = datasets.read_nyu_mat(p, vocab)
+    assert src.givens == {"bedroom": 1, "kitchen": 1, "living room": 1}
+    assert src.pairs == {("bed", "bedroom"): 1, ("cup", "bedroom"): 1, ("cup", "kitchen"): 1, ("couch", "living room"): 1}
+
+
+def test_nyu_mat_missing_scene_types(vocab, tmp_path):
+    import h5py
+
+    with h5py.File(tmp_path / "x.mat", "w") as f:
+        f.create_dataset("labels", data=np.zeros((1, 2, 2), np.uint16))
+    with pytest.raises(InputError, match="sceneTypes"):
+        datasets.read_nyu_mat(tmp_path / "x.mat", vocab)
+
+
+def test_smoothing_and_fallback_by_hand():
+    # kitchen: 4 rooms, 3 with a cup; bedroom: 6 rooms, 0 cups; alpha = 1
+    s = Source("h", "object-room", "rooms", {"cup"}, {"kitchen": 4, "bedroom": 6}, {("cup", "kitchen"): 3})
+    p = Priors([s], alpha=1.0)
+    assert p.object_room("cup", "kitchen").probability == pytest.approx(4 / 6)
+    assert p.object_room("cup", "bedroom").probability == pytest.approx(1 / 8)
+    e = p.object_room("cup", "garage")  # no source: marginal (3 + 1) / (10 + 2)
+    assert e.probability == pytest.approx(4 / 12) and e.fallback
+
+
+def test_sources_only_count_where_they_observe_the_target():
+    a = Source("a", "object-room", "images", {"bed"}, {"kitchen": 100}, {})
+    b = Source("b", "object-room", "rooms", {"cup"}, {"kitchen": 10}, {("cup", "kitchen"): 9})
+    p = Priors([a, b], alpha=1.0)
+    assert p.object_room("cup", "kitchen").count_given == 10
+
+
+def test_vocabulary_aliases_and_cycle(tmp_path):
+    v = load_vocabulary()
+    assert v.map("tvmonitor") == "tv" and v.map("Television") == "tv" and v.map("Mug") == "cup"
+    assert v.map("living_room") == "living room" and v.map("RemoteControl") == "remote" and v.map("sofa") == "couch"
+    assert v.map("wall") is None
+    v.map("Zorblax")
+    assert v.unknown["zorblax"] == 1
+    (tmp_path / "v.yaml").write_text("aliases: {a: b, b: c, c: a}\n")
+    with pytest.raises(InputError, match="cycle"):
+        load_vocabulary(tmp_path / "v.yaml")
+
+
+def test_nan_and_negative_counts(tmp_path):
+    (tmp_path / "c").mkdir()
+    (tmp_path / "c" / "x_category_images.csv").write_text("category,images\ncup,nan\n")
+    (tmp_path / "c" / "x_pair_images.csv").write_text("category_a,category_b,images_with_both\n")
+    with pytest.raises(InputError, match="finite"):
+        datasets.read_coco_counts(tmp_path / "c", load_vocabulary())
+    s = Source("h", "object-room", "rooms", {"cup"}, {"kitchen": -1}, {})
+    with pytest.raises(InputError, match="non-negative"):
+        s.validate("test")
+
+
+def test_save_load_merge_round_trip(tmp_path):
+    s = Source("h", "object-room", "rooms", {"cup"}, {"kitchen": 4}, {("cup", "kitchen"): 3})
+    save_priors(Priors([s]), tmp_path / "a.json")
+    a = load_priors(tmp_path / "a.json")
+    m = merge([a, a])
+    assert m.object_room("cup", "kitchen").count_given == 8 and m.object_room("cup", "kitchen").count_both == 6
+
+
+def test_shipped_priors():
+    p = load_priors(PRIORS)
+    assert {"cup", "laptop", "bowl", "tv", "book"} <= p.targets("object-room") & p.targets("object-object")
+    # COCO train2014 counts: 6518 images with a cup, person in 45,174
+    assert p.estimate("object-object", "person", "cup").count_given == 6518
+    # iTHOR: every kitchen has a cup-like object (Cup or Mug)
+    assert p.object_room("cup", "kitchen").count_both == 20

@@ -1,0 +1,112 @@
+"""Eq. (1)-(2) on worlds small enough to compute by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from objsearch.errors import InputError
+from objsearch.priors import load_priors
+from objsearch.probmap import build_probmap, load_probmap, rank_rooms, save_probmap
+from objsearch.world import load_world
+
+from .conftest import box, write_ascii_map, write_priors, write_world
+
+
+def hand_priors(tmp_path, alpha=1.0):
+    # p(cup | kitchen) = (0 + 1) / (8 + 2) = 0.1; p(cup | bedroom) = (4 + 1) / (8 + 2) = 0.5
+    # p(cup | dining table) = (5 + 1) / (8 + 2) = 0.6
+    return load_priors(write_priors(
+        tmp_path / "p.json",
+        room_pairs={("cup", "bedroom"): 4}, room_givens={"kitchen": 8, "bedroom": 8},
+        obj_pairs={("cup", "dining table"): 5, ("dining table", "cup"): 5}, obj_givens={"dining table": 8, "cup": 9},
+        classes_room={"cup"}, classes_obj={"cup", "dining table"}, alpha=alpha))
+
+
+def test_eq2_every_pixel_by_hand(six_room, tmp_path):
+    world = load_world(six_room)
+    pm, _ = build_probmap(world, hand_priors(tmp_path), "cup", sigma_m=0.0)
+    # 36 room cells; 4 under the table with f = 0.5 -> 0.5 * 0.6 = 0.3, 32 others at 0.1; total 4.4
+    expected = np.zeros((8, 8))
+    expected[1:7, 1:7] = 0.1 / 4.4
+    expected[4:6, 2:4] = 0.3 / 4.4  # table at x 2..4, y 2..4 -> image rows 4, 5 and columns 2, 3
+    np.testing.assert_allclose(pm.values, expected, rtol=0, atol=1e-15)
+    assert pm.room == "k"
+
+
+def test_gaussian_keeps_mass_in_room(six_room, tmp_path):
+    world = load_world(six_room)
+    pm, _ = build_probmap(world, hand_priors(tmp_path), "cup", sigma_m=1.0)
+    assert pm.values.sum() == pytest.approx(1.0, abs=1e-12)
+    assert (pm.values[0, :] == 0).all() and (pm.values[:, 0] == 0).all()  # walls stay 0
+    r, c = np.unravel_index(pm.values.argmax(), pm.values.shape)
+    assert 4 <= r <= 5 and 2 <= c <= 3  # the table still peaks
+    assert pm.values[1, 6] < pm.values[4, 2]
+
+
+def two_rooms(tmp_path, objects=()):
+    art = """
+        ###########
+        #....#....#
+        #....#....#
+        #.........#
+        #....#....#
+        ###########
+    """
+    m = write_ascii_map(tmp_path, art, resolution=1.0)
+    rooms = [{"id": "k", "type": "kitchen", "polygon": box(1, 1, 5, 5)}, {"id": "b", "type": "bedroom", "polygon": box(5, 1, 10, 5)}]
+    return load_world(write_world(tmp_path, m, rooms, list(objects)))
+
+
+def test_eq1_picks_the_room_a_hand_calculation_picks(tmp_path):
+    world = two_rooms(tmp_path)
+    ranked = rank_rooms(world, hand_priors(tmp_path), "cup")
+    assert [r.room_id for r in ranked] == ["b", "k"]  # 0.5 > 0.1
+    assert ranked[0].probability == pytest.approx(0.5)
+
+
+def test_all_rooms_weights_rooms_by_eq1(tmp_path):
+    world = two_rooms(tmp_path)
+    pm, _ = build_probmap(world, hand_priors(tmp_path), "cup", all_rooms=True, sigma_m=0.0)
+    assert pm.values.sum() == pytest.approx(1.0)
+    k = pm.values[world.room_labels == 0].sum()
+    b = pm.values[world.room_labels == 1].sum()
+    assert k == pytest.approx(0.1 / 0.6) and b == pytest.approx(0.5 / 0.6)
+
+
+@given(st.lists(st.tuples(st.integers(1, 8), st.integers(1, 3), st.floats(0.05, 1.0)), min_size=1, max_size=4), st.randoms())
+@settings(max_examples=25, deadline=None)
+def test_properties_non_negative_zero_outside_order_invariant(tmp_path_factory, objs, rnd):
+    tmp = tmp_path_factory.mktemp("w")
+    objects = [{"id": f"o{i}", "class": "dining table", "confidence": c, "footprint": box(x, y, x + 1, y + 1)}
+               for i, (x, y, c) in enumerate(objs)]
+    shuffled = objects[:]
+    rnd.shuffle(shuffled)
+    pri = hand_priors(tmp)
+    a = build_probmap(two_rooms(tmp, objects), pri, "cup", room_id="b", sigma_m=0.5)[0].values
+    b = build_probmap(two_rooms(tmp, shuffled), pri, "cup", room_id="b", sigma_m=0.5)[0].values
+    assert (a >= 0).all() and a.sum() == pytest.approx(1.0)
+    world = two_rooms(tmp, objects)
+    assert (a[~world.searchable("b")] == 0).all()
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-15)
+
+
+def test_save_load_exact(six_room, tmp_path):
+    world = load_world(six_room)
+    pm, _ = build_probmap(world, hand_priors(tmp_path), "cup", sigma_m=0.3)
+    save_probmap(pm, tmp_path / "out" / "cup.yaml")
+    back = load_probmap(tmp_path / "out" / "cup.yaml")
+    assert (back.values == pm.values).all() and back.target == "cup" and back.room == "k"
+    assert back.world_path == six_room.resolve()
+    assert back.info == pm.info
+
+
+def test_bad_input(six_room, tmp_path):
+    world = load_world(six_room)
+    pri = hand_priors(tmp_path)
+    with pytest.raises(InputError, match="unknown target class 'cupp'.*nearest known: cup"):
+        build_probmap(world, pri, "cupp")
+    with pytest.raises(InputError, match="no room with id 'garage'"):
+        build_probmap(world, pri, "cup", room_id="garage")
