@@ -124,7 +124,7 @@ def table(priors_file, kind):
       objsearch priors table priors/default.json --kind object-room | grep '^cup,'
     """
     p = _load(priors_file)
-    out = click.get_text_stream("stdout")
+    out = sys.stdout
     out.write("target,given,count_both,count_given,probability\n")
     for e in p.rows(kind):
         t = f'"{e.target}"' if "," in e.target else e.target

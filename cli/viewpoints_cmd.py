@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import sys
 import io
 import json
 import math
@@ -32,7 +33,7 @@ def _space(probmap_yaml, world_yaml, kwargs):
 def _emit(records):
     from objsearch.fileio import dumps_record
 
-    out = click.get_text_stream("stdout")
+    out = sys.stdout
     for r in records:
         out.write(dumps_record(r) + "\n")
 
@@ -218,7 +219,7 @@ def goals(selected, fmt, frame):
     if not recs or "best" not in recs[-1]:
         raise click.UsageError(f"{selected}: expected the output of `objsearch viewpoints select`")
     poses = goal_list(recs[-1], frame)
-    out = click.get_text_stream("stdout")
+    out = sys.stdout
     if fmt == "json":
         for p in poses:
             out.write(dumps_record(p) + "\n")

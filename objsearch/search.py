@@ -53,3 +53,250 @@ def decide(world, space: SearchSpace, start_xy, rho=DEFAULT_COVERAGE, beta=DEFAU
     d = distances_from(world, scored, start_xy[0], start_xy[1], distance, robot_radius_m)
     sel = select(scored, d, beta=beta, sigma=sigma, sigma_mode=sigma_mode, d_floor_m=world.map.info.resolution)
     return Decision(gen, scored, sel)
+
+
+# ---------------------------------------------------------------------------------------------
+# The search loop (METHOD.md §5): plan → go → look at each best segment → update → re-plan
+
+
+UPDATES = ("halve", "bayes")
+
+
+def update_halve(prob: np.ndarray, explored: np.ndarray) -> np.ndarray:
+    """Eq. (10): p_{t+1}(P) = 0.5 · p_t(P) on the explored cells (flat indices), unchanged elsewhere."""
+    out = prob.copy()
+    out.ravel()[explored] *= 0.5
+    return out
+
+
+def update_bayes(prob: np.ndarray, explored: np.ndarray, miss_rate: float) -> np.ndarray:
+    """[beyond] Bayes' rule for "looked and saw nothing" with a detector that misses with ``miss_rate``:
+    p'(P) = p(P) · m / Z on the explored cells, p(P) / Z elsewhere, Z = 1 − (1 − m) Σ_explored p.
+    Keeps the map's total; the halving of eq. (10) is the special case that ignores Z.
+    """
+    if not 0 <= miss_rate < 1:
+        raise InputError(f"miss_rate: must lie in [0, 1), got {miss_rate}")
+    total = prob.sum()
+    out = prob.copy()
+    flat = out.ravel()
+    seen = flat[explored].sum()
+    flat[explored] *= miss_rate
+    z = total - (1 - miss_rate) * seen
+    if z > 0:
+        out *= total / z
+    return out
+
+
+@dataclass
+class SearchConfig:
+    """Everything a search needs besides world, priors and target (a search profile)."""
+
+    sensor: object = None  # SensorModel
+    robot_radius_m: float = 0.18
+    rho: float = DEFAULT_COVERAGE
+    beta: float = DEFAULT_BETA
+    sigma: float = DEFAULT_SIGMA
+    sigma_mode: str = "relative"
+    distance: str = "euclidean"
+    update: str = "halve"
+    miss_rate: float = 0.2
+    sigma_m: float = 0.3
+    max_looks: int = 200
+
+    def __post_init__(self):
+        from .visibility import SensorModel
+
+        if self.sensor is None:
+            self.sensor = SensorModel()
+        if self.update not in UPDATES:
+            raise InputError(f"update: expected one of {', '.join(UPDATES)}, got {self.update!r}")
+
+
+STRATEGIES = {
+    # name: (use priors, how V* is chosen, beta override)
+    "paper": (True, "utility", None),
+    "greedy": (True, "utility", 0.0),
+    "shubina": (True, "utility", 1.0),
+    "nearest": (True, "nearest", None),
+    "random": (False, "random", None),
+}
+
+
+@dataclass
+class Step:
+    """One planned viewpoint visit: where to stand and which segments to look at, in order."""
+
+    room: str
+    viewpoint: object
+    segments: list
+    candidates: int
+
+
+@dataclass
+class SearchState:
+    """The part of a search that changes: saved and resumed by :meth:`SearchLoop.state`."""
+
+    room_order: list
+    room_index: int = 0
+    prob: dict = field(default_factory=dict)  # room id → flat probability map
+    explored: dict = field(default_factory=dict)  # room id → sorted padded-flat indices looked at
+    looks: int = 0
+    viewpoints: int = 0
+    rooms_searched: list = field(default_factory=list)
+    rng_state: dict | None = None
+
+
+class SearchLoop:
+    """A robot-independent search: the caller moves the robot and runs the detector.
+
+    Use::
+
+        loop = SearchLoop(world, priors, "cup", config)
+        while (step := loop.plan(x, y)) is not None:
+            ...drive to step.viewpoint...
+            for seg in step.segments:
+                ...turn to seg.yaw, run the detector...
+                if loop.looked(step, seg, detected):
+                    break  # found
+        # loop.found tells the outcome; every room is covered when it is False
+    """
+
+    def __init__(self, world, priors, target: str, config: SearchConfig, strategy: str = "paper", rng=None,
+                 room: str | None = None):
+        from .probmap import build_probmap, rank_rooms
+
+        if strategy not in STRATEGIES:
+            raise InputError(f"strategy: expected one of {', '.join(STRATEGIES)}, got {strategy!r}")
+        self.world, self.priors, self.target, self.config, self.strategy = world, priors, target, config, strategy
+        self.use_priors, self.chooser, beta = STRATEGIES[strategy]
+        self.beta = config.beta if beta is None else beta
+        self.rng = np.random.default_rng(rng)
+        self.found = False
+        self._spaces = {}
+        if room is not None:
+            order = [room]
+        elif self.use_priors:
+            order = [r.room_id for r in rank_rooms(world, priors, target)]
+        else:
+            order = [r.id for r in world.rooms]
+            self.rng.shuffle(order)
+        order = [r for r in order if world.standable(r).any()]
+        self.s = SearchState(room_order=order)
+
+    # -- state ---------------------------------------------------------------------------------
+
+    def space(self, room_id):
+        from .probmap import room_probability
+        from .viewpoints import search_space
+
+        if room_id not in self._spaces:
+            if self.use_priors:
+                prob, _ = room_probability(self.world, self.priors, self.target, room_id, self.config.sigma_m)
+            else:
+                m = self.world.searchable(room_id)
+                prob = m / m.sum()
+            sp = search_space(self.world, prob, room_id, self.config.sensor, self.config.robot_radius_m)
+            self._spaces[room_id] = sp
+            self.s.prob.setdefault(room_id, sp.prob.ravel().copy())
+            self.s.explored.setdefault(room_id, np.zeros(0, dtype=np.int64))
+        sp = self._spaces[room_id]
+        return sp.with_prob(self.s.prob[room_id].reshape(sp.prob.shape))
+
+    @property
+    def room(self):
+        return self.s.room_order[self.s.room_index] if self.s.room_index < len(self.s.room_order) else None
+
+    def coverage(self, room_id=None) -> float:
+        room_id = room_id or self.room
+        if room_id is None or room_id not in self.s.explored:
+            return 0.0
+        sp = self._spaces.get(room_id) or self.space(room_id)
+        return len(self.s.explored[room_id]) / float(sp.searchable.sum())
+
+    def state(self) -> dict:
+        """Plain data to resume from (JSON-friendly)."""
+        return {"room_order": self.s.room_order, "room_index": self.s.room_index,
+                "prob": {k: v.tolist() for k, v in self.s.prob.items()},
+                "explored": {k: v.tolist() for k, v in self.s.explored.items()},
+                "looks": self.s.looks, "viewpoints": self.s.viewpoints, "rooms_searched": self.s.rooms_searched,
+                "found": self.found, "rng": self.rng.bit_generator.state}
+
+    def restore(self, d: dict) -> None:
+        self.s = SearchState(d["room_order"], d["room_index"], {k: np.array(v) for k, v in d["prob"].items()},
+                             {k: np.array(v, dtype=np.int64) for k, v in d["explored"].items()}, d["looks"],
+                             d["viewpoints"], list(d["rooms_searched"]))
+        self.found = d["found"]
+        self.rng.bit_generator.state = d["rng"]
+
+    # -- planning ------------------------------------------------------------------------------
+
+    def plan(self, x: float, y: float) -> Step | None:
+        """The next viewpoint and segments from the robot at (x, y); None when the search is over."""
+        from .utility import best_segments
+
+        while not self.found and self.room is not None and self.s.looks < self.config.max_looks:
+            room = self.room
+            sp = self.space(room)
+            if room not in self.s.rooms_searched:
+                self.s.rooms_searched.append(room)
+            if self.coverage(room) > self.config.rho:
+                self.s.room_index += 1
+                continue
+            gen = generate(sp, rho=self.config.rho, rng=self.rng)
+            scored = score(sp, gen.viewpoints)
+            explored = np.zeros(sp.scene.searchable.shape, dtype=bool)
+            explored[self.s.explored[room]] = True
+            d = distances_from(self.world, scored, x, y, self.config.distance, self.config.robot_radius_m)
+            ranking = self._rank(scored, d)
+            for v in ranking:
+                segs = [s for s in best_segments(v, self.config.sigma, self.config.sigma_mode)
+                        if self._new_cells(sp, v, s.q, explored) > 0]
+                if not segs and self.chooser == "random":
+                    segs = [s for s in v.segments if self._new_cells(sp, v, s.q, explored) > 0]
+                if segs:
+                    self.s.viewpoints += 1
+                    return Step(room, v, segs, len(scored))
+            # nothing new can be seen from here: the room is as covered as it gets
+            self.s.room_index += 1
+        return None
+
+    def _rank(self, scored, d):
+        from .utility import utility
+
+        ok = [k for k in range(len(scored)) if np.isfinite(d[k])]
+        if self.chooser == "random":
+            order = list(self.rng.permutation(ok))
+        elif self.chooser == "nearest":
+            order = sorted(ok, key=lambda k: (d[k], scored[k].id))
+        else:
+            u = utility([v.p for v in scored], d, self.beta, self.world.map.info.resolution)
+            order = sorted(ok, key=lambda k: (-u[k], scored[k].id))
+        return [scored[k] for k in order]
+
+    def _new_cells(self, sp, v, q, explored) -> int:
+        from .visibility import segment_cells
+
+        cells = segment_cells(sp.scene, sp.stencil, int(sp.scene.flat(v.row, v.col)), q, sp.sensor.occlusion)
+        return int((~explored[cells]).sum())
+
+    def looked(self, step: Step, segment, detected: bool) -> bool:
+        """Report one look; updates probabilities (eq. 10) and coverage (eq. 4). Returns found."""
+        from .visibility import segment_cells
+
+        self.s.looks += 1
+        if detected:
+            self.found = True
+            return True
+        sp = self.space(step.room)
+        cells = segment_cells(sp.scene, sp.stencil, int(sp.scene.flat(step.viewpoint.row, step.viewpoint.col)),
+                              segment.q, sp.sensor.occlusion)
+        self.s.explored[step.room] = np.union1d(self.s.explored[step.room], cells)
+        r, c = sp.scene.unflat(cells)
+        flat = r * sp.prob.shape[1] + c
+        prob = self.s.prob[step.room].reshape(sp.prob.shape)
+        if self.config.update == "halve":
+            prob = update_halve(prob, flat)
+        else:
+            prob = update_bayes(prob, flat, self.config.miss_rate)
+        self.s.prob[step.room] = prob.ravel()
+        return False

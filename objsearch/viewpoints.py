@@ -98,7 +98,7 @@ def search_space(world, prob: np.ndarray, room_id: str | None, sensor: SensorMod
     if not standable.any():
         where = f"room {room_id!r}" if room_id else "the world"
         raise InputError(f"{world.path}: {where} has no free cell a robot of radius {robot_radius_m} m can stand on")
-    opaque = omap.occupied | omap.unknown
+    opaque = world.opaque
     return SearchSpace(prob * searchable, searchable, standable, opaque, omap.info, sensor)
 
 

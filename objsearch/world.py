@@ -147,6 +147,13 @@ class World:
         """F(r), eq. (3): room cells that are free on the map and under no object footprint."""
         return self.room_mask(room_id) & self.map.free & ~self.object_mask
 
+    @cached_property
+    def opaque(self) -> np.ndarray:
+        """Cells the camera cannot see through: walls and unknown space, except
+        under mapped objects. Mapped furniture does not block: the camera looks onto its top, where targets
+        stand, and a table's lidar footprint is mostly its legs."""
+        return (self.map.occupied | self.map.unknown) & ~self.object_mask
+
     def room_at(self, x: float, y: float) -> Room | None:
         from .mapio import in_bounds, world_to_cell
 

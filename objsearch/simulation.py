@@ -1,0 +1,192 @@
+"""A simulated TurtleBot for the search loop, placements of hidden targets, and SPL (METHOD.md §6)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .fileio import read_yaml_mapping
+from .mapio import in_bounds, world_to_cell
+from .search import SearchConfig, SearchLoop, passable_grid
+from .utility import geodesic_distance
+from .visibility import reference_line_of_sight, wrap_angle
+
+
+@dataclass(frozen=True)
+class Placement:
+    target: str
+    x: float
+    y: float
+    support: str | None = None
+
+
+def load_placements(path) -> list[Placement]:
+    """Ground-truth placements: ``placements: [{target, x, y, support}]`` (examples/small_house/targets.yaml)."""
+    doc = read_yaml_mapping(path, "placements file")
+    items = doc.get("placements")
+    if not isinstance(items, list) or not items:
+        raise InputError(f"{path}: placements: expected a non-empty list")
+    out = []
+    for i, p in enumerate(items):
+        try:
+            out.append(Placement(str(p["target"]).strip().lower(), float(p["x"]), float(p["y"]), p.get("support")))
+        except (KeyError, TypeError, ValueError):
+            raise InputError(f"{path}: placements[{i}]: expected target, x, y") from None
+    return out
+
+
+@dataclass
+class RobotModel:
+    """TurtleBot 2 defaults."""
+
+    speed_mps: float = 0.2  # [m/s]
+    turn_radps: float = 0.5  # [rad/s]
+    detect_s: float = 2.0  # [s] per detector run
+    p_detect: float = 0.9  # probability a visible target is detected
+    p_false: float = 0.0  # probability of a false positive on a look without the target
+
+
+def target_visible(world, sensor, vx, vy, yaw, tx, ty, opaque) -> bool:
+    """Truth: the camera at (vx, vy) facing ``yaw`` sees (tx, ty) within range, FOV and line of sight."""
+    d = math.hypot(tx - vx, ty - vy)
+    if not sensor.d_min_m - 1e-9 <= d <= sensor.d_max_m + 1e-9:
+        return False
+    bearing = math.atan2(ty - vy, tx - vx)
+    if abs(float(wrap_angle(bearing - yaw))) > math.radians(sensor.fov_deg) / 2 + 1e-9:
+        return False
+    info = world.map.info
+    r0, c0 = world_to_cell(info, vx, vy)
+    r1, c1 = world_to_cell(info, tx, ty)
+    return reference_line_of_sight(opaque, int(r0), int(c0), int(r1), int(c1))
+
+
+def descend(field_m: np.ndarray, goal: tuple[int, int], info) -> list[tuple[float, float]]:
+    """The driven path, recovered by walking down the distance field from the goal to the start."""
+    from .mapio import cell_to_world
+
+    r, c = goal
+    cells = [(r, c)]
+    H, W = field_m.shape
+    for _ in range(H * W):
+        if field_m[r, c] <= 1e-12:
+            break
+        best = (field_m[r, c], r, c)
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                rr, cc = r + dr, c + dc
+                if 0 <= rr < H and 0 <= cc < W and field_m[rr, cc] < best[0]:
+                    best = (field_m[rr, cc], rr, cc)
+        if (best[1], best[2]) == (r, c):
+            break
+        r, c = best[1], best[2]
+        cells.append((r, c))
+    cells.reverse()
+    xs, ys = cell_to_world(info, [a for a, _ in cells], [b for _, b in cells])
+    return list(zip(np.atleast_1d(xs).tolist(), np.atleast_1d(ys).tolist()))
+
+
+def shortest_success_path(world, sensor, passable, start_cell, tx, ty, opaque) -> float:
+    """ℓ of SPL: the shortest path [m] from the start to any pose from which the target is visible."""
+    info = world.map.info
+    field_m = geodesic_distance(passable, start_cell, info.resolution)
+    rt, ct = world_to_cell(info, tx, ty)
+    R = int(sensor.d_max_m / info.resolution) + 1
+    best = math.inf
+    r0, r1 = max(rt - R, 0), min(rt + R + 1, info.height)
+    c0, c1 = max(ct - R, 0), min(ct + R + 1, info.width)
+    rows, cols = np.nonzero(np.isfinite(field_m[r0:r1, c0:c1]))
+    order = np.argsort(field_m[r0:r1, c0:c1][rows, cols])
+    for k in order:
+        r, c = rows[k] + r0, cols[k] + c0
+        d = info.resolution * math.hypot(r - rt, c - ct)
+        if sensor.d_min_m - 1e-9 <= d <= sensor.d_max_m + 1e-9 and reference_line_of_sight(opaque, r, c, int(rt), int(ct)):
+            best = float(field_m[r, c])
+            break
+    return best
+
+
+def start_pose(world, spec, first_room: str | None):
+    """``entrance`` (of the first room searched), ``home``, or an (x, y, yaw) tuple."""
+    if isinstance(spec, tuple):
+        return (spec[0], spec[1], spec[2] if len(spec) > 2 else 0.0)
+    if spec == "home":
+        if world.home is None:
+            raise InputError(f"{world.path}: home: the world has no home pose")
+        return (world.home.x, world.home.y, world.home.yaw)
+    if spec == "entrance":
+        room = world.room(first_room)
+        if room.entrance is None:
+            raise InputError(f"{world.path}: rooms: room {room.id!r} has no entrance")
+        return (room.entrance[0], room.entrance[1], 0.0)
+    raise InputError(f"start: expected entrance, home or X,Y,YAW, got {spec!r}")
+
+
+def run_episode(world, priors, placement: Placement, config: SearchConfig, strategy="paper", seed=0,
+                start="entrance", robot: RobotModel | None = None, trace: list | None = None) -> dict:
+    """One simulated search; returns the episode's metrics record (and fills ``trace`` if given)."""
+    robot = robot or RobotModel()
+    rng = np.random.default_rng([seed, 7])
+    loop = SearchLoop(world, priors, placement.target, config, strategy=strategy, rng=seed)
+    info = world.map.info
+    opaque = world.opaque
+    passable = passable_grid(world, config.robot_radius_m)
+    x, y, yaw = start_pose(world, start, loop.room)
+    sr, sc = world_to_cell(info, x, y)
+    if not in_bounds(info, sr, sc):
+        raise InputError(f"start ({x:g}, {y:g}) lies outside the map")
+    start_cell = (int(sr), int(sc))
+    ell = shortest_success_path(world, config.sensor, passable, start_cell, placement.x, placement.y, opaque)
+    dist = t = 0.0
+    segments = 0
+    path = [(x, y)]
+    first_room = loop.room
+    while True:
+        step = loop.plan(x, y)
+        if step is None:
+            break
+        v = step.viewpoint
+        r, c = world_to_cell(info, x, y)
+        field_m = geodesic_distance(passable, (int(r), int(c)), info.resolution)
+        leg = field_m[v.row, v.col]
+        if not np.isfinite(leg):
+            leg = math.hypot(v.x - x, v.y - y)  # should not happen: viewpoints are standable
+        else:
+            path.extend(descend(field_m, (v.row, v.col), info)[1:])
+        dist += leg
+        t += leg / robot.speed_mps
+        x, y = v.x, v.y
+        found = False
+        for seg in step.segments:
+            t += abs(float(wrap_angle(seg.yaw - yaw))) / robot.turn_radps + robot.detect_s
+            yaw = seg.yaw
+            segments += 1
+            visible = target_visible(world, config.sensor, x, y, yaw, placement.x, placement.y, opaque)
+            detected = (visible and rng.random() < robot.p_detect) or (not visible and rng.random() < robot.p_false)
+            if trace is not None:
+                trace.append({"room": step.room, "viewpoint": v.record(), "segment": seg.q, "yaw": seg.yaw,
+                              "detected": bool(detected), "x": x, "y": y})
+            if loop.looked(step, seg, detected):
+                found = True
+                break
+        if found:
+            break
+    success = loop.found and target_visible_any(world, config.sensor, x, y, placement, opaque)
+    spl = (ell / max(dist, ell)) if success and math.isfinite(ell) else 0.0
+    return {
+        "target": placement.target, "x": placement.x, "y": placement.y, "strategy": strategy, "seed": seed,
+        "found": bool(loop.found), "success": bool(success), "distance_m": round(dist, 4), "time_s": round(t, 3),
+        "coverage": round(loop.coverage(first_room), 4), "viewpoints": loop.s.viewpoints, "segments": segments,
+        "rooms_searched": len(loop.s.rooms_searched), "first_room": first_room,
+        "shortest_m": round(ell, 4) if math.isfinite(ell) else None, "spl": round(spl, 4),
+        "path": [[round(a, 3), round(b, 3)] for a, b in path],
+    }
+
+
+def target_visible_any(world, sensor, x, y, placement, opaque) -> bool:
+    """Whether a true detection is possible from (x, y) at some yaw (false positives are not success)."""
+    yaw = math.atan2(placement.y - y, placement.x - x)
+    return target_visible(world, sensor, x, y, yaw, placement.x, placement.y, opaque)

@@ -1,0 +1,125 @@
+"""Whole commands through click's CliRunner: exact exit codes, data on stdout, nothing half-written."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+from click.testing import CliRunner
+
+from objsearch_cli.main import cli
+
+from .conftest import DATA, EXAMPLE, PRIORS
+
+
+@pytest.fixture
+def run():
+    def _run(*args, input=None):
+        return CliRunner().invoke(cli, [str(a) for a in args], input=input, catch_exceptions=False)
+    return _run
+
+
+def test_version_and_help_for_every_command(run):
+    r = run("--version")
+    assert r.exit_code == 0 and "objsearch" in r.output
+    def walk(group, path):
+        for name, cmd in group.commands.items():
+            res = run(*path, name, "--help")
+            assert res.exit_code == 0, (path, name)
+            if not hasattr(cmd, "commands"):
+                assert "objsearch " in res.output, f"{' '.join(path + [name])} --help has no shell example"
+            else:
+                walk(cmd, path + [name])
+    walk(cli, [])
+
+
+def test_map_show_json_and_grid(run, tmp_path):
+    r = run("map", "show", DATA / "maps" / "ros1_map_server_test" / "testmap.yaml", "--json")
+    assert r.exit_code == 0
+    s = json.loads(r.stdout)
+    assert s["width"] == 10 and s["cells"]["free"] + s["cells"]["occupied"] == 100
+    out = tmp_path / "g.npy"
+    r = run("map", "grid", DATA / "maps" / "ros1_map_server_test" / "testmap.yaml", "-o", out)
+    assert r.exit_code == 0 and r.stdout == ""
+    g = np.load(out)
+    assert g.dtype == np.int8 and g.shape == (10, 10)
+    r = run("map", "grid", DATA / "maps" / "ros1_map_server_test" / "testmap.yaml", "-o", out)
+    assert r.exit_code == 1 and "exists" in r.stderr and str(out) in r.stderr
+
+
+def test_missing_image_is_one_line_no_output(run, tmp_path):
+    out = tmp_path / "g.npy"
+    r = run("map", "grid", DATA / "maps" / "nav2" / "empty_room.yaml", "-o", out)
+    assert r.exit_code == 1
+    assert r.stderr.count("\n") == 1 and "empty_room.yaml" in r.stderr and "image" in r.stderr
+    assert "Traceback" not in r.output and not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_world_commands(run, tmp_path):
+    r = run("world", "check", EXAMPLE)
+    assert r.exit_code == 0 and "valid" in r.stdout
+    r = run("world", "show", EXAMPLE, "--json")
+    s = json.loads(r.stdout)
+    assert len(s["rooms"]) == 6 and len(s["objects"]) == 31
+    r = run("world", "plot", EXAMPLE, "-o", tmp_path / "w.png")
+    assert r.exit_code == 0 and (tmp_path / "w.png").read_bytes()[:4] == b"\x89PNG"
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("map: nope.yaml\nrooms: []\n")
+    r = run("world", "check", bad)
+    assert r.exit_code == 1 and "nope.yaml" in r.stderr
+
+
+def test_priors_commands(run, tmp_path):
+    out = tmp_path / "p.json"
+    r = run("priors", "build", "--coco", DATA / "coco" / "instances_val2014_100.json",
+            "--scene-objects", DATA / "scene_objects" / "test654_scene_objects13.csv", "-o", out)
+    assert r.exit_code == 0, r.stderr
+    r = run("priors", "table", out, "--kind", "object-room")
+    lines = r.stdout.splitlines()
+    assert lines[0] == "target,given,count_both,count_given,probability"
+    assert "bed,bedroom,154,191," in r.stdout
+    r = run("priors", "show", PRIORS, "--target", "cup", "--json")
+    d = json.loads(r.stdout)
+    assert d["object_room"][0]["given"] == "kitchen"
+    r = run("priors", "show", PRIORS, "--target", "cupp")
+    assert r.exit_code == 1 and "nearest known: cup" in r.stderr
+    r = run("priors", "build", "-o", tmp_path / "x.json")
+    assert r.exit_code == 2
+
+
+def test_pipeline_probmap_viewpoints_goals(run, tmp_path):
+    pm = tmp_path / "cup.yaml"
+    r = run("probmap", EXAMPLE, "--target", "cup", "-o", pm)
+    assert r.exit_code == 0 and "kitchen" in r.stderr
+    meta = yaml.safe_load(pm.read_text())["objsearch"]
+    assert meta["room"] == "kitchen" and meta["rooms_ranked"][0]["id"] == "kitchen"
+    gen = run("viewpoints", "generate", pm, "--seed", 4)
+    assert gen.exit_code == 0 and "coverage" in gen.stderr
+    assert gen.stdout == run("viewpoints", "generate", pm, "--seed", 4).stdout  # byte for byte
+    scored = run("viewpoints", "score", pm, "-", input=gen.stdout)
+    recs = [json.loads(line) for line in scored.stdout.splitlines()]
+    assert all(len(r["segments"]) == 8 and r["p"] > 0 for r in recs)
+    sel = run("viewpoints", "select", "-", "--from", "5.2,-3.5", "--distance", "path", input=scored.stdout)
+    assert sel.exit_code == 0
+    chosen = json.loads(sel.stdout)
+    assert chosen["best"]["id"] == chosen["ranking"][0]["id"] and chosen["best_segments"]
+    goals = run("goals", "-", "--format", "csv", input=sel.stdout)
+    rows = goals.stdout.splitlines()
+    assert rows[0].startswith("seq,x,y,yaw,frame_id") and len(rows) == 1 + len(chosen["best_segments"])
+    r = run("plot", pm, "--overlay", "-", "-o", tmp_path / "fig", input=sel.stdout)
+    assert r.exit_code == 0 and (tmp_path / "fig" / "cup.png").exists()
+
+
+def test_bad_pipeline_input(run, tmp_path):
+    pm = tmp_path / "cup.yaml"
+    run("probmap", EXAMPLE, "--target", "cup", "-o", pm)
+    r = run("viewpoints", "score", pm, "-", input='{"x": 7.0, "y": -2.0}\nnot json\n')
+    assert r.exit_code == 1 and "line 2" in r.stderr
+    r = run("viewpoints", "select", "-", "--from", "100,100", "--probmap", pm, input='{"id":0,"x":7,"y":-2,"row":1,"col":1,"p":0.1}\n')
+    assert r.exit_code == 1 and "outside the map" in r.stderr
+    r = run("viewpoints", "select", "-", "--from", "abc", input="")
+    assert r.exit_code == 2
+    r = run("probmap", EXAMPLE, "--target", "cup", "--room", "garage", "-o", tmp_path / "g.yaml")
+    assert r.exit_code == 1 and "garage" in r.stderr and not (tmp_path / "g.yaml").exists()
