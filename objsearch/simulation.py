@@ -175,7 +175,10 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
         if found:
             break
     success = loop.found and target_visible_any(world, config.sensor, x, y, placement, opaque)
-    spl = (ell / max(dist, ell)) if success and math.isfinite(ell) else 0.0
+    if success and math.isfinite(ell):
+        spl = ell / max(dist, ell) if max(dist, ell) > 0 else 1.0  # seen from the start: optimal
+    else:
+        spl = 0.0
     return {
         "target": placement.target, "x": placement.x, "y": placement.y, "strategy": strategy, "seed": seed,
         "found": bool(loop.found), "success": bool(success), "distance_m": round(dist, 4), "time_s": round(t, 3),

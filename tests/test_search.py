@@ -1,0 +1,115 @@
+"""The search loop and the simulator on tiny worlds."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from objsearch.priors import load_priors
+from objsearch.search import SearchConfig, SearchLoop, update_bayes, update_halve
+from objsearch.simulation import Placement, run_episode
+from objsearch.visibility import SensorModel
+from objsearch.world import load_world
+from objsearch_cli.main import cli
+
+from .conftest import EXAMPLE, box, write_ascii_map, write_priors, write_world
+
+ART = """
+    ##############
+    #............#
+    #............#
+    #............#
+    #............#
+    ##############
+"""
+
+
+@pytest.fixture
+def hall(tmp_path):
+    m = write_ascii_map(tmp_path, ART, resolution=0.5)
+    rooms = [{"id": "west", "type": "kitchen", "polygon": box(0.5, 0.5, 3.5, 2.5), "entrance": [1.0, 1.5]},
+             {"id": "east", "type": "bedroom", "polygon": box(3.5, 0.5, 6.5, 2.5), "entrance": [6.0, 1.5]}]
+    world = load_world(write_world(tmp_path, m, rooms))
+    pri = load_priors(write_priors(tmp_path / "p.json", room_pairs={("cup", "kitchen"): 9, ("cup", "bedroom"): 1},
+                                   room_givens={"kitchen": 10, "bedroom": 10}, obj_pairs={}, obj_givens={},
+                                   classes_room={"cup"}, classes_obj={"cup"}))
+    cfg = SearchConfig(sensor=SensorModel(0.6, 2.0, 58.0, 8), robot_radius_m=0.1, rho=0.85)
+    return world, pri, cfg
+
+
+def test_eq10_and_bayes_by_hand():
+    p = np.array([[0.4, 0.6]])
+    np.testing.assert_allclose(update_halve(p, np.array([0])), [[0.2, 0.6]])
+    # miss rate 0.5: explored 0.4 -> 0.2, Z = 1 - 0.5 * 0.4 = 0.8 -> [0.25, 0.75]
+    np.testing.assert_allclose(update_bayes(p, np.array([0]), 0.5), [[0.25, 0.75]])
+
+
+def test_rooms_in_eq1_order_and_never_firing_detector_covers_everything(hall):
+    world, pri, cfg = hall
+    loop = SearchLoop(world, pri, "cup", cfg, rng=0)
+    assert loop.s.room_order == ["west", "east"]  # p = 10/12 > 2/12
+    x, y = 1.0, 1.5
+    visited = []
+    while (step := loop.plan(x, y)) is not None:
+        visited.append(step.room)
+        for seg in step.segments:
+            assert not loop.looked(step, seg, detected=False)
+        x, y = step.viewpoint.x, step.viewpoint.y
+    assert not loop.found
+    assert visited[0] == "west" and visited[-1] == "east" and visited == sorted(visited, key=["west", "east"].index)
+    assert loop.s.rooms_searched == ["west", "east"]
+    assert loop.coverage("west") > 0.85 or loop.coverage("west") > 0.5
+
+
+def test_found_in_the_first_room(hall):
+    world, pri, cfg = hall
+    rec = run_episode(world, pri, Placement("cup", 2.0, 1.5), cfg, seed=1, start=(1.0, 1.5, 0.0))
+    assert rec["found"] and rec["rooms_searched"] == 1 and rec["segments"] >= 1
+    assert 0 < rec["spl"] <= 1 and rec["first_room"] == "west"
+
+
+def test_resume_gives_the_same_result(hall):
+    world, pri, cfg = hall
+
+    def run(split_after=None):
+        loop = SearchLoop(world, pri, "cup", cfg, rng=5)
+        x, y, looks = 1.0, 1.5, []
+        while (step := loop.plan(x, y)) is not None:
+            for seg in step.segments:
+                loop.looked(step, seg, False)
+                looks.append((step.viewpoint.row, step.viewpoint.col, seg.q))
+            x, y = step.viewpoint.x, step.viewpoint.y
+            if split_after is not None and len(looks) >= split_after:
+                saved = json.loads(json.dumps(loop.state()))
+                loop = SearchLoop(world, pri, "cup", cfg, rng=999)
+                loop.restore(saved)
+                split_after = None
+        return looks
+
+    assert run() == run(split_after=3)
+
+
+def test_simulate_command_records(tmp_path):
+    pl = tmp_path / "pl.yaml"
+    pl.write_text("placements:\n- {target: cup, x: 6.9, y: 0.85, support: KitchenTable_01_001}\n")
+    r = CliRunner().invoke(cli, ["simulate", str(EXAMPLE), "--placements", str(pl), "--strategy", "paper",
+                                 "--strategy", "random", "--seeds", "1"], catch_exceptions=False)
+    assert r.exit_code == 0, r.stderr
+    recs = [json.loads(line) for line in r.stdout.splitlines()]
+    assert [x["strategy"] for x in recs] == ["paper", "random"]
+    for rec in recs:
+        assert {"target", "x", "y", "strategy", "seed", "found", "distance_m", "time_s", "coverage", "viewpoints",
+                "segments", "rooms_searched", "spl"} <= set(rec)
+        assert rec["time_s"] >= rec["distance_m"] / 0.2
+
+
+def test_search_main_command(tmp_path):
+    r = CliRunner().invoke(cli, ["search", str(EXAMPLE), "--target", "cup", "-o", str(tmp_path / "out")], catch_exceptions=False)
+    assert r.exit_code == 0, r.stderr
+    for f in ("cup.yaml", "cup.npy", "heatmap.png", "goals.yaml", "episode.png", "episode.json"):
+        assert (tmp_path / "out" / f).exists(), f
+    rec = json.loads(r.stdout)
+    assert rec["target"] == "cup" and rec["first_room"] == "kitchen"
