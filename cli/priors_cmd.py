@@ -60,7 +60,7 @@ def build(coco_files, coco_counts, nyu_files, scene_files, vocabulary, smoothing
         s.validate(s.name)
     priors = Priors(sources, alpha=smoothing, proxies=vocab.proxies)
     manifest = {
-        "command": "objsearch priors build " + " ".join(shlex.quote(a) for a in sys.argv[3:]) if len(sys.argv) > 3 else None,
+        "command": " ".join(["objsearch"] + [shlex.quote(a) for a in sys.argv[1:]]),
         "vocabulary": vocab.path,
         "sources": [{"name": s.name, "kind": s.kind, "unit": s.unit, "classes": len(s.classes),
                      "givens": len(s.givens), "total": sum(s.givens.values()) if s.kind == "object-room" else s.meta.get("images")}

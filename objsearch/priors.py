@@ -134,10 +134,17 @@ class Priors:
         return Estimate(target, given, cell[0], cell[1], self._p(cell[0], cell[1]))
 
     def object_room(self, target: str, room_type: str) -> Estimate:
-        """p(o_τ | l_j) of eq. (1); falls back to the target's marginal over rooms (never 0)."""
+        """p(o_τ | l_j) of eq. (1). A room type no source covers is looked up through the vocabulary's
+        proxies (``dining room`` → ``kitchen``), else the target's marginal over rooms (never 0)."""
         e = self.estimate("object-room", target, room_type)
         if e is not None:
             return e
+        proxy = self.proxies.get(room_type)
+        if proxy is not None and proxy != room_type:
+            e = self.estimate("object-room", target, proxy)
+            if e is not None:
+                e.given, e.fallback = room_type, f"room type in no source: proxy {proxy!r}"
+                return e
         m = self._marginal["object-room"].get(target)
         if m is None:
             raise InputError(

@@ -104,6 +104,7 @@ def room_probability(
     room_id: str,
     sigma_m: float = DEFAULT_SIGMA_M,
     room_prior: float | None = None,
+    background_scale: float = 1.0,
 ) -> tuple[np.ndarray, list[str]]:
     """Eq. (2): p(o_τ | P) over the cells of room ``room_id``, summing to 1 over the room.
 
@@ -112,7 +113,11 @@ def room_probability(
         p(o_τ | P) = Σ_s f(o_s, P) · p(o_τ | o_s)   where Σ_s f(o_s, P) > 0
         p(o_τ | P) = p(o_τ | r*)                   elsewhere in the room
 
-    then normalised over the room and spread by a Gaussian of ``sigma_m`` metres. The room's cells
+    then normalised over the room and spread by a Gaussian of ``sigma_m`` metres.
+
+    [beyond] ``background_scale`` λ multiplies the second line (λ · p(o_τ | r*)); λ = 1 is the
+    paper. Object–room priors counted per room (iTHOR) are much larger than per-image object–object
+    priors (COCO), which makes empty floor hotter than furniture; λ < 1 restores the contrast. The room's cells
     are R(r) = :meth:`World.searchable`. Returns the map and a list of notices (fallbacks used).
 
     Examples
@@ -140,7 +145,9 @@ def room_probability(
             unknown.add(obj.cls)
     if unknown:
         notices.append(f"no object–object prior for {', '.join(sorted(unknown))}: their cells use p({target} | room)")
-    raw = np.where(f_sum > 0, weighted, room_prior) * support
+    if not (0 < background_scale <= 1):
+        raise InputError(f"background_scale: must lie in (0, 1], got {background_scale}")
+    raw = np.where(f_sum > 0, weighted, background_scale * room_prior) * support
     total = raw.sum()
     if not total > 0:
         notices.append(f"priors give 0 everywhere in room {room_id!r}: using a uniform map")
@@ -158,6 +165,7 @@ def build_probmap(
     room_id: str | None = None,
     all_rooms: bool = False,
     sigma_m: float = DEFAULT_SIGMA_M,
+    background_scale: float = 1.0,
 ) -> tuple[ProbMap, list[str]]:
     """The probability map a search starts from: room r* by eq. (1) unless ``room_id`` is given.
 
@@ -175,7 +183,7 @@ def build_probmap(
             if not world.searchable(r.room_id).any():
                 notices.append(f"room {r.room_id!r} has no free cell: left out")
                 continue
-            m, n = room_probability(world, priors, target, r.room_id, sigma_m, r.probability)
+            m, n = room_probability(world, priors, target, r.room_id, sigma_m, r.probability, background_scale)
             notices.extend(n)
             values += m * (r.probability / total)
         room = None
@@ -183,9 +191,9 @@ def build_probmap(
         room = room_id if room_id is not None else ranked[0].room_id
         world.room(room)  # raises for an unknown id
         rp = next(r.probability for r in ranked if r.room_id == room)
-        values, n = room_probability(world, priors, target, room, sigma_m, rp)
+        values, n = room_probability(world, priors, target, room, sigma_m, rp, background_scale)
         notices.extend(n)
-    meta = {"sigma_m": sigma_m, "priors": priors.path, "smoothing_alpha": priors.alpha}
+    meta = {"sigma_m": sigma_m, "background_scale": background_scale, "priors": priors.path, "smoothing_alpha": priors.alpha}
     return ProbMap(values, world.map.info, target, room, ranked, meta, world.path), notices
 
 

@@ -101,6 +101,7 @@ class SearchConfig:
     update: str = "halve"
     miss_rate: float = 0.2
     sigma_m: float = 0.3
+    background_scale: float = 1.0
     max_looks: int = 200
 
     def __post_init__(self):
@@ -191,7 +192,8 @@ class SearchLoop:
 
         if room_id not in self._spaces:
             if self.use_priors:
-                prob, _ = room_probability(self.world, self.priors, self.target, room_id, self.config.sigma_m)
+                prob, _ = room_probability(self.world, self.priors, self.target, room_id, self.config.sigma_m,
+                                           background_scale=self.config.background_scale)
             else:
                 m = self.world.searchable(room_id)
                 prob = m / m.sum()

@@ -147,12 +147,19 @@ class World:
         """F(r), eq. (3): room cells that are free on the map and under no object footprint."""
         return self.room_mask(room_id) & self.map.free & ~self.object_mask
 
+    #: occupied cells this close to a mapped footprint [m] are that object's outline in the SLAM
+    #: map (scan noise, a mesh a few cm off), not a wall
+    FOOTPRINT_MARGIN_M = 0.15
+
     @cached_property
     def opaque(self) -> np.ndarray:
-        """Cells the camera cannot see through: walls and unknown space, except
-        under mapped objects. Mapped furniture does not block: the camera looks onto its top, where targets
-        stand, and a table's lidar footprint is mostly its legs."""
-        return (self.map.occupied | self.map.unknown) & ~self.object_mask
+        """Cells the camera cannot see through: walls and unknown space, except under and within
+        :attr:`FOOTPRINT_MARGIN_M` of mapped objects. Mapped furniture does not block: the camera
+        looks onto its top, where targets stand, and a table's lidar outline is mostly its legs."""
+        from scipy.ndimage import distance_transform_edt
+
+        near = distance_transform_edt(~self.object_mask) * self.map.info.resolution <= self.FOOTPRINT_MARGIN_M + 1e-9
+        return (self.map.occupied | self.map.unknown) & ~near
 
     def room_at(self, x: float, y: float) -> Room | None:
         from .mapio import in_bounds, world_to_cell

@@ -231,3 +231,11 @@ proxies:
   kitchen counter: dining table
   tv stand: tv
   armchair: chair
+  # object–room look-ups for room types no source covers (iTHOR has four room types; NYU's
+  # 13 classes have no small objects)
+  dining room: kitchen
+  office kitchen: kitchen
+  playroom: bedroom
+  child room: bedroom
+  exercise room: living room
+  home office: living room

@@ -82,7 +82,7 @@ def test_priors_commands(run, tmp_path):
     assert "bed,bedroom,154,191," in r.stdout
     r = run("priors", "show", PRIORS, "--target", "cup", "--json")
     d = json.loads(r.stdout)
-    assert d["object_room"][0]["given"] == "kitchen"
+    assert d["object_room"][0]["given"] == "kitchen" and d["object_room"][0]["count_both"] == 20
     r = run("priors", "show", PRIORS, "--target", "cupp")
     assert r.exit_code == 1 and "nearest known: cup" in r.stderr
     r = run("priors", "build", "-o", tmp_path / "x.json")
@@ -92,9 +92,10 @@ def test_priors_commands(run, tmp_path):
 def test_pipeline_probmap_viewpoints_goals(run, tmp_path):
     pm = tmp_path / "cup.yaml"
     r = run("probmap", EXAMPLE, "--target", "cup", "-o", pm)
-    assert r.exit_code == 0 and "kitchen" in r.stderr
+    assert r.exit_code == 0 and "dining_room" in r.stderr
     meta = yaml.safe_load(pm.read_text())["objsearch"]
-    assert meta["room"] == "kitchen" and meta["rooms_ranked"][0]["id"] == "kitchen"
+    # dining room borrows the kitchen prior (vocabulary proxy): a tie that the world order breaks
+    assert meta["room"] == "dining_room" and [r["id"] for r in meta["rooms_ranked"][:2]] == ["dining_room", "kitchen"]
     gen = run("viewpoints", "generate", pm, "--seed", 4)
     assert gen.exit_code == 0 and "coverage" in gen.stderr
     assert gen.stdout == run("viewpoints", "generate", pm, "--seed", 4).stdout  # byte for byte

@@ -112,4 +112,4 @@ def test_search_main_command(tmp_path):
     for f in ("cup.yaml", "cup.npy", "heatmap.png", "goals.yaml", "episode.png", "episode.json"):
         assert (tmp_path / "out" / f).exists(), f
     rec = json.loads(r.stdout)
-    assert rec["target"] == "cup" and rec["first_room"] == "kitchen"
+    assert rec["target"] == "cup" and rec["first_room"] == "dining_room"
