@@ -49,6 +49,29 @@ def main():
             times.append(time.perf_counter() - t)
         print(f"paper decision (generate + score + select, kitchen, occlusion {'on' if occl else 'off'}): "
               f"median {np.median(times) * 1000:.1f} ms over 10 seeds")
+    willow = ROOT.parent / "shared/data/maps/ros_navigation_tutorials/willow-full-0.05.pgm"
+    if willow.exists():
+        import tempfile
+
+        from objsearch.mapio import load_map
+        from objsearch.viewpoints import SearchSpace
+
+        with tempfile.TemporaryDirectory() as d:
+            y = Path(d) / "w.yaml"
+            y.write_text(f"image: {willow}\nresolution: 0.05\norigin: [0, 0, 0]\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
+            m = load_map(y)
+        free = m.free
+        for occl in (False, True):
+            sp = SearchSpace(free / free.sum(), free, free, m.occupied | m.unknown, m.info, SensorModel(occlusion=occl))
+            rows, cols = np.nonzero(free)
+            pick = np.random.default_rng(0).choice(len(rows), 20000, replace=False)
+            from objsearch.visibility import look
+
+            t = time.perf_counter()
+            look(sp.scene, sp.stencil, sp.scene.flat(rows[pick], cols[pick]), occl)
+            dt = time.perf_counter() - t
+            print(f"willow {m.info.width}x{m.info.height}, {free.sum()} free cells, occlusion {'on ' if occl else 'off'}: "
+                  f"{dt / 20000 * 1e6:.0f} us/viewpoint (20,000 sampled) -> all free cells ~{dt / 20000 * free.sum():.0f} s")
     for d_max in (2.0, 3.5, 5.0):
         space = search_space(world, pm.values, None, SensorModel(d_max_m=d_max))
         t = time.perf_counter()

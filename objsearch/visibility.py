@@ -225,8 +225,9 @@ def reference_look(prob, searchable, opaque, resolution, sensor: SensorModel, ro
     p_sum = n = 0.0
     sp = [0.0] * sensor.segments
     sn = [0.0] * sensor.segments
-    for r in range(H):
-        for c in range(W):
+    R = int(math.floor(sensor.d_max_m / resolution + 1e-9))  # no cell farther than d_max can count
+    for r in range(max(0, row - R), min(H, row + R + 1)):
+        for c in range(max(0, col - R), min(W, col + R + 1)):
             if not searchable[r, c]:
                 continue
             dr, dc = r - row, c - col
