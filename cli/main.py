@@ -36,7 +36,7 @@ from .priors_cmd import priors_group  # noqa: E402
 from .probmap_cmd import probmap  # noqa: E402
 from .plot_cmd import plot  # noqa: E402
 from .viewpoints_cmd import viewpoints_group, goals  # noqa: E402
-from .search_cmd import search, simulate  # noqa: E402
+from .search_cmd import benchmark_cmd, search, simulate  # noqa: E402
 
 
 cli.add_command(map_group)
@@ -48,6 +48,7 @@ cli.add_command(viewpoints_group)
 cli.add_command(goals)
 cli.add_command(search)
 cli.add_command(simulate)
+cli.add_command(benchmark_cmd)
 
 
 if __name__ == "__main__":  # pragma: no cover

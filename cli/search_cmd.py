@@ -1,4 +1,4 @@
-"""``objsearch search`` (the main job) and ``objsearch simulate``."""
+"""``objsearch search`` (the main job), ``objsearch simulate`` and ``objsearch benchmark``."""
 
 from __future__ import annotations
 
@@ -8,35 +8,52 @@ from pathlib import Path
 
 import click
 
-from .options import handle_errors, note, overwrite_opt, parse_xy, priors_opt, seed_opt, sensor_from, sensor_options
+from .options import handle_errors, note, overwrite_opt, parse_xy, priors_opt, seed_opt, sensor_options
+
+STRATEGY_HELP = "paper, greedy, shubina, nearest, random; add switches: paper+occlusion, paper+path, paper+bayes."
 
 
 def _start(ctx, param, value):
-    if value in ("entrance", "home"):
+    if value is None or value in ("entrance", "home"):
         return value
     return parse_xy(ctx, param, value)
 
 
-def _config(kwargs, beta, sigma, rho, distance, update):
-    from objsearch.search import SearchConfig
-
-    sensor, radius = sensor_from(kwargs)
-    return SearchConfig(sensor=sensor, robot_radius_m=radius, rho=rho, beta=beta, sigma=sigma, distance=distance, update=update)
+profile_opt = click.option("--profile", type=click.Path(dir_okay=False), default=None,
+                           help="Search profile YAML [default: the paper's settings]; options below override it.")
 
 
 def search_options(f):
     for o in reversed([
-        click.option("--beta", type=float, default=1.0, show_default=True, help="beta of eq. (7)."),
-        click.option("--sigma", type=float, default=0.9, show_default=True, help="Best-segment threshold (relative)."),
-        click.option("--coverage", "rho", type=float, default=0.85, show_default=True, help="rho: a room is covered when C(r) > rho."),
-        click.option("--distance", type=click.Choice(["euclidean", "path"]), default="euclidean", show_default=True),
-        click.option("--update", type=click.Choice(["halve", "bayes"]), default="halve", show_default=True,
-                     help="halve: eq. (10); bayes: Bayes' rule with the detector's miss rate."),
+        profile_opt,
+        click.option("--beta", type=float, default=None, help="beta of eq. (7) [profile: 1.0]."),
+        click.option("--sigma", type=float, default=None, help="Best-segment threshold of eq. (9) [profile: 0.9, relative]."),
+        click.option("--coverage", "rho", type=float, default=None, help="rho: a room is covered when C(r) > rho [profile: 0.85]."),
+        click.option("--distance", type=click.Choice(["euclidean", "path"]), default=None, help="d(V) of eq. (7) [profile: euclidean]."),
+        click.option("--update", type=click.Choice(["halve", "bayes"]), default=None,
+                     help="halve: eq. (10); bayes: Bayes' rule with the miss rate [profile: halve]."),
+        click.option("--background-scale", type=float, default=None,
+                     help="lambda: eq. (2)'s room prior off objects is multiplied by it [profile: 1, the paper]."),
+        click.option("--p-detect", type=float, default=None, help="Simulated detector: probability to detect a visible target [0.9]."),
         click.option("--start", default="entrance", show_default=True, callback=_start,
                      help="entrance (of the first room searched), home, or X,Y[,YAW]."),
     ]):
         f = o(f)
-    return f
+    return sensor_options(f)
+
+
+def config_from(kwargs):
+    """(SearchConfig, RobotModel) from --profile and the options that override it."""
+    from objsearch.profile import load_profile, override
+
+    config, robot, _ = load_profile(kwargs.pop("profile", None))
+    return override(config, robot, **kwargs)
+
+
+def _pop_search(kwargs):
+    keys = ("profile", "beta", "sigma", "rho", "distance", "update", "background_scale", "p_detect",
+            "d_min_m", "d_max_m", "fov_deg", "segments", "robot_radius_m", "occlusion")
+    return {k: kwargs.pop(k) for k in keys if k in kwargs}
 
 
 @click.command("search")
@@ -45,24 +62,22 @@ def search_options(f):
 @click.option("--target", required=True, help="Target class, e.g. cup.")
 @click.option("--placements", type=click.Path(dir_okay=False), default=None,
               help="Ground-truth placements [default: targets.yaml beside the world, if any].")
-@click.option("--index", type=click.IntRange(min=0), default=None, help="Which placement of the target (counts from 0) [default: the first].")
-@click.option("--strategy", type=click.Choice(["paper", "greedy", "shubina", "nearest", "random"]), default="paper", show_default=True)
+@click.option("--index", type=click.IntRange(min=0), default=0, show_default=True, help="Which placement of the target (from 0).")
+@click.option("--strategy", default="paper", show_default=True, help=STRATEGY_HELP)
 @click.option("-o", "--output", required=True, type=click.Path(file_okay=False), help="Output folder.")
 @search_options
 @seed_opt
-@sensor_options
 @overwrite_opt
 @handle_errors
-def search(world_yaml, priors, target, placements, index, strategy, output, beta, sigma, rho, distance, update, start,
-           seed, overwrite, **kwargs):
+def search(world_yaml, priors, target, placements, index, strategy, output, start, seed, overwrite, **kwargs):
     """The main job: heat map, goal list and a whole simulated search of a target in a world.
 
     \b
     Writes into OUTPUT:
       TARGET.yaml/.npy   the probability map of the first room (eq. 1-2)
-      heatmap.png        the map with viewpoints, V* and its best segments
+      heatmap.png        the map with V* and its best segments
       goals.yaml         the first goal list (one pose per best segment)
-      episode.png        the simulated search: path driven, target, looks
+      episode.png        the simulated search: path driven, looks, ground truth
       episode.json       its metrics (distance, time, coverage, viewpoints, segments, SPL)
     and prints the metrics as one JSON line on stdout.
 
@@ -72,131 +87,264 @@ def search(world_yaml, priors, target, placements, index, strategy, output, beta
     """
     import yaml
 
+    from objsearch.benchmark import parse_strategy
     from objsearch.fileio import atomic_text, dumps_record
     from objsearch.plotting import plot_probmap
     from objsearch.priors import load_priors
-    from objsearch.probmap import ProbMap, build_probmap, save_probmap
+    from objsearch.probmap import build_probmap, save_probmap
     from objsearch.search import SearchLoop
     from objsearch.simulation import load_placements, run_episode, start_pose
     from objsearch.vocabulary import normalise
     from objsearch.world import load_world
     from .viewpoints_cmd import goal_list
 
+    config, robot = config_from(_pop_search(kwargs))
+    base, config = parse_strategy(strategy, config)
     out = Path(output)
     out.mkdir(parents=True, exist_ok=True)
     target = normalise(target)
     p = load_priors(priors)
     world = load_world(world_yaml)
     p.check_target(target)
-    config = _config(kwargs, beta, sigma, rho, distance, update)
 
-    pm, notices = build_probmap(world, p, target, sigma_m=config.sigma_m)
+    pm, notices = build_probmap(world, p, target, sigma_m=config.sigma_m, background_scale=config.background_scale)
     for n in dict.fromkeys(notices):
         note(f"note: {n}")
     note("p(%s | room): %s" % (target, ", ".join(f"{r.room_id} {r.probability:.3f}" for r in pm.ranked_rooms)))
     save_probmap(pm, out / f"{target.replace(' ', '_')}.yaml", overwrite=overwrite)
 
-    # first decision from the start pose: the goal list a robot would get
-    loop = SearchLoop(world, p, target, config, strategy=strategy, rng=seed)
+    loop = SearchLoop(world, p, target, config, strategy=base, rng=seed)
     x, y, _ = start_pose(world, start, loop.room)
     step = loop.plan(x, y)
     overlays = []
     if step is not None:
         sel = {"best": step.viewpoint.record(), "best_segments": [{"q": s.q, "yaw": s.yaw, "p": s.p} for s in step.segments]}
-        goals = goal_list(sel, "map")
         with atomic_text(out / "goals.yaml", overwrite=overwrite) as fh:
-            yaml.safe_dump({"goals": goals}, fh, sort_keys=False)
-        overlays = [sel, {"path": [[x, y]]}]
+            yaml.safe_dump({"goals": goal_list(sel, "map")}, fh, sort_keys=False)
+        overlays = [sel]
 
-    place_file = placements or (Path(world_yaml).parent / "targets.yaml")
+    place_file = Path(placements) if placements else Path(world_yaml).parent / "targets.yaml"
     record = None
-    if Path(place_file).is_file():
+    if place_file.is_file():
         cands = [pl for pl in load_placements(place_file) if pl.target == target]
         if cands:
-            pl = cands[index or 0] if (index or 0) < len(cands) else None
-            if pl is None:
+            if index >= len(cands):
                 raise click.BadParameter(f"{place_file} has {len(cands)} placement(s) of {target}", param_hint="--index")
+            pl = cands[index]
             trace = []
-            record = run_episode(world, p, pl, config, strategy=strategy, seed=seed, start=start, trace=trace)
-            ep_overlays = [{"path": record["path"]}, {"target": target, "x": pl.x, "y": pl.y, "kind": "ground-truth"}]
-            ep_overlays += [{"x": t["x"], "y": t["y"], "row": 0} for t in trace]
-            if record["found"]:
-                last = trace[-1]
-                ep_overlays.append({"best": {"x": last["x"], "y": last["y"]}, "best_segments": [{"yaw": last["yaw"]}]})
-            house, _ = build_probmap(world, p, target, all_rooms=True, sigma_m=config.sigma_m)
-            plot_probmap(house, world, out / "episode.png", overlays=ep_overlays, sensor=config.sensor, overwrite=overwrite,
-                         title=f"{strategy}: {target} {'found' if record['found'] else 'not found'} after "
-                               f"{record['distance_m']:.1f} m, {record['segments']} segments")
+            record = run_episode(world, p, pl, config, strategy=base, seed=seed, start=start, robot=robot, trace=trace)
+            record["strategy"] = strategy
+            from objsearch.plotting import episode_overlays
+
+            house, _ = build_probmap(world, p, target, all_rooms=True, sigma_m=config.sigma_m,
+                                     background_scale=config.background_scale)
+            plot_probmap(house, world, out / "episode.png", overlays=episode_overlays(record, trace, pl), sensor=config.sensor,
+                         overwrite=overwrite, title=f"{strategy}: {target} {'found' if record['found'] else 'not found'} after "
+                                                    f"{record['distance_m']:.1f} m, {record['segments']} segments")
             with atomic_text(out / "episode.json", overwrite=overwrite) as fh:
-                json.dump({k: v for k, v in record.items()}, fh, indent=1)
+                json.dump(record, fh, indent=1)
         else:
             note(f"no placement of {target} in {place_file}: no simulated episode")
     plot_probmap(pm, world, out / "heatmap.png", overlays=overlays, sensor=config.sensor, overwrite=overwrite)
     note(f"wrote {out}/: {target.replace(' ', '_')}.yaml, heatmap.png, goals.yaml" + (", episode.png, episode.json" if record else ""))
     if record:
-        summary = {k: v for k, v in record.items() if k != "path"}
-        sys.stdout.write(dumps_record(summary) + "\n")
+        sys.stdout.write(dumps_record({k: v for k, v in record.items() if k != "path"}) + "\n")
 
 
-def _episode(args):
-    from objsearch.simulation import run_episode
+def placements_for(world, path, targets, samples, seed):
+    """Placements from a YAML file, or sampled from ProcTHOR's receptacles.json (``--targets``)."""
+    from objsearch.simulation import load_placements, load_receptacles, sample_placements
 
-    world, p, pl, config, strategy, seed, start = args
-    return run_episode(world, p, pl, config, strategy=strategy, seed=seed, start=start)
+    if str(path).endswith(".json"):
+        if not targets:
+            raise click.UsageError("sampling placements from receptacle statistics needs --targets a,b,...")
+        rec = load_receptacles(path)
+        return [pl for i, t in enumerate(targets) for pl in sample_placements(world, rec, t, samples, [seed, i])]
+    pls = load_placements(path)
+    return [pl for pl in pls if not targets or pl.target in targets]
 
 
 @click.command("simulate")
 @click.argument("world_yaml", type=click.Path(dir_okay=False))
 @priors_opt
-@click.option("--placements", required=True, type=click.Path(dir_okay=False), help="Ground-truth placements YAML.")
-@click.option("--strategy", "strategies", multiple=True, type=click.Choice(["paper", "greedy", "shubina", "nearest", "random"]),
-              help="Strategy (repeatable) [default: paper].")
+@click.option("--placements", required=True, type=click.Path(dir_okay=False),
+              help="Placements YAML, or ProcTHOR receptacles.json to sample them on mapped supports.")
+@click.option("--targets", default=None, help="Comma-separated targets to keep (or to sample).")
+@click.option("--samples", type=click.IntRange(min=1), default=3, show_default=True, help="Sampled placements per target (receptacles.json).")
+@click.option("--strategy", "strategies", multiple=True, help=STRATEGY_HELP + " Repeatable [default: paper].")
 @click.option("--seeds", type=click.IntRange(min=1), default=1, show_default=True, help="Episodes per placement: seeds 0..N-1.")
 @click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True, help="Parallel processes.")
 @click.option("--keep-path", is_flag=True, help="Keep the driven path in each record.")
+@click.option("--trace", "trace_dir", type=click.Path(file_okay=False), default=None, help="Folder for a PNG per look of each episode.")
 @search_options
-@sensor_options
 @handle_errors
-def simulate(world_yaml, priors, placements, strategies, seeds, jobs, keep_path, beta, sigma, rho, distance, update, start, **kwargs):
+def simulate(world_yaml, priors, placements, targets, samples, strategies, seeds, jobs, keep_path, trace_dir, start, **kwargs):
     """Simulated searches: one JSON Lines record per episode on stdout.
 
     Each record: target, x, y, strategy, seed, found, distance_m, time_s, coverage, viewpoints,
-    segments, rooms_searched, spl.
+    segments, rooms_searched, spl (and first_room, shortest_m, success).
 
     \b
-    Example:
+    Examples:
       objsearch simulate examples/small_house/world.yaml --placements examples/small_house/targets.yaml \\
         --strategy paper --strategy random --seeds 3 --jobs 2 > episodes.jsonl
+      objsearch simulate examples/small_house/world.yaml --placements receptacles.json --targets cup,laptop --samples 5
     """
+    from objsearch import benchmark
     from objsearch.fileio import dumps_record
+    from objsearch.priors import load_priors
+    from objsearch.world import load_world
+
+    config, robot = config_from(_pop_search(kwargs))
+    p = load_priors(priors)
+    world = load_world(world_yaml)
+    tlist = [t.strip().lower() for t in targets.split(",")] if targets else None
+    pls = placements_for(world, placements, tlist, samples, 0)
+    for pl in pls:
+        p.check_target(pl.target)
+    strategies = list(strategies) or ["paper"]
+
+    def progress(i, n, rec):
+        note(f"[{i}/{n}] {rec['strategy']} {rec['target']} seed {rec['seed']}: "
+             f"{'found' if rec['found'] else 'not found'}, {rec['distance_m']:.1f} m")
+
+    records = benchmark.run({"world": world}, {"world": pls}, p, config, robot, strategies, range(seeds), [start], jobs,
+                            keep_path=keep_path or bool(trace_dir), progress=progress)
+    for rec in records:
+        rec.pop("world", None)
+        if trace_dir:
+            _trace(world, p, rec, config, robot, Path(trace_dir))
+            if not keep_path:
+                rec.pop("path", None)
+        sys.stdout.write(dumps_record(rec) + "\n")
+
+
+def _trace(world, priors, rec, config, robot, folder):
+    """Re-run an episode with its trace and draw one PNG per look."""
+    from objsearch.benchmark import parse_strategy
+    from objsearch.plotting import plot_episode_steps
+    from objsearch.probmap import build_probmap
+    from objsearch.simulation import Placement, run_episode
+
+    pl = Placement(rec["target"], rec["x"], rec["y"])
+    base, cfg = parse_strategy(rec["strategy"], config)
+    trace = []
+    start = rec["start"] if rec["start"] in ("entrance", "home") else tuple(float(v) for v in rec["start"].split(","))
+    run_episode(world, priors, pl, cfg, strategy=base, seed=rec["seed"], start=start, robot=robot, trace=trace)
+    house, _ = build_probmap(world, priors, rec["target"], all_rooms=True, sigma_m=cfg.sigma_m, background_scale=cfg.background_scale)
+    dest = folder / f"{rec['strategy']}_{rec['target']}_{rec['x']:g}_{rec['y']:g}_seed{rec['seed']}"
+    plot_episode_steps(house, world, rec, trace, pl, dest, cfg.sensor)
+    note(f"trace: {dest}/ ({len(trace)} steps)")
+
+
+@click.command("benchmark")
+@click.argument("worlds", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@priors_opt
+@click.option("--placements", "placement_files", multiple=True, type=click.Path(dir_okay=False),
+              help="Placements per world, in the order of WORLDS [default: targets.yaml beside each world].")
+@click.option("--strategy", "strategies", multiple=True, help=STRATEGY_HELP + " Repeatable [default: paper, random].")
+@click.option("--seeds", type=click.IntRange(min=1), default=5, show_default=True)
+@click.option("--starts", default="entrance,home", show_default=True, help="Comma-separated: entrance, home.")
+@click.option("--jobs", type=click.IntRange(min=1), default=2, show_default=True)
+@click.option("-o", "--output", required=True, type=click.Path(file_okay=False),
+              help="Folder: episodes.jsonl, summary.csv, summary.md, distributions.png.")
+@click.option("--report", type=click.Path(dir_okay=False), default=None, help="Also write the Markdown report here (e.g. docs/results.md).")
+@search_options
+@overwrite_opt
+@handle_errors
+def benchmark_cmd(worlds, priors, placement_files, strategies, seeds, starts, jobs, output, report, overwrite, start, **kwargs):
+    """Many searches (worlds x placements x strategies x seeds x starts) in parallel, and summary
+    tables laid out like the paper's Tables I and III, with distance and time distributions.
+
+    \b
+    Example (regenerates docs/results.md):
+      objsearch benchmark examples/small_house/world.yaml --strategy paper --strategy random \\
+        --seeds 5 --jobs 2 -o results/ --report docs/results.md --overwrite
+    """
+    import time
+
+    from objsearch import benchmark
+    from objsearch.fileio import atomic_text, dumps_record
     from objsearch.priors import load_priors
     from objsearch.simulation import load_placements
     from objsearch.world import load_world
 
+    search_kw = _pop_search(kwargs)
+    config, robot = config_from(dict(search_kw))
     p = load_priors(priors)
-    world = load_world(world_yaml)
-    config = _config(kwargs, beta, sigma, rho, distance, update)
-    pls = load_placements(placements)
-    for pl in pls:
-        p.check_target(pl.target)
-    jobs_list = [(world, p, pl, config, s, seed, start) for s in (strategies or ["paper"]) for pl in pls for seed in range(seeds)]
-    if jobs > 1:
-        from multiprocessing import get_context
+    if placement_files and len(placement_files) != len(worlds):
+        raise click.UsageError("give one --placements per world, or none")
+    ws, pls = {}, {}
+    for i, wp in enumerate(worlds):
+        w = load_world(wp)
+        key = Path(wp).parent.name + "/" + Path(wp).stem
+        ws[key] = w
+        pf = Path(placement_files[i]) if placement_files else Path(wp).parent / "targets.yaml"
+        pls[key] = load_placements(pf)
+        for pl in pls[key]:
+            p.check_target(pl.target)
+    strategies = list(strategies) or ["paper", "random"]
+    start_list = [s.strip() for s in starts.split(",") if s.strip()]
+    for s in start_list:
+        if s not in ("entrance", "home"):
+            raise click.BadParameter(f"expected entrance or home, got {s!r}", param_hint="--starts")
+    t0 = time.time()
 
-        with get_context("fork").Pool(jobs) as pool:
-            results = pool.imap(_episode, jobs_list)
-            _write(results, len(jobs_list), keep_path)
-    else:
-        _write(map(_episode, jobs_list), len(jobs_list), keep_path)
+    def progress(i, n, rec):
+        if i % 10 == 0 or i == n:
+            note(f"[{i}/{n}] {time.time() - t0:.0f} s")
+
+    records = benchmark.run(ws, pls, p, config, robot, strategies, range(seeds), start_list, jobs, progress=progress)
+    elapsed = time.time() - t0
+    out = Path(output)
+    out.mkdir(parents=True, exist_ok=True)
+    with atomic_text(out / "episodes.jsonl", overwrite=overwrite) as fh:
+        for r in records:
+            fh.write(dumps_record(r) + "\n")
+    summ = benchmark.summary(records)
+    with atomic_text(out / "summary.csv", overwrite=overwrite) as fh:
+        summ.to_csv(fh, index=False, float_format="%.4f")
+    benchmark.plot_distributions(records, out / "distributions.png", overwrite=overwrite)
+    cmd = " ".join(["objsearch"] + sys.argv[1:])
+    md = render_report(records, summ, cmd, elapsed, jobs, config, search_kw, out / "distributions.png", report)
+    with atomic_text(out / "summary.md", overwrite=overwrite) as fh:
+        fh.write(md)
+    if report:
+        with atomic_text(report, overwrite=True) as fh:
+            fh.write(md)
+    sys.stdout.write(summ.to_string(index=False) + "\n")
+    note(f"{len(records)} episodes in {elapsed:.0f} s; wrote {out}/episodes.jsonl, summary.csv, summary.md, distributions.png")
 
 
-def _write(results, n, keep_path):
-    from objsearch.fileio import dumps_record
+def render_report(records, summ, cmd, elapsed, jobs, config, search_kw, plot_path, report_path):
+    import os
 
-    for i, rec in enumerate(results, 1):
-        if not keep_path:
-            rec.pop("path", None)
-        sys.stdout.write(dumps_record(rec) + "\n")
-        sys.stdout.flush()
-        note(f"[{i}/{n}] {rec['strategy']} {rec['target']} seed {rec['seed']}: "
-             f"{'found' if rec['found'] else 'not found'}, {rec['distance_m']:.1f} m")
+    from objsearch import benchmark
+
+    plot_rel = os.path.relpath(plot_path, Path(report_path).parent) if report_path else plot_path.name
+    lines = [
+        "# Results: simulated searches on the example house",
+        "",
+        f"Regenerate with:\n\n```bash\n{cmd}\n```\n",
+        f"{len(records)} episodes in {elapsed:.0f} s with {jobs} processes. Settings: beta {config.beta}, sigma {config.sigma} "
+        f"({config.sigma_mode}), rho {config.rho}, distance {config.distance}, update {config.update}, "
+        f"background scale {config.background_scale}, occlusion {config.sensor.occlusion}; simulated detector p_detect "
+        f"{search_kw.get('p_detect') or 0.9}.",
+        "",
+        "## All strategies and starts (means)",
+        "",
+        benchmark.markdown_table(summ),
+        "",
+    ]
+    for start in ("entrance", "home"):
+        if any(r.get("start") == start for r in records):
+            lines += [f"## Tables I and III, start: {start}", "",
+                      "The paper's Table I/III numbers are averages over searches in one room with the target in it "
+                      "(Gazebo home, 12 m x 8 m); here the target may be in any room and the search moves on when a "
+                      "room is covered, so distances include travel between rooms.", "",
+                      benchmark.paper_comparison(records, start), ""]
+            pt = benchmark.per_target(records, "paper", start)
+            if len(pt):
+                lines += [f"### paper, per target (start: {start})", "", benchmark.markdown_table(pt), ""]
+    lines += [f"![distributions]({plot_rel})", ""]
+    return "\n".join(lines)

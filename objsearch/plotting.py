@@ -139,3 +139,35 @@ def _save(fig, path, dpi, overwrite):
             fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format="png")
     finally:
         plt.close(fig)
+
+
+def episode_overlays(record, trace, placement):
+    """Overlays of a finished episode: the path, each look, the ground truth, the detecting look."""
+    ov = [{"path": record.get("path", [])}, {"target": placement.target, "x": placement.x, "y": placement.y, "kind": "ground-truth"}]
+    ov += [{"x": t["x"], "y": t["y"], "row": 0} for t in trace]
+    if record.get("found") and trace:
+        last = trace[-1]
+        ov.append({"best": {"x": last["x"], "y": last["y"]}, "best_segments": [{"yaw": last["yaw"]}]})
+    return ov
+
+
+def plot_episode_steps(pm, world, record, trace, placement, folder, sensor, dpi=90):
+    """One PNG per look: the path so far and the segment being looked at."""
+    from pathlib import Path
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = record.get("path", [])
+    for i, t in enumerate(trace):
+        # the path up to this viewpoint: its last point nearest to the viewpoint
+        pts = np.asarray(path) if path else np.zeros((0, 2))
+        upto = len(pts)
+        if len(pts):
+            d = np.hypot(pts[:, 0] - t["x"], pts[:, 1] - t["y"])
+            hits = np.flatnonzero(d < 1e-6)
+            upto = int(hits[0]) + 1 if hits.size else len(pts)
+        ov = [{"path": pts[:upto].tolist()}, {"target": placement.target, "x": placement.x, "y": placement.y, "kind": "ground-truth"},
+              {"best": {"x": t["x"], "y": t["y"]}, "best_segments": [{"yaw": t["yaw"]}]}]
+        plot_probmap(pm, world, folder / f"step_{i:03d}.png", overlays=ov, sensor=sensor, dpi=dpi,
+                     title=f"look {i + 1}/{len(trace)}: room {t['room']}, segment {t['segment']}"
+                           f"{' - detected' if t['detected'] else ''}")

@@ -286,13 +286,13 @@ class SearchLoop:
         from .visibility import segment_cells
 
         self.s.looks += 1
-        if detected:
-            self.found = True
-            return True
         sp = self.space(step.room)
         cells = segment_cells(sp.scene, sp.stencil, int(sp.scene.flat(step.viewpoint.row, step.viewpoint.col)),
                               segment.q, sp.sensor.occlusion)
         self.s.explored[step.room] = np.union1d(self.s.explored[step.room], cells)
+        if detected:
+            self.found = True
+            return True
         r, c = sp.scene.unflat(cells)
         flat = r * sp.prob.shape[1] + c
         prob = self.s.prob[step.room].reshape(sp.prob.shape)

@@ -193,3 +193,62 @@ def target_visible_any(world, sensor, x, y, placement, opaque) -> bool:
     """Whether a true detection is possible from (x, y) at some yaw (false positives are not success)."""
     yaw = math.atan2(placement.y - y, placement.x - x)
     return target_visible(world, sensor, x, y, yaw, placement.x, placement.y, opaque)
+
+
+def load_receptacles(path) -> dict[str, dict[str, float]]:
+    """ProcTHOR's ``receptacles.json``: receptacle type → {object type: count}, names normalised
+    through the default vocabulary (``CounterTop`` → ``kitchen counter``, ``Mug`` → ``cup``)."""
+    import json
+
+    from .errors import MissingFileError
+    from .vocabulary import load_vocabulary
+
+    path = Path(path)
+    if not path.is_file():
+        raise MissingFileError(f"{path}: receptacles file not found")
+    try:
+        doc = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path}: not valid JSON ({exc.msg})") from None
+    vocab = load_vocabulary()
+    out: dict[str, dict[str, float]] = {}
+    for rec, objs in doc.items():
+        r = vocab.map(rec)
+        if r is None or not isinstance(objs, dict):
+            continue
+        dest = out.setdefault(r, {})
+        for o, v in objs.items():
+            name = vocab.map(o)
+            n = v.get("count") if isinstance(v, dict) else v
+            if name is None or not isinstance(n, (int, float)) or n < 0:
+                continue
+            dest[name] = dest.get(name, 0.0) + float(n)
+    return out
+
+
+def sample_placements(world, receptacles: dict, target: str, n: int, rng=None) -> list[Placement]:
+    """Hidden targets on mapped supports, by ProcTHOR's placement statistics (independent of the priors).
+
+    A mapped object of class c is chosen with probability ∝ P(target | on c) = count(target on c) /
+    count(anything on c); the target is put at a random cell of its footprint.
+    """
+    rng = np.random.default_rng(rng)
+    weights = []
+    for obj in world.objects:
+        counts = receptacles.get(obj.cls, {})
+        total = sum(counts.values())
+        weights.append(counts.get(target, 0.0) / total if total else 0.0)
+    w = np.array(weights)
+    if not w.sum() > 0:
+        raise InputError(f"no mapped object of {world.path} is a support for {target!r} in the placement statistics")
+    from .mapio import cell_to_world
+
+    out = []
+    for _ in range(n):
+        k = int(rng.choice(len(w), p=w / w.sum()))
+        fp = world.object_footprints[k]
+        cells = np.argwhere(fp.mask)
+        r, c = cells[rng.integers(len(cells))]
+        x, y = cell_to_world(world.map.info, r + fp.row0, c + fp.col0)
+        out.append(Placement(target, round(float(x), 3), round(float(y), 3), world.objects[k].id))
+    return out

@@ -1,0 +1,166 @@
+"""Many simulated searches (worlds × placements × strategies × seeds × starts) and their summary
+tables, laid out like Tables I and III of the paper (METHOD.md §6)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Callable
+
+import numpy as np
+
+from .errors import InputError
+from .search import STRATEGIES, SearchConfig
+
+#: extension switches that can follow a strategy name: ``paper+occlusion+path``
+SWITCHES = {
+    "occlusion": lambda c: replace(c, sensor=replace(c.sensor, occlusion=True)),
+    "path": lambda c: replace(c, distance="path"),
+    "bayes": lambda c: replace(c, update="bayes"),
+}
+
+#: the paper's averages (Hernandez et al. 2020): Table I (method, simulated home), Table III (random baseline)
+PAPER = {
+    "paper": {"time_s": 157.87, "distance_m": 1.44, "coverage": 0.19, "viewpoints": 1.42, "segments": 1.75},
+    "random": {"time_s": 395.31, "distance_m": 4.41, "coverage": 0.28, "viewpoints": 2.16, "segments": 9.09},
+}
+METRICS = ("found", "time_s", "distance_m", "coverage", "viewpoints", "segments", "rooms_searched", "spl")
+
+
+def parse_strategy(name: str, config: SearchConfig) -> tuple[str, SearchConfig]:
+    """``paper+occlusion+bayes`` → ("paper", config with those switches on)."""
+    base, *switches = name.split("+")
+    if base not in STRATEGIES:
+        raise InputError(f"strategy: unknown {base!r} (known: {', '.join(STRATEGIES)}; switches: {', '.join(SWITCHES)})")
+    for s in switches:
+        if s not in SWITCHES:
+            raise InputError(f"strategy {name!r}: unknown switch {s!r} (known: {', '.join(SWITCHES)})")
+        config = SWITCHES[s](config)
+    return base, config
+
+
+_SHARED: dict = {}
+
+
+def _run(job):
+    from .simulation import run_episode
+
+    wkey, pl, strategy, seed, start = job
+    world = _SHARED["worlds"][wkey]
+    base, cfg = parse_strategy(strategy, _SHARED["config"])
+    rec = run_episode(world, _SHARED["priors"], pl, cfg, strategy=base, seed=seed, start=start, robot=_SHARED["robot"])
+    rec["strategy"] = strategy
+    rec["world"] = wkey
+    rec["start"] = start if isinstance(start, str) else ",".join(map(str, start))
+    if not _SHARED.get("keep_path"):
+        rec.pop("path", None)
+    return rec
+
+
+def run(worlds: dict, placements: dict, priors, config, robot, strategies, seeds, starts=("entrance",), jobs=1,
+        keep_path=False, progress: Callable[[int, int, dict], None] | None = None) -> list[dict]:
+    """Episodes for every combination; ``worlds`` and ``placements`` are keyed by world name.
+
+    Workers are forked, so worlds and priors are shared, not pickled. Records come back in job order.
+    """
+    for s in strategies:
+        parse_strategy(s, config)
+    _SHARED.update(worlds=worlds, priors=priors, config=config, robot=robot, keep_path=keep_path)
+    job_list = [(w, pl, s, seed, start) for w in worlds for start in starts for s in strategies
+                for pl in placements[w] for seed in seeds]
+    out = []
+    if jobs > 1:
+        from multiprocessing import get_context
+
+        with get_context("fork").Pool(jobs) as pool:
+            for i, rec in enumerate(pool.imap(_run, job_list, chunksize=1), 1):
+                out.append(rec)
+                if progress:
+                    progress(i, len(job_list), rec)
+    else:
+        for i, job in enumerate(job_list, 1):
+            rec = _run(job)
+            out.append(rec)
+            if progress:
+                progress(i, len(job_list), rec)
+    return out
+
+
+def mean_ci(x) -> tuple[float, float]:
+    """Mean and the half-width of its 95 % confidence interval (normal approximation)."""
+    x = np.asarray(x, dtype=float)
+    if len(x) == 0:
+        return math.nan, math.nan
+    if len(x) == 1:
+        return float(x[0]), math.nan
+    return float(x.mean()), float(1.96 * x.std(ddof=1) / math.sqrt(len(x)))
+
+
+def summary(records: list[dict], by=("start", "strategy")):
+    """A pandas DataFrame of the metrics' means per group (and ``n``)."""
+    import pandas as pd
+
+    df = pd.DataFrame(records)
+    g = df.groupby(list(by), sort=False)
+    out = g[list(METRICS)].mean()
+    out.insert(0, "n", g.size())
+    return out.reset_index()
+
+
+def markdown_table(df, floatfmt=".2f") -> str:
+    cols = list(df.columns)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+    for _, row in df.iterrows():
+        cells = []
+        for c in cols:
+            v = row[c]
+            cells.append(format(v, floatfmt) if isinstance(v, (float, np.floating)) else str(v))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def paper_comparison(records, start="entrance") -> str:
+    """Tables I and III side by side with the paper's averages, for episodes from ``start``."""
+    import pandas as pd
+
+    df = pd.DataFrame([r for r in records if r.get("start") == start])
+    rows = []
+    for strategy, ref in (("paper", PAPER["paper"]), ("random", PAPER["random"])):
+        sub = df[df.strategy == strategy] if len(df) else df
+        row = {"": f"{strategy} (objsearch, this house)"}
+        for k in ref:
+            row[k] = sub[k].mean() if len(sub) else math.nan
+        rows.append(row)
+        rows.append({"": f"{strategy} (paper, Table {'I' if strategy == 'paper' else 'III'})", **ref})
+    return markdown_table(pd.DataFrame(rows))
+
+
+def per_target(records, strategy="paper", start="entrance"):
+    import pandas as pd
+
+    df = pd.DataFrame([r for r in records if r.get("strategy") == strategy and r.get("start") == start])
+    if not len(df):
+        return df
+    g = df.groupby("target", sort=True)
+    out = g[["found", "time_s", "distance_m", "coverage", "viewpoints", "segments", "spl"]].mean()
+    out.insert(0, "n", g.size())
+    return out.reset_index()
+
+
+def plot_distributions(records, path, overwrite=True):
+    """Box plots of distance and time per strategy (and start)."""
+    import pandas as pd
+
+    from .plotting import _plt, _save
+
+    plt = _plt()
+    df = pd.DataFrame(records)
+    groups = [(f"{s}\n{st}", sub) for (st, s), sub in df.groupby(["start", "strategy"], sort=False)]
+    fig, axes = plt.subplots(1, 2, figsize=(max(8, 1.3 * len(groups)), 4.2))
+    for ax, metric, label in ((axes[0], "distance_m", "distance travelled [m]"), (axes[1], "time_s", "time [s]")):
+        ax.boxplot([g[metric].values for _, g in groups], showmeans=True)
+        ax.set_xticks(range(1, len(groups) + 1), [n for n, _ in groups], fontsize=7)
+        ax.set_ylabel(label)
+        ax.grid(axis="y", alpha=0.3)
+    fig.suptitle("objsearch benchmark: distributions per strategy and start", fontsize=10)
+    _save(fig, path, 130, overwrite)

@@ -1,0 +1,14 @@
+# The paper's settings (Hernandez et al., IROS 2020; METHOD.md), objsearch's defaults.
+sensor: {d_min_m: 0.8, d_max_m: 3.5, fov_deg: 58.0, segments: 8, occlusion: false}   # Xtion Pro Live
+robot: {radius_m: 0.18, speed_mps: 0.2, turn_radps: 0.5, detect_s: 2.0, p_detect: 0.9, p_false: 0.0}  # TurtleBot 2
+search:
+  beta: 1.0              # Shubina & Tsotsos 2010
+  sigma: 0.9             # best segments: p >= 0.9 x best segment (relative)
+  sigma_mode: relative
+  rho: 0.85
+  distance: euclidean
+  update: halve          # eq. (10)
+  miss_rate: 0.2         # only used by update: bayes
+  sigma_m: 0.3
+  background_scale: 1.0  # eq. (2) as written
+  max_looks: 200
