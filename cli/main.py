@@ -37,6 +37,8 @@ from .probmap_cmd import probmap  # noqa: E402
 from .plot_cmd import plot  # noqa: E402
 from .viewpoints_cmd import viewpoints_group, goals  # noqa: E402
 from .search_cmd import benchmark_cmd, search, simulate  # noqa: E402
+from .tune_cmd import tune_beta  # noqa: E402
+from .robot_cmd import serve_robot, sim_robot  # noqa: E402
 
 
 cli.add_command(map_group)
@@ -49,6 +51,9 @@ cli.add_command(goals)
 cli.add_command(search)
 cli.add_command(simulate)
 cli.add_command(benchmark_cmd)
+cli.add_command(tune_beta)
+cli.add_command(sim_robot)
+cli.add_command(serve_robot)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -82,9 +82,11 @@ def profile_to_dict(config: SearchConfig, robot: RobotModel, meta: dict | None =
 def save_profile(config, robot, path, meta=None, overwrite=True) -> None:
     import yaml
 
+    from .fileio import _clean
+
     with atomic_text(path, overwrite=overwrite) as fh:
         fh.write("# objsearch search profile (docs/formats.md)\n")
-        yaml.safe_dump(profile_to_dict(config, robot, meta), fh, sort_keys=False)
+        yaml.safe_dump(_clean(profile_to_dict(config, robot, meta)), fh, sort_keys=False)
 
 
 def override(config: SearchConfig, robot: RobotModel, **opts) -> tuple[SearchConfig, RobotModel]:

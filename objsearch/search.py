@@ -144,7 +144,7 @@ class SearchState:
     looks: int = 0
     viewpoints: int = 0
     rooms_searched: list = field(default_factory=list)
-    rng_state: dict | None = None
+    blocked: list = field(default_factory=list)  # [x, y] of viewpoints the robot could not reach
 
 
 class SearchLoop:
@@ -221,16 +221,22 @@ class SearchLoop:
                 "prob": {k: v.tolist() for k, v in self.s.prob.items()},
                 "explored": {k: v.tolist() for k, v in self.s.explored.items()},
                 "looks": self.s.looks, "viewpoints": self.s.viewpoints, "rooms_searched": self.s.rooms_searched,
-                "found": self.found, "rng": self.rng.bit_generator.state}
+                "blocked": self.s.blocked, "found": self.found, "rng": self.rng.bit_generator.state}
 
     def restore(self, d: dict) -> None:
         self.s = SearchState(d["room_order"], d["room_index"], {k: np.array(v) for k, v in d["prob"].items()},
                              {k: np.array(v, dtype=np.int64) for k, v in d["explored"].items()}, d["looks"],
-                             d["viewpoints"], list(d["rooms_searched"]))
+                             d["viewpoints"], list(d["rooms_searched"]), [list(b) for b in d.get("blocked", [])])
         self.found = d["found"]
         self.rng.bit_generator.state = d["rng"]
 
     # -- planning ------------------------------------------------------------------------------
+
+    BLOCK_RADIUS_M = 0.3  # viewpoints this close to an unreachable one are skipped
+
+    def block(self, x: float, y: float) -> None:
+        """Mark a viewpoint unreachable (move_base aborted or rejected it): never plan near it again."""
+        self.s.blocked.append([float(x), float(y)])
 
     def plan(self, x: float, y: float) -> Step | None:
         """The next viewpoint and segments from the robot at (x, y); None when the search is over."""
@@ -265,7 +271,8 @@ class SearchLoop:
     def _rank(self, scored, d):
         from .utility import utility
 
-        ok = [k for k in range(len(scored)) if np.isfinite(d[k])]
+        ok = [k for k in range(len(scored)) if np.isfinite(d[k])
+              and all(math.hypot(scored[k].x - bx, scored[k].y - by) > self.BLOCK_RADIUS_M for bx, by in self.s.blocked)]
         if self.chooser == "random":
             order = list(self.rng.permutation(ok))
         elif self.chooser == "nearest":

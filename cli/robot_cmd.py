@@ -1,0 +1,221 @@
+"""``objsearch sim-robot`` and ``objsearch serve-robot``: the search on a ROS 1 robot over rosbridge."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+import click
+
+from .options import fail, handle_errors, note, parse_xy, priors_opt
+from .search_cmd import _pop_search, _start, config_from, search_options
+
+DETECTION_TYPES = ["std_msgs/String", "vision_msgs/Detection2DArray", "darknet_ros_msgs/BoundingBoxes"]
+
+
+def topic_options(f):
+    for o in reversed([
+        click.option("--pose-topic", default="/amcl_pose", show_default=True),
+        click.option("--move-base", default="/move_base", show_default=True, help="move_base action namespace."),
+        click.option("--detections-topic", default="/objsearch/detections", show_default=True),
+        click.option("--detection-type", type=click.Choice(DETECTION_TYPES), default="std_msgs/String", show_default=True),
+        click.option("--frame", default="map", show_default=True, help="frame_id of goals and poses."),
+    ]):
+        f = o(f)
+    return f
+
+
+def _topics(kw):
+    from objsearch.rosmsg import TopicNames
+
+    return TopicNames(pose=kw.pop("pose_topic"), move_base=kw.pop("move_base"), detections=kw.pop("detections_topic"),
+                      detections_type=kw.pop("detection_type"), frame=kw.pop("frame"))
+
+
+@click.command("sim-robot")
+@click.argument("world_yaml", type=click.Path(dir_okay=False))
+@click.option("--placements", required=True, type=click.Path(dir_okay=False), help="Placements YAML (the hidden targets).")
+@click.option("--index", type=click.IntRange(min=0), required=True, help="Which placement is hidden (counts from 0).")
+@click.option("--host", default="127.0.0.1", show_default=True, help="Address to bind (loopback unless told otherwise).")
+@click.option("--port", type=click.IntRange(0, 65535), default=9090, show_default=True)
+@click.option("--time-scale", type=float, default=1.0, show_default=True, help="Simulated clock runs K times faster than real time.")
+@click.option("--start", default="home", show_default=True, callback=_start, help="home, entrance (of the target's room) or X,Y[,YAW].")
+@click.option("--auth-secret", type=click.Path(dir_okay=False), default=None, help="Require rosauth with this shared secret.")
+@click.option("--certfile", type=click.Path(dir_okay=False), default=None, help="TLS certificate: serve wss://.")
+@click.option("--keyfile", type=click.Path(dir_okay=False), default=None)
+@click.option("--p-detect", type=float, default=0.9, show_default=True, help="Detection probability per frame when in view.")
+@click.option("--p-false", type=float, default=0.0, show_default=True, help="False-positive probability per frame.")
+@click.option("--fault", "faults", multiple=True, help="Test faults: drop-connection:N, abort:N, stop-pose:N, malformed:N (N = goal number).")
+@click.option("--log", "log_path", type=click.Path(dir_okay=False), default=None, help="JSON Lines log of what the robot received and did.")
+@click.option("--seed", type=int, default=0, show_default=True)
+@topic_options
+@handle_errors
+def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth_secret, certfile, keyfile, p_detect, p_false,
+              faults, log_path, seed, **kw):
+    """A simulated TurtleBot 2 behind a rosbridge (v2) websocket: amcl pose, move_base, a detector.
+
+    Run it in one terminal and `objsearch serve-robot` in another.
+
+    \b
+    Example:
+      objsearch sim-robot examples/small_house/world.yaml --placements examples/small_house/targets.yaml \\
+        --index 0 --port 9090 --time-scale 20
+    """
+    import asyncio
+
+    from objsearch.simrobot import Faults, SimRobot
+    from objsearch.simulation import RobotModel, load_placements, start_pose
+    from objsearch.world import load_world
+
+    topics = _topics(kw)
+    world = load_world(world_yaml)
+    pls = load_placements(placements)
+    if index >= len(pls):
+        raise click.BadParameter(f"{placements} has {len(pls)} placements (0..{len(pls) - 1})", param_hint="--index")
+    pl = pls[index]
+    if start == "entrance":
+        room = world.room_at(pl.x, pl.y)
+        pose = start_pose(world, "entrance", room.id if room else world.rooms[0].id)
+    else:
+        pose = start_pose(world, start, None)
+    f = Faults()
+    for spec in faults:
+        name, _, n = spec.partition(":")
+        key = {"drop-connection": "drop_connection_at_goal", "abort": "abort_goal", "stop-pose": "stop_pose_after_goal",
+               "malformed": "malformed_at_goal"}.get(name)
+        if key is None or not n.isdigit():
+            raise click.BadParameter(f"unknown fault {spec!r}", param_hint="--fault")
+        setattr(f, key, int(n))
+    secret = None
+    if auth_secret:
+        from objsearch.robot import Auth
+
+        secret = Auth.from_file(auth_secret).secret
+    ssl_ctx = None
+    if certfile:
+        import ssl
+
+        ssl_ctx = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
+        ssl_ctx.load_cert_chain(certfile, keyfile)
+    log = open(log_path, "a", encoding="utf-8") if log_path else None
+    sim = SimRobot(world, pl, pose, robot=RobotModel(p_detect=p_detect, p_false=p_false), time_scale=time_scale,
+                   topics=topics, auth_secret=secret, faults=f, seed=seed, log=log)
+
+    def ready(server):
+        port_ = next(iter(server.sockets)).getsockname()[1]
+        scheme = "wss" if ssl_ctx else "ws"
+        print(json.dumps({"event": "listening", "url": f"{scheme}://{host}:{port_}", "target": pl.target, "x": pl.x, "y": pl.y}), flush=True)
+
+    try:
+        asyncio.run(sim.serve(host, port, ready=ready, ssl_context=ssl_ctx))
+    finally:
+        if log:
+            log.close()
+
+
+@click.command("serve-robot")
+@click.argument("world_yaml", type=click.Path(dir_okay=False))
+@priors_opt
+@click.option("--target", required=True, help="Target class, e.g. cup.")
+@click.option("--bridge", default="ws://127.0.0.1:9090", show_default=True, help="rosbridge websocket URL (ws:// or wss://).")
+@click.option("--detector", default=None, help="topic:/NAME (detections topic) or model:FILE (in-process detector on the camera).")
+@click.option("--threshold", type=float, default=0.5, show_default=True, help="Minimum detection score.")
+@click.option("--look-s", type=float, default=1.0, show_default=True, help="Seconds to collect detections at each look.")
+@click.option("--state", "state_path", type=click.Path(dir_okay=False), default=None, help="Save (and resume from) the search state here.")
+@click.option("--dry-run", is_flag=True, help="Plan and print the goals without moving the robot.")
+@click.option("--from", "from_xy", default=None, callback=parse_xy, help="With --dry-run: plan from X,Y instead of the robot's pose.")
+@click.option("--auth-secret", type=click.Path(dir_okay=False), default=None, help="rosauth: shared secret file for the MAC.")
+@click.option("--pose-timeout-s", type=float, default=15.0, show_default=True, help="No pose this long during a goal: cancel and stop.")
+@click.option("--reconnect-timeout-s", type=float, default=30.0, show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True)
+@search_options
+@topic_options
+@handle_errors
+def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s, state_path, dry_run, from_xy, auth_secret,
+                pose_timeout_s, reconnect_timeout_s, seed, start, **kw):
+    """Run the search on a ROS 1 robot through rosbridge: one JSON line per event on stdout.
+
+    Events: planned, goal_sent, reached, looked, detected, updated, room_covered, found, gave_up
+    (and unreachable, connection_lost, reconnected, malformed, interrupted). Exit codes:
+    0 found, 3 not found after covering every room, 4 robot failure, 1 error, 2 usage,
+    130 interrupted (state saved).
+
+    \b
+    Example:
+      objsearch serve-robot examples/small_house/world.yaml --target cup \\
+        --bridge ws://turtlebot:9090 --state cup.state.json
+    """
+    from objsearch.priors import load_priors
+    from objsearch.robot import Auth, Exit, RobotError, RosbridgeRobot, serve
+    from objsearch.vocabulary import normalise
+    from objsearch.world import load_world
+
+    topics = _topics(kw)
+    config, _robot = config_from(_pop_search(kw))
+    target = normalise(target)
+    p = load_priors(priors)
+    p.check_target(target)
+    world = load_world(world_yaml)
+    out = sys.stdout
+
+    def emit(kind, **fields):
+        out.write(json.dumps({"event": kind, "t": round(time.time(), 3), **fields}) + "\n")
+        out.flush()
+
+    detect_fn = None
+    if detector and detector.startswith("topic:"):
+        from dataclasses import replace
+
+        topics = replace(topics, detections=detector[len("topic:"):])
+    elif detector and detector.startswith("model:"):
+        from objsearch.detector import load_detector
+
+        det = load_detector(detector[len("model:"):])
+
+        def detect_fn(robot):
+            time.sleep(min(look_s, 0.5))
+            img = robot.latest_image()
+            return [] if img is None else det.detect(img)
+    elif detector:
+        raise click.BadParameter(f"expected topic:/NAME or model:FILE, got {detector!r}", param_hint="--detector")
+
+    if dry_run and from_xy is not None:
+        return _dry_run(world, p, target, config, from_xy, emit, seed)
+    auth = Auth.from_file(auth_secret) if auth_secret else None
+    try:
+        robot = RosbridgeRobot(bridge, topics, auth=auth, pose_timeout_s=pose_timeout_s,
+                               reconnect_timeout_s=reconnect_timeout_s, on_event=emit)
+    except RobotError as exc:
+        emit("robot_failure", error=str(exc))
+        fail(str(exc), int(Exit.ROBOT_FAILURE))
+    try:
+        if detect_fn is not None:
+            robot.subscribe_camera()
+        if dry_run:
+            x, y, _ = robot.pose()
+            return _dry_run(world, p, target, config, (x, y), emit, seed)
+        try:
+            code = serve(world, p, target, config, robot, emit, state_path, look_s, threshold, detect_fn, seed)
+        except RobotError as exc:
+            emit("robot_failure", error=str(exc))
+            fail(str(exc), int(Exit.ROBOT_FAILURE))
+    finally:
+        robot.close()
+    sys.exit(int(code))
+
+
+def _dry_run(world, priors, target, config, xy, emit, seed):
+    from objsearch.search import SearchLoop
+    from .viewpoints_cmd import goal_list
+
+    loop = SearchLoop(world, priors, target, config, rng=seed)
+    step = loop.plan(xy[0], xy[1])
+    if step is None:
+        emit("gave_up", rooms=[], looks=0)
+        return
+    v = step.viewpoint
+    emit("planned", room=step.room, viewpoint=v.id, x=v.x, y=v.y, p=v.p,
+         segments=[{"q": s.q, "yaw": round(s.yaw, 6), "p": s.p} for s in step.segments], dry_run=True)
+    for g in goal_list({"best": v.record(), "best_segments": [{"q": s.q, "yaw": s.yaw, "p": s.p} for s in step.segments]}, "map"):
+        emit("goal", dry_run=True, **g)
