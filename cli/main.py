@@ -39,6 +39,7 @@ from .viewpoints_cmd import viewpoints_group, goals  # noqa: E402
 from .search_cmd import benchmark_cmd, search, simulate  # noqa: E402
 from .tune_cmd import tune_beta  # noqa: E402
 from .robot_cmd import serve_robot, sim_robot  # noqa: E402
+from .detect_cmd import detect  # noqa: E402
 
 
 cli.add_command(map_group)
@@ -54,6 +55,7 @@ cli.add_command(benchmark_cmd)
 cli.add_command(tune_beta)
 cli.add_command(sim_robot)
 cli.add_command(serve_robot)
+cli.add_command(detect)
 
 
 if __name__ == "__main__":  # pragma: no cover

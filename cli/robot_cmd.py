@@ -47,12 +47,13 @@ def _topics(kw):
 @click.option("--p-detect", type=float, default=0.9, show_default=True, help="Detection probability per frame when in view.")
 @click.option("--p-false", type=float, default=0.0, show_default=True, help="False-positive probability per frame.")
 @click.option("--fault", "faults", multiple=True, help="Test faults: drop-connection:N, abort:N, stop-pose:N, malformed:N (N = goal number).")
+@click.option("--camera", is_flag=True, help="Publish plain JPEG frames on the camera topic (for model: detectors).")
 @click.option("--log", "log_path", type=click.Path(dir_okay=False), default=None, help="JSON Lines log of what the robot received and did.")
 @click.option("--seed", type=int, default=0, show_default=True)
 @topic_options
 @handle_errors
 def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth_secret, certfile, keyfile, p_detect, p_false,
-              faults, log_path, seed, **kw):
+              faults, camera, log_path, seed, **kw):
     """A simulated TurtleBot 2 behind a rosbridge (v2) websocket: amcl pose, move_base, a detector.
 
     Run it in one terminal and `objsearch serve-robot` in another.
@@ -100,7 +101,7 @@ def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth
         ssl_ctx.load_cert_chain(certfile, keyfile)
     log = open(log_path, "a", encoding="utf-8") if log_path else None
     sim = SimRobot(world, pl, pose, robot=RobotModel(p_detect=p_detect, p_false=p_false), time_scale=time_scale,
-                   topics=topics, auth_secret=secret, faults=f, seed=seed, log=log)
+                   topics=topics, auth_secret=secret, faults=f, seed=seed, log=log, camera=camera)
 
     def ready(server):
         port_ = next(iter(server.sockets)).getsockname()[1]

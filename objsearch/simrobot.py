@@ -51,7 +51,7 @@ class SimState:
 class SimRobot:
     def __init__(self, world, placement: Placement, start, sensor: SensorModel | None = None,
                  robot: RobotModel | None = None, robot_radius_m=0.18, time_scale=1.0, topics=None,
-                 auth_secret: str | None = None, faults: Faults | None = None, seed=0, log=None):
+                 auth_secret: str | None = None, faults: Faults | None = None, seed=0, log=None, camera=False):
         self.world, self.placement = world, placement
         self.sensor = sensor or SensorModel()
         self.robot = robot or RobotModel()
@@ -66,6 +66,7 @@ class SimRobot:
         self.latched: dict = {}
         self.received: dict = {}  # topic -> last message published by a client
         self.log = log
+        self.camera = camera
         self._goal_task = None
         self._stop_pose = False
         self.server = None
@@ -267,6 +268,19 @@ class SimRobot:
             await self.publish(self.topics.detections, rosmsg.detections_msg(dets, self.topics.detections_type))
             await asyncio.sleep(0.2)
 
+    async def camera_loop(self):
+        """sensor_msgs/CompressedImage (JPEG, 640 x 480) at 2 Hz: a plain frame for in-process detectors."""
+        import base64
+
+        import cv2
+
+        frame = np.full((480, 640, 3), 90, np.uint8)
+        ok, jpg = cv2.imencode(".jpg", frame)
+        data = base64.b64encode(jpg.tobytes()).decode()
+        while True:
+            await self.publish(self.topics.camera, {"header": rosmsg.header("camera_rgb_optical_frame"), "format": "jpeg", "data": data})
+            await asyncio.sleep(0.5)
+
     async def serve(self, host="127.0.0.1", port=9090, ready=None, ssl_context=None):
         import websockets
 
@@ -281,6 +295,8 @@ class SimRobot:
             self.server = server
             await self.publish_pose()
             tasks = [asyncio.ensure_future(self.status_loop()), asyncio.ensure_future(self.detector_loop())]
+            if self.camera:
+                tasks.append(asyncio.ensure_future(self.camera_loop()))
             if ready:
                 ready(server)
             try:

@@ -212,3 +212,19 @@ def test_message_helpers_by_hand():
     import hashlib
 
     assert rosmsg.auth_mac("s", "c", "d", "r", 5, "user", 9) == hashlib.sha512(b"scdr5user9").hexdigest()
+
+
+def test_in_process_detector_on_camera_images(sim, tmp_path):
+    torch = pytest.importorskip("torch")
+    import warnings
+
+    from .test_detector import FixedYolo, v8_tensor
+
+    onnx = tmp_path / "v8.onnx"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        torch.onnx.export(FixedYolo(v8_tensor()).eval(), torch.zeros(1, 3, 640, 640), str(onnx), dynamo=False)
+    s = sim("--camera", "--p-detect", "0")  # the topic detector never fires: only the model can find the cup
+    code, ev, err = serve(s.url, "--detector", f"model:{onnx}")
+    assert code == 0, err
+    assert kinds(ev)[-2:] == ["detected", "found"] and ev[-2]["score"] == pytest.approx(0.9, abs=1e-5)
