@@ -6,7 +6,6 @@ The reference (objsearch.visibility.reference_look, per viewpoint per cell) is t
 of viewpoints and its per-viewpoint cost extrapolated; both run in this process, same machine.
 """
 
-import sys
 import time
 from pathlib import Path
 

@@ -8,7 +8,7 @@ import sys
 
 import click
 
-from .options import fail, handle_errors, json_opt, note, output_opt, overwrite_opt
+from .options import handle_errors, json_opt, note, output_opt, overwrite_opt
 
 
 @click.group("priors")

@@ -31,7 +31,6 @@ def probmap(world_yaml, priors, targets, targets_list, room, all_rooms, sigma_m,
       objsearch probmap examples/small_house/world.yaml --target cup -o cup.yaml
       objsearch probmap examples/small_house/world.yaml --targets all --all-rooms -o maps/
     """
-    from objsearch.errors import InputError
     from objsearch.priors import load_priors
     from objsearch.probmap import build_probmap, save_probmap
     from objsearch.vocabulary import normalise

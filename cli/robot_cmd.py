@@ -8,7 +8,7 @@ import time
 
 import click
 
-from .options import fail, handle_errors, note, parse_xy, priors_opt
+from .options import fail, handle_errors, parse_xy, priors_opt
 from .search_cmd import _pop_search, _start, config_from, search_options
 
 DETECTION_TYPES = ["std_msgs/String", "vision_msgs/Detection2DArray", "darknet_ros_msgs/BoundingBoxes"]

@@ -343,6 +343,11 @@ def render_report(records, summ, cmd, elapsed, jobs, config, search_kw, plot_pat
                       "(Gazebo home, 12 m x 8 m); here the target may be in any room and the search moves on when a "
                       "room is covered, so distances include travel between rooms.", "",
                       benchmark.paper_comparison(records, start), ""]
+            fr = benchmark.first_room_subset(records, start)
+            if len(fr):
+                lines += [f"### Episodes whose target is in the first room searched (start: {start})", "",
+                          "The paper's setting: the robot starts at the room's entrance and the target is in that room.", "",
+                          benchmark.markdown_table(fr), ""]
             pt = benchmark.per_target(records, "paper", start)
             if len(pt):
                 lines += [f"### paper, per target (start: {start})", "", benchmark.markdown_table(pt), ""]

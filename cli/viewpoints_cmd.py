@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import csv
 import sys
-import io
-import json
 import math
 from pathlib import Path
 

@@ -135,6 +135,19 @@ def paper_comparison(records, start="entrance") -> str:
     return markdown_table(pd.DataFrame(rows))
 
 
+def first_room_subset(records, start="entrance"):
+    """Means over the episodes whose target lies in the first room searched (the paper's setting)."""
+    import pandas as pd
+
+    df = pd.DataFrame([r for r in records if r.get("start") == start and r.get("target_room") == r.get("first_room")])
+    if not len(df):
+        return df
+    g = df.groupby("strategy", sort=False)
+    out = g[["found", "time_s", "distance_m", "coverage", "viewpoints", "segments", "spl"]].mean()
+    out.insert(0, "n", g.size())
+    return out.reset_index()
+
+
 def per_target(records, strategy="paper", start="entrance"):
     import pandas as pd
 

@@ -203,7 +203,6 @@ def merge_sources(sources: list[Source], name: str) -> Source:
 def read_coco_counts(folder, vocab: Vocabulary) -> Source:
     """Read ``*category_images.csv`` (category, images) and ``*pair_images.csv``
     (category_a, category_b, images_with_both) from ``folder``; pairs count in both orders."""
-    import pandas as pd
 
     folder = Path(folder)
     if not folder.is_dir():

@@ -14,7 +14,6 @@ torch is optional (``pip install 'objsearch[detect]'``); the OpenCV backend need
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from pathlib import Path

@@ -17,7 +17,6 @@ import math
 import os
 from dataclasses import asdict, fields, replace
 from importlib import resources
-from pathlib import Path
 
 from .errors import InputError
 from .fileio import atomic_text, read_yaml_mapping

@@ -164,7 +164,7 @@ class SearchLoop:
 
     def __init__(self, world, priors, target: str, config: SearchConfig, strategy: str = "paper", rng=None,
                  room: str | None = None):
-        from .probmap import build_probmap, rank_rooms
+        from .probmap import rank_rooms
 
         if strategy not in STRATEGIES:
             raise InputError(f"strategy: expected one of {', '.join(STRATEGIES)}, got {strategy!r}")

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -184,6 +184,7 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
         "found": bool(loop.found), "success": bool(success), "distance_m": round(dist, 4), "time_s": round(t, 3),
         "coverage": round(loop.coverage(first_room), 4), "viewpoints": loop.s.viewpoints, "segments": segments,
         "rooms_searched": len(loop.s.rooms_searched), "first_room": first_room,
+        "target_room": (world.room_at(placement.x, placement.y).id if world.room_at(placement.x, placement.y) else None),
         "shortest_m": round(ell, 4) if math.isfinite(ell) else None, "spl": round(spl, 4),
         "path": [[round(a, 3), round(b, 3)] for a, b in path],
     }

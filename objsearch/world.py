@@ -26,7 +26,7 @@ import numpy as np
 
 from .errors import InputError, ObjsearchError
 from .fileio import read_yaml_mapping
-from .mapio import OccupancyMap, cell_to_world, load_map, world_to_fractional_cell
+from .mapio import OccupancyMap, load_map, world_to_fractional_cell
 
 WORLD_KEYS = {"map", "rooms", "objects", "home", "name", "description", "provenance"}
 ROOM_KEYS = {"id", "type", "polygon", "entrance", "name"}
@@ -500,6 +500,3 @@ def load_world(path: str | os.PathLike, check: bool = True) -> World:
     world.warnings = probs.warnings
     return world
 
-
-def cell_centres(world: World, rows, cols):
-    return cell_to_world(world.map.info, rows, cols)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest
@@ -13,7 +12,7 @@ from objsearch.errors import InputError
 from objsearch.mapio import MapInfo
 from objsearch.utility import best_segments, select, utility
 from objsearch.viewpoints import SearchSpace, Segment, Viewpoint, generate, score
-from objsearch.visibility import SensorModel, reference_look, stencil
+from objsearch.visibility import SensorModel, reference_look
 
 
 def open_space(n=9, res=1.0, sensor=None, opaque=None, prob=None):
