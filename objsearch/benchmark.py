@@ -135,29 +135,31 @@ def paper_comparison(records, start="entrance") -> str:
     return markdown_table(pd.DataFrame(rows))
 
 
-def first_room_subset(records, start="entrance"):
-    """Means over the episodes whose target lies in the first room searched (the paper's setting)."""
+EPISODE_METRICS = ["found", "time_s", "distance_m", "coverage", "viewpoints", "segments", "spl"]
+
+
+def _group_means(rows, by, sort):
     import pandas as pd
 
-    df = pd.DataFrame([r for r in records if r.get("start") == start and r.get("target_room") == r.get("first_room")])
+    df = pd.DataFrame(rows)
     if not len(df):
         return df
-    g = df.groupby("strategy", sort=False)
-    out = g[["found", "time_s", "distance_m", "coverage", "viewpoints", "segments", "spl"]].mean()
+    g = df.groupby(by, sort=sort)
+    out = g[EPISODE_METRICS].mean()
     out.insert(0, "n", g.size())
     return out.reset_index()
+
+
+def first_room_subset(records, start="entrance"):
+    """Means per strategy over the episodes whose target lies in the first room searched (the paper's setting)."""
+    rows = [r for r in records if r.get("start") == start and r.get("target_room") == r.get("first_room")]
+    return _group_means(rows, "strategy", sort=False)
 
 
 def per_target(records, strategy="paper", start="entrance"):
-    import pandas as pd
-
-    df = pd.DataFrame([r for r in records if r.get("strategy") == strategy and r.get("start") == start])
-    if not len(df):
-        return df
-    g = df.groupby("target", sort=True)
-    out = g[["found", "time_s", "distance_m", "coverage", "viewpoints", "segments", "spl"]].mean()
-    out.insert(0, "n", g.size())
-    return out.reset_index()
+    """Means per target for one strategy and start."""
+    rows = [r for r in records if r.get("strategy") == strategy and r.get("start") == start]
+    return _group_means(rows, "target", sort=True)
 
 
 def plot_distributions(records, path, overwrite=True):

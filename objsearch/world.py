@@ -332,6 +332,22 @@ def _inside_map(info, polygon, probs, fieldname):
         probs.error(fieldname, f"point ({x:g}, {y:g}) lies outside the map [{x0:g}, {x1:g}] x [{y0:g}, {y1:g}]")
 
 
+def _entries(doc, key, probs, allowed, required=False):
+    """(index, field name, mapping) for each entry of the list ``doc[key]``; problems are recorded."""
+    raw = doc.get(key) or []
+    if not isinstance(raw, list) or (required and not raw):
+        probs.error(key, "expected a non-empty list" if required else "expected a list")
+        return
+    for i, entry in enumerate(raw):
+        f = f"{key}[{i}]"
+        if not isinstance(entry, dict):
+            probs.error(f, "expected a mapping")
+            continue
+        for k in sorted(set(entry) - allowed):
+            probs.warn(f"{f}.{k}", "unknown key, ignored")
+        yield i, f, entry
+
+
 def _parse(path: Path, probs: _Problems):
     doc = read_yaml_mapping(path, "world file")
     for k in sorted(set(doc) - WORLD_KEYS):
@@ -350,18 +366,8 @@ def _parse(path: Path, probs: _Problems):
     probs.warnings.extend(omap.warnings)
 
     rooms: list[Room] = []
-    raw_rooms = doc.get("rooms")
-    if not isinstance(raw_rooms, list) or not raw_rooms:
-        probs.error("rooms", "expected a non-empty list of rooms")
-        raw_rooms = []
     seen = set()
-    for i, rr in enumerate(raw_rooms):
-        f = f"rooms[{i}]"
-        if not isinstance(rr, dict):
-            probs.error(f, "expected a mapping")
-            continue
-        for k in sorted(set(rr) - ROOM_KEYS):
-            probs.warn(f"{f}.{k}", "unknown key, ignored")
+    for i, f, rr in _entries(doc, "rooms", probs, ROOM_KEYS, required=True):
         rid = rr.get("id")
         if not isinstance(rid, (str, int)) or isinstance(rid, bool) or str(rid) == "":
             probs.error(f"{f}.id", "missing")
@@ -384,18 +390,8 @@ def _parse(path: Path, probs: _Problems):
         rooms.append(Room(rid, rtype.strip().lower(), poly, entrance))
 
     objects: list[MappedObject] = []
-    raw_objects = doc.get("objects") or []
-    if not isinstance(raw_objects, list):
-        probs.error("objects", "expected a list")
-        raw_objects = []
     seen = set()
-    for i, ro in enumerate(raw_objects):
-        f = f"objects[{i}]"
-        if not isinstance(ro, dict):
-            probs.error(f, "expected a mapping")
-            continue
-        for k in sorted(set(ro) - OBJECT_KEYS):
-            probs.warn(f"{f}.{k}", "unknown key, ignored")
+    for i, f, ro in _entries(doc, "objects", probs, OBJECT_KEYS):
         oid = str(ro.get("id", f"object_{i}"))
         if oid in seen:
             probs.error(f"{f}.id", f"duplicate object id {oid!r}")
