@@ -10,3 +10,5 @@ objsearch benchmark $W --profile examples/small_house/profile.yaml \
   --seeds 5 --starts entrance,home --jobs 2 -o docs/figures/benchmark --report docs/results.md --overwrite
 objsearch benchmark $W --strategy paper --strategy random --seeds 5 --starts entrance --jobs 2 \
   -o docs/figures/benchmark_paper_profile --report docs/results_paper_profile.md --overwrite
+# docs/results.md carries the held-out beta evaluation too
+{ echo; cat docs/tuning.md; } >> docs/results.md

@@ -129,12 +129,14 @@ def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth
 @click.option("--auth-secret", type=click.Path(dir_okay=False), default=None, help="rosauth: shared secret file for the MAC.")
 @click.option("--pose-timeout-s", type=float, default=15.0, show_default=True, help="No pose this long during a goal: cancel and stop.")
 @click.option("--reconnect-timeout-s", type=float, default=30.0, show_default=True)
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
+              help="A PNG redrawn after every look: the updated map, the path, the segment looked at (watch it live).")
 @click.option("--seed", type=int, default=0, show_default=True)
 @search_options
 @topic_options
 @handle_errors
 def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s, state_path, dry_run, from_xy, auth_secret,
-                pose_timeout_s, reconnect_timeout_s, seed, start, **kw):
+                pose_timeout_s, reconnect_timeout_s, plot_path, seed, start, **kw):
     """Run the search on a ROS 1 robot through rosbridge: one JSON line per event on stdout.
 
     Events: planned, goal_sent, reached, looked, detected, updated, room_covered, found, gave_up
@@ -197,13 +199,33 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
             x, y, _ = robot.pose()
             return _dry_run(world, p, target, config, (x, y), emit, seed)
         try:
-            code = serve(world, p, target, config, robot, emit, state_path, look_s, threshold, detect_fn, seed)
+            code = serve(world, p, target, config, robot, emit, state_path, look_s, threshold, detect_fn, seed,
+                         on_update=_live_plot(world, target, config, plot_path) if plot_path else None)
         except RobotError as exc:
             emit("robot_failure", error=str(exc))
             fail(str(exc), int(Exit.ROBOT_FAILURE))
     finally:
         robot.close()
     sys.exit(int(code))
+
+
+def _live_plot(world, target, config, path):
+    """A callback that redraws the search so far (atomically replaced, so viewers reload a whole file)."""
+    import numpy as np
+
+    from objsearch.plotting import plot_probmap
+    from objsearch.probmap import ProbMap
+
+    def draw(loop, poses, v, seg, detected):
+        values = np.zeros(world.map.data.shape)
+        for prob in loop.s.prob.values():
+            values += np.asarray(prob).reshape(values.shape)
+        pm = ProbMap(values, world.map.info, target, None)
+        ov = [{"path": [list(p) for p in poses]}, {"best": {"x": v.x, "y": v.y}, "best_segments": [{"yaw": seg.yaw}]}]
+        plot_probmap(pm, world, path, overlays=ov, sensor=config.sensor, dpi=90,
+                     title=f"look {loop.s.looks}: room {loop.room}, {'detected' if detected else 'nothing'}")
+
+    return draw
 
 
 def _dry_run(world, priors, target, config, xy, emit, seed):

@@ -122,17 +122,19 @@ def score_cmd(probmap_yaml, viewpoints, world_yaml, dense, **kwargs):
 @viewpoints_group.command("select")
 @click.argument("scored", type=click.Path(allow_dash=True, dir_okay=False), default="-", required=False)
 @click.option("--from", "start", required=True, callback=parse_xy, help="Robot position X,Y [m] in the map frame.")
-@click.option("--beta", type=float, default=1.0, show_default=True, help="beta of eq. (7): U = p (1 + beta / d).")
-@click.option("--sigma", type=float, default=0.9, show_default=True, help="Best-segment threshold of eq. (9).")
-@click.option("--sigma-mode", type=click.Choice(["relative", "absolute"]), default="relative", show_default=True,
-              help="relative: p(segment) >= sigma * best segment's p; absolute: p(segment) > sigma (the paper).")
-@click.option("--distance", type=click.Choice(["euclidean", "path"]), default="euclidean", show_default=True,
-              help="d(V): straight line (the paper) or shortest path on the grid.")
+@click.option("--profile", type=click.Path(dir_okay=False), default=None,
+              help="Search profile: beta, sigma, distance, robot radius [default: the paper's]; options override it.")
+@click.option("--beta", type=float, default=None, help="beta of eq. (7): U = p (1 + beta / d) [profile: 1.0].")
+@click.option("--sigma", type=float, default=None, help="Best-segment threshold of eq. (9) [profile: 0.9].")
+@click.option("--sigma-mode", type=click.Choice(["relative", "absolute"]), default=None,
+              help="relative: p(segment) >= sigma * best segment's p; absolute: p(segment) > sigma (the paper) [profile: relative].")
+@click.option("--distance", type=click.Choice(["euclidean", "path"]), default=None,
+              help="d(V): straight line (the paper) or shortest path on the grid [profile: euclidean].")
 @click.option("--probmap", "probmap_yaml", type=click.Path(dir_okay=False), default=None,
               help="Probability map [default: the one the scored records name].")
-@click.option("--robot-radius-m", type=float, default=0.18, show_default=True)
+@click.option("--robot-radius-m", type=float, default=None, help="[profile: 0.18]")
 @handle_errors
-def select_cmd(scored, start, beta, sigma, sigma_mode, distance, probmap_yaml, robot_radius_m):
+def select_cmd(scored, start, profile, beta, sigma, sigma_mode, distance, probmap_yaml, robot_radius_m):
     """Utility (eq. 7) of each viewpoint, the ranking, V* (eq. 8) and its best segments (eq. 9).
 
     Prints one JSON record: best viewpoint, best segments in visiting order, full ranking.
@@ -148,6 +150,12 @@ def select_cmd(scored, start, beta, sigma, sigma_mode, distance, probmap_yaml, r
     from objsearch.viewpoints import viewpoint_from_record
     from objsearch.world import load_world
 
+    from objsearch.profile import load_profile, override
+
+    config, _ = override(*load_profile(profile)[:2], beta=beta, sigma=sigma, sigma_mode=sigma_mode, distance=distance,
+                         robot_radius_m=robot_radius_m)
+    beta, sigma, sigma_mode, distance, robot_radius_m = (config.beta, config.sigma, config.sigma_mode, config.distance,
+                                                         config.robot_radius_m)
     if beta < 0 or not math.isfinite(beta):
         raise click.BadParameter(f"must be non-negative, got {beta}", param_hint="--beta")
     recs = read_jsonl(scored, "scored viewpoints")

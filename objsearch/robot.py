@@ -338,12 +338,13 @@ def load_state(path) -> dict:
 
 
 def serve(world, priors, target, config, robot, emit, state_path=None, look_s=1.0, threshold=0.5,
-          detect_fn=None, seed=0) -> Exit:
+          detect_fn=None, seed=0, on_update=None) -> Exit:
     """Run a whole search on a robot; returns the outcome. ``emit(kind, **fields)`` gets every event.
 
     ``robot`` offers ``pose()``, ``go_to()``, ``detections()``, ``cancel()``, ``publish_map()`` and
     ``publish_markers()`` (:class:`RosbridgeRobot`, or a test double). ``detect_fn(robot)``, when
-    given, replaces topic detections (the in-process detector on camera images).
+    given, replaces topic detections (the in-process detector on camera images). ``on_update(loop,
+    path, viewpoint, segment, detected)`` is called after every look (live plots).
     """
     from .probmap import build_probmap
     from .search import SearchLoop
@@ -372,8 +373,18 @@ def serve(world, priors, target, config, robot, emit, state_path=None, look_s=1.
         except Exception:  # visualisation must never stop a search
             pass
         standable = world.standable()
+        path = []
+
+        def update(v, seg, detected):
+            if on_update is not None:
+                try:
+                    on_update(loop, path, v, seg, detected)
+                except Exception:  # a plot must never stop a search
+                    pass
+
         while True:
             x, y, yaw = robot.pose()
+            path.append((x, y))
             room_before = loop.room
             step = loop.plan(x, y)
             if loop.room != room_before and room_before is not None:
@@ -399,6 +410,7 @@ def serve(world, priors, target, config, robot, emit, state_path=None, look_s=1.
                     checkpoint()
                     break
                 emit("reached", viewpoint=v.id, segment=seg.q, yaw=round(seg.yaw, 6))
+                path.append((v.x, v.y))
                 if detect_fn is not None:
                     dets = detect_fn(robot)
                 else:
@@ -408,6 +420,7 @@ def serve(world, priors, target, config, robot, emit, state_path=None, look_s=1.
                 if hits:
                     loop.looked(step, seg, True)
                     checkpoint()
+                    update(v, seg, True)
                     best = max(hits, key=lambda d: d.score)
                     emit("detected", cls=best.cls, score=round(best.score, 4))
                     emit("found", x=v.x, y=v.y, yaw=round(seg.yaw, 6), looks=loop.s.looks)
@@ -415,6 +428,7 @@ def serve(world, priors, target, config, robot, emit, state_path=None, look_s=1.
                 loop.looked(step, seg, False)
                 emit("updated", room=step.room, coverage=round(loop.coverage(step.room), 4))
                 checkpoint()
+                update(v, seg, False)
         emit("gave_up", rooms=loop.s.rooms_searched, looks=loop.s.looks)
         return Exit.NOT_FOUND
     except Interrupted as exc:

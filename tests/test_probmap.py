@@ -110,3 +110,16 @@ def test_bad_input(six_room, tmp_path):
         build_probmap(world, pri, "cupp")
     with pytest.raises(InputError, match="no room with id 'garage'"):
         build_probmap(world, pri, "cup", room_id="garage")
+
+
+def test_priors_that_give_zero_fall_back_to_uniform(six_room, tmp_path):
+    from objsearch.probmap import room_probability
+
+    world = load_world(six_room)
+    pri = hand_priors(tmp_path)
+    world.objects.clear()
+    world.__dict__.pop("object_footprints", None)
+    world.__dict__.pop("object_mask", None)
+    values, notices = room_probability(world, pri, "cup", "k", sigma_m=0.0, room_prior=0.0)
+    assert any("0 everywhere" in n for n in notices)
+    np.testing.assert_allclose(values[world.searchable("k")], 1 / 36)

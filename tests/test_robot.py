@@ -69,8 +69,9 @@ def kinds(events):
 
 def test_found_end_to_end(sim, tmp_path):
     s = sim()
-    code, ev, err = serve(s.url, "--state", str(tmp_path / "state.json"))
+    code, ev, err = serve(s.url, "--state", str(tmp_path / "state.json"), "--plot", str(tmp_path / "live.png"))
     assert code == 0, err
+    assert (tmp_path / "live.png").read_bytes()[:4] == b"\x89PNG"
     k = kinds(ev)
     assert k[0] == "planned" and "goal_sent" in k and "reached" in k and "looked" in k
     assert k[-2:] == ["detected", "found"]

@@ -63,3 +63,20 @@ def test_parse_grid():
     assert parse_grid("0,2,5") == [0, 2, 5]
     with pytest.raises(InputError):
         parse_grid("a:b")
+
+
+def test_profiles_round_trip_and_reject_unknown_keys(tmp_path):
+    from objsearch.profile import load_profile, override, save_profile
+
+    config, robot, _ = load_profile()
+    assert (config.beta, config.rho, config.sensor.fov_deg, robot.speed_mps) == (1.0, 0.85, 58.0, 0.2)
+    config2, robot2 = override(config, robot, beta=2.5, d_max_m=4.0, p_detect=0.5)
+    save_profile(config2, robot2, tmp_path / "p.yaml", meta={"note": "test"})
+    back, rb, meta = load_profile(tmp_path / "p.yaml")
+    assert back == config2 and rb == robot2 and meta == {"note": "test"}
+    (tmp_path / "bad.yaml").write_text("search: {beta: 1, gamma: 2}\n")
+    with pytest.raises(InputError, match="search.gamma: unknown key"):
+        load_profile(tmp_path / "bad.yaml")
+    (tmp_path / "bad2.yaml").write_text("planner: {}\n")
+    with pytest.raises(InputError, match="unknown section"):
+        load_profile(tmp_path / "bad2.yaml")

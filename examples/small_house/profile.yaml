@@ -25,9 +25,9 @@ search:
   max_looks: 200
 meta:
   tuned_by: objsearch tune-beta
-  command: objsearch tune-beta examples/small_house/world.yaml --profile /tmp/base.yaml
+  command: objsearch tune-beta examples/small_house/world.yaml --profile examples/small_house/base_profile.yaml
     --betas 0:4:0.25 --seeds 1 --holdout-seeds 3 --jobs 2 -o examples/small_house/profile.yaml
-    --plot docs/figures/beta_fit.png --report /tmp/beta_report.md --overwrite
+    --plot docs/figures/beta_fit.png --report docs/tuning.md --overwrite
   data: 306 simulated episodes (small_house/world)
   fit:
     beta_star: 2.757695
