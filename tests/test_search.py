@@ -113,3 +113,13 @@ def test_search_main_command(tmp_path):
         assert (tmp_path / "out" / f).exists(), f
     rec = json.loads(r.stdout)
     assert rec["target"] == "cup" and rec["first_room"] == "dining_room"
+
+
+def test_target_in_the_second_room_is_found_after_the_first_is_covered(hall):
+    world, pri, cfg = hall
+    trace = []
+    rec = run_episode(world, pri, Placement("cup", 6.0, 1.5), cfg, seed=2, start=(1.0, 1.5, 0.0), trace=trace)
+    assert rec["found"] and rec["first_room"] == "west" and rec["rooms_searched"] == 2
+    rooms = [t["room"] for t in trace]
+    assert rooms[0] == "west" and rooms[-1] == "east" and rooms == sorted(rooms, key=["west", "east"].index)
+    assert trace[-1]["detected"] and not any(t["detected"] for t in trace[:-1])
