@@ -226,3 +226,15 @@ def test_in_process_detector_on_camera_images(sim, tmp_path):
     code, ev, err = serve(s.url, "--detector", f"model:{onnx}")
     assert code == 0, err
     assert kinds(ev)[-2:] == ["detected", "found"] and ev[-2]["score"] == pytest.approx(0.9, abs=1e-5)
+
+
+@pytest.mark.skipif(not __import__("shutil").which("openssl"), reason="needs openssl to make a test certificate")
+def test_wss_with_tls(sim, tmp_path):
+    key, cert = tmp_path / "key.pem", tmp_path / "cert.pem"
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out", str(cert),
+                    "-days", "1", "-subj", "/CN=127.0.0.1"], check=True, capture_output=True)
+    s = sim("--certfile", str(cert), "--keyfile", str(key))
+    assert s.url.startswith("wss://")
+    code, ev, err = serve(s.url)
+    assert code == 0, err
+    assert kinds(ev)[-1] == "found"
