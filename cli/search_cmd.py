@@ -249,10 +249,14 @@ def _trace(world, priors, rec, config, robot, folder):
 @click.option("-o", "--output", required=True, type=click.Path(file_okay=False),
               help="Folder: episodes.jsonl, summary.csv, summary.md, distributions.png.")
 @click.option("--report", type=click.Path(dir_okay=False), default=None, help="Also write the Markdown report here (e.g. docs/results.md).")
+@click.option("--protocol", type=click.Choice(["house", "room"]), default="house", show_default=True,
+              help="house: search every room in eq. (1) order; room: the paper's protocol, the search confined to "
+                   "the target's room from its entrance.")
 @search_options
 @overwrite_opt
 @handle_errors
-def benchmark_cmd(worlds, priors, placement_files, strategies, seeds, starts, jobs, output, report, overwrite, start, **kwargs):
+def benchmark_cmd(worlds, priors, placement_files, strategies, seeds, starts, jobs, output, report, protocol, overwrite, start,
+                  **kwargs):
     """Many searches (worlds x placements x strategies x seeds x starts) in parallel, and summary
     tables laid out like the paper's Tables I and III, with distance and time distributions.
 
@@ -284,7 +288,7 @@ def benchmark_cmd(worlds, priors, placement_files, strategies, seeds, starts, jo
         for pl in pls[key]:
             p.check_target(pl.target)
     strategies = list(strategies) or ["paper", "random"]
-    start_list = [s.strip() for s in starts.split(",") if s.strip()]
+    start_list = [s.strip() for s in starts.split(",") if s.strip()] if protocol == "house" else ["entrance"]
     for s in start_list:
         if s not in ("entrance", "home"):
             raise click.BadParameter(f"expected entrance or home, got {s!r}", param_hint="--starts")
@@ -294,7 +298,8 @@ def benchmark_cmd(worlds, priors, placement_files, strategies, seeds, starts, jo
         if i % 10 == 0 or i == n:
             note(f"[{i}/{n}] {time.time() - t0:.0f} s")
 
-    records = benchmark.run(ws, pls, p, config, robot, strategies, range(seeds), start_list, jobs, progress=progress)
+    records = benchmark.run(ws, pls, p, config, robot, strategies, range(seeds), start_list, jobs, progress=progress,
+                            in_room=protocol == "room")
     elapsed = time.time() - t0
     out = Path(output)
     out.mkdir(parents=True, exist_ok=True)
@@ -306,7 +311,7 @@ def benchmark_cmd(worlds, priors, placement_files, strategies, seeds, starts, jo
         summ.to_csv(fh, index=False, float_format="%.4f")
     benchmark.plot_distributions(records, out / "distributions.png", overwrite=overwrite)
     cmd = " ".join(["objsearch"] + sys.argv[1:])
-    md = render_report(records, summ, cmd, elapsed, jobs, config, search_kw, out / "distributions.png", report)
+    md = render_report(records, summ, cmd, elapsed, jobs, config, search_kw, out / "distributions.png", report, protocol)
     with atomic_text(out / "summary.md", overwrite=overwrite) as fh:
         fh.write(md)
     if report:
@@ -316,14 +321,16 @@ def benchmark_cmd(worlds, priors, placement_files, strategies, seeds, starts, jo
     note(f"{len(records)} episodes in {elapsed:.0f} s; wrote {out}/episodes.jsonl, summary.csv, summary.md, distributions.png")
 
 
-def render_report(records, summ, cmd, elapsed, jobs, config, search_kw, plot_path, report_path):
+def render_report(records, summ, cmd, elapsed, jobs, config, search_kw, plot_path, report_path, protocol="house"):
     import os
 
     from objsearch import benchmark
 
     plot_rel = os.path.relpath(plot_path, Path(report_path).parent) if report_path else plot_path.name
+    title = ("the paper's protocol: each search confined to the target's room, from its entrance" if protocol == "room"
+             else "whole-house searches, rooms in the order of eq. (1)")
     lines = [
-        "# Results: simulated searches on the example house",
+        f"# Results: simulated searches on the example house ({title})",
         "",
         f"Regenerate with:\n\n```bash\n{cmd}\n```\n",
         f"{len(records)} episodes in {elapsed:.0f} s with {jobs} processes. Settings: beta {config.beta}, sigma {config.sigma} "
@@ -340,8 +347,8 @@ def render_report(records, summ, cmd, elapsed, jobs, config, search_kw, plot_pat
         if any(r.get("start") == start for r in records):
             lines += [f"## Tables I and III, start: {start}", "",
                       "The paper's Table I/III numbers are averages over searches in one room with the target in it "
-                      "(Gazebo home, 12 m x 8 m); here the target may be in any room and the search moves on when a "
-                      "room is covered, so distances include travel between rooms.", "",
+                      "(Gazebo home, 12 m x 8 m)." + ("" if protocol == "room" else " Here the target may be in any room "
+                      "and the search moves on when a room is covered, so distances include travel between rooms."), "",
                       benchmark.paper_comparison(records, start), ""]
             fr = benchmark.first_room_subset(records, start)
             if len(fr):

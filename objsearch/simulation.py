@@ -126,11 +126,22 @@ def start_pose(world, spec, first_room: str | None):
 
 
 def run_episode(world, priors, placement: Placement, config: SearchConfig, strategy="paper", seed=0,
-                start="entrance", robot: RobotModel | None = None, trace: list | None = None) -> dict:
-    """One simulated search; returns the episode's metrics record (and fills ``trace`` if given)."""
+                start="entrance", robot: RobotModel | None = None, trace: list | None = None,
+                in_room: bool = False) -> dict:
+    """One simulated search; returns the episode's metrics record (and fills ``trace`` if given).
+
+    ``in_room``: the paper's protocol for Tables I-III: the search is confined to the room that holds
+    the target and starts at that room's entrance (``start`` is then ignored unless it is a pose).
+    """
     robot = robot or RobotModel()
     rng = np.random.default_rng([seed, 7])
-    loop = SearchLoop(world, priors, placement.target, config, strategy=strategy, rng=seed)
+    room = None
+    if in_room:
+        r = world.room_at(placement.x, placement.y)
+        if r is None:
+            raise InputError(f"placement ({placement.x:g}, {placement.y:g}) of {placement.target} lies in no room")
+        room = r.id
+    loop = SearchLoop(world, priors, placement.target, config, strategy=strategy, rng=seed, room=room)
     info = world.map.info
     opaque = world.opaque
     passable = passable_grid(world, config.robot_radius_m)

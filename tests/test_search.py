@@ -123,3 +123,40 @@ def test_target_in_the_second_room_is_found_after_the_first_is_covered(hall):
     rooms = [t["room"] for t in trace]
     assert rooms[0] == "west" and rooms[-1] == "east" and rooms == sorted(rooms, key=["west", "east"].index)
     assert trace[-1]["detected"] and not any(t["detected"] for t in trace[:-1])
+
+
+def test_benchmark_command_writes_tables(tmp_path):
+    pl = tmp_path / "targets.yaml"
+    pl.write_text("placements:\n- {target: cup, x: 6.9, y: 0.85, support: KitchenTable_01_001}\n"
+                  "- {target: remote, x: -0.6, y: -1.2, support: SofaC_01_001}\n")
+    out = tmp_path / "bench"
+    r = CliRunner().invoke(cli, ["benchmark", str(EXAMPLE), "--placements", str(pl), "--strategy", "paper", "--strategy",
+                                 "random", "--seeds", "1", "--jobs", "1", "--protocol", "room", "-o", str(out),
+                                 "--report", str(tmp_path / "results.md")], catch_exceptions=False)
+    assert r.exit_code == 0, r.stderr
+    recs = [json.loads(x) for x in (out / "episodes.jsonl").read_text().splitlines()]
+    assert len(recs) == 4 and all(x["first_room"] == x["target_room"] for x in recs)
+    md = (tmp_path / "results.md").read_text()
+    assert "Table I" in md and "paper (paper, Table I) | 157.87 | 1.44" in md
+    assert (out / "summary.csv").read_text().startswith("start,strategy,n,found")
+    assert (out / "distributions.png").exists()
+
+
+def test_tune_beta_on_measurements(tmp_path):
+    rng = np.random.default_rng(7)
+    rows = ["beta,target,distance_m,placement"]
+    for b in np.arange(0, 3.01, 0.25):
+        for j in range(6):
+            rows.append(f"{b},cup,{10 + 5 * j + 2 * (b - 1.2) ** 2 + rng.normal(0, 0.3):.4f},p{j}")
+    (tmp_path / "m.csv").write_text("\n".join(rows) + "\n")
+    r = CliRunner().invoke(cli, ["tune-beta", "--measurements", str(tmp_path / "m.csv"), "-o", str(tmp_path / "prof.yaml"),
+                                 "--plot", str(tmp_path / "fit.png"), "--report", str(tmp_path / "fit.md")],
+                           catch_exceptions=False)
+    assert r.exit_code == 0, r.stderr
+    import yaml
+
+    prof = yaml.safe_load((tmp_path / "prof.yaml").read_text())
+    assert abs(prof["search"]["beta"] - 1.2) < 0.1 and prof["meta"]["fit"]["groups"] == 6
+    (tmp_path / "flat.csv").write_text("beta,target,distance_m\n0,cup,3\n1,cup,3\n2,cup,3\n3,cup,3\n")
+    r = CliRunner().invoke(cli, ["tune-beta", "--measurements", str(tmp_path / "flat.csv"), "-o", str(tmp_path / "p2.yaml")])
+    assert r.exit_code == 1 and "no measurable effect" in r.stderr and not (tmp_path / "p2.yaml").exists()
