@@ -36,7 +36,7 @@ def _emit(records):
         out.write(dumps_record(r) + "\n")
 
 
-@click.group("viewpoints")
+@click.group("viewpoints", short_help="Generate, score and select viewpoints and segments (eq 3-9).")
 def viewpoints_group():
     """Candidate viewpoints (eq. 3-4), their scores (eq. 5-6) and the selection (eq. 7-9)."""
 
@@ -45,7 +45,7 @@ world_opt = click.option("--world", "world_yaml", type=click.Path(dir_okay=False
                          help="World [default: the one the probability map names].")
 
 
-@viewpoints_group.command("generate")
+@viewpoints_group.command("generate", short_help="Random viewpoints until the room is covered, eq (3)-(4).")
 @click.argument("probmap_yaml", type=click.Path(dir_okay=False))
 @world_opt
 @click.option("--coverage", "rho", type=float, default=0.85, show_default=True, help="Stop when C(r) > rho (eq. 4).")
@@ -80,7 +80,7 @@ def generate_cmd(probmap_yaml, world_yaml, rho, allow_partial, seed, **kwargs):
     _emit(v.record() for v in gen.viewpoints)
 
 
-@viewpoints_group.command("score")
+@viewpoints_group.command("score", short_help="Viewpoint and segment probabilities, eq (5)-(6).")
 @click.argument("probmap_yaml", type=click.Path(dir_okay=False))
 @click.argument("viewpoints", type=click.Path(allow_dash=True, dir_okay=False), default="-", required=False)
 @world_opt
@@ -119,7 +119,7 @@ def score_cmd(probmap_yaml, viewpoints, world_yaml, dense, **kwargs):
     _emit({**v.record(), "probmap": src} for v in score(space, vps))
 
 
-@viewpoints_group.command("select")
+@viewpoints_group.command("select", short_help="Utility, best viewpoint and best segments, eq (7)-(9).")
 @click.argument("scored", type=click.Path(allow_dash=True, dir_okay=False), default="-", required=False)
 @click.option("--from", "start", required=True, callback=parse_xy, help="Robot position X,Y [m] in the map frame.")
 @click.option("--profile", type=click.Path(dir_okay=False), default=None,
