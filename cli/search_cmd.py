@@ -176,9 +176,14 @@ def placements_for(world, path, targets, samples, seed):
 @click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True, help="Parallel processes.")
 @click.option("--keep-path", is_flag=True, help="Keep the driven path in each record.")
 @click.option("--trace", "trace_dir", type=click.Path(file_okay=False), default=None, help="Folder for a PNG per look of each episode.")
+@click.option("--detector-model", type=click.Path(dir_okay=False), default=None,
+              help="Run this detector (ONNX/TorchScript) on given images at each look instead of drawing with --p-detect.")
+@click.option("--images", "images_dir", type=click.Path(file_okay=False), default=None,
+              help="With --detector-model: IMAGES/TARGET/* show the target, IMAGES/background/* do not.")
 @search_options
 @handle_errors
-def simulate(world_yaml, priors, placements, targets, samples, strategies, seeds, jobs, keep_path, trace_dir, start, **kwargs):
+def simulate(world_yaml, priors, placements, targets, samples, strategies, seeds, jobs, keep_path, trace_dir,
+             detector_model, images_dir, start, **kwargs):
     """Simulated searches: one JSON Lines record per episode on stdout.
 
     Each record: target, x, y, strategy, seed, found, distance_m, time_s, coverage, viewpoints,
@@ -208,8 +213,17 @@ def simulate(world_yaml, priors, placements, targets, samples, strategies, seeds
         note(f"[{i}/{n}] {rec['strategy']} {rec['target']} seed {rec['seed']}: "
              f"{'found' if rec['found'] else 'not found'}, {rec['distance_m']:.1f} m")
 
+    cameras = None
+    if detector_model or images_dir:
+        if not (detector_model and images_dir):
+            raise click.UsageError("--detector-model and --images go together")
+        from objsearch.detector import load_detector
+        from objsearch.simulation import ImageCamera
+
+        det = load_detector(detector_model, threshold=0.05)
+        cameras = {t: ImageCamera.from_folder(det, images_dir, t) for t in sorted({pl.target for pl in pls})}
     records = benchmark.run({"world": world}, {"world": pls}, p, config, robot, strategies, range(seeds), [start], jobs,
-                            keep_path=keep_path or bool(trace_dir), progress=progress)
+                            keep_path=keep_path or bool(trace_dir), progress=progress, cameras=cameras)
     for rec in records:
         rec.pop("world", None)
         if trace_dir:

@@ -48,8 +48,9 @@ def _run(job):
     wkey, pl, strategy, seed, start = job
     world = _SHARED["worlds"][wkey]
     base, cfg = parse_strategy(strategy, _SHARED["config"])
+    cameras = _SHARED.get("cameras") or {}
     rec = run_episode(world, _SHARED["priors"], pl, cfg, strategy=base, seed=seed, start=start, robot=_SHARED["robot"],
-                      in_room=_SHARED.get("in_room", False))
+                      in_room=_SHARED.get("in_room", False), camera=cameras.get(pl.target))
     rec["strategy"] = strategy
     rec["world"] = wkey
     rec["start"] = start if isinstance(start, str) else ",".join(map(str, start))
@@ -59,16 +60,19 @@ def _run(job):
 
 
 def run(worlds: dict, placements: dict, priors, config, robot, strategies, seeds, starts=("entrance",), jobs=1,
-        keep_path=False, progress: Callable[[int, int, dict], None] | None = None, in_room=False) -> list[dict]:
+        keep_path=False, progress: Callable[[int, int, dict], None] | None = None, in_room=False,
+        cameras: dict | None = None) -> list[dict]:
     """Episodes for every combination; ``worlds`` and ``placements`` are keyed by world name.
 
     ``in_room``: the paper's protocol (search confined to the target's room, from its entrance).
+    ``cameras``: target → :class:`~objsearch.simulation.ImageCamera`, a real detector on given images.
 
     Workers are forked, so worlds and priors are shared, not pickled. Records come back in job order.
     """
     for s in strategies:
         parse_strategy(s, config)
-    _SHARED.update(worlds=worlds, priors=priors, config=config, robot=robot, keep_path=keep_path, in_room=in_room)
+    _SHARED.update(worlds=worlds, priors=priors, config=config, robot=robot, keep_path=keep_path, in_room=in_room,
+                   cameras=cameras)
     job_list = [(w, pl, s, seed, start) for w in worlds for start in starts for s in strategies
                 for pl in placements[w] for seed in seeds]
     out = []

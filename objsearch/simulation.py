@@ -40,6 +40,53 @@ def load_placements(path) -> list[Placement]:
 
 
 @dataclass
+class ImageCamera:
+    """The simulator's camera shows real images to a real detector instead of drawing with p_detect.
+
+    A look at a visible target shows a random image of ``positives`` (views containing the target),
+    any other look one of ``negatives``; the look detects the target when the detector reports its
+    class with a score of at least ``threshold``. The detector's own misses and false positives then
+    drive the simulated search.
+    """
+
+    detector: object  # objsearch.detector.Detector
+    positives: list
+    negatives: list
+    threshold: float = 0.5
+
+    def __post_init__(self):
+        self._cache = {}
+
+    def _image(self, path):
+        import cv2
+
+        if path not in self._cache:
+            img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+            if img is None:
+                raise InputError(f"{path}: cannot read the image")
+            self._cache[path] = img
+        return self._cache[path]
+
+    def look(self, target: str, visible: bool, rng) -> bool:
+        pool = self.positives if visible else self.negatives
+        if not pool:
+            return False
+        img = self._image(pool[int(rng.integers(len(pool)))])
+        return any(d.cls == target and d.score >= self.threshold for d in self.detector.detect(img))
+
+    @classmethod
+    def from_folder(cls, detector, folder, target, threshold=0.5):
+        """``folder/TARGET/*`` are views of the target, ``folder/background/*`` views without it."""
+        folder = Path(folder)
+        exts = {".jpg", ".jpeg", ".png", ".bmp"}
+        pick = lambda d: sorted(p for p in (folder / d).glob("*") if p.suffix.lower() in exts)
+        pos, neg = pick(target.replace(" ", "_")), pick("background")
+        if not pos:
+            raise InputError(f"{folder}/{target.replace(' ', '_')}: no images of the target")
+        return cls(detector, pos, neg, threshold)
+
+
+@dataclass
 class RobotModel:
     """TurtleBot 2 defaults."""
 
@@ -127,7 +174,7 @@ def start_pose(world, spec, first_room: str | None):
 
 def run_episode(world, priors, placement: Placement, config: SearchConfig, strategy="paper", seed=0,
                 start="entrance", robot: RobotModel | None = None, trace: list | None = None,
-                in_room: bool = False) -> dict:
+                in_room: bool = False, camera: ImageCamera | None = None) -> dict:
     """One simulated search; returns the episode's metrics record (and fills ``trace`` if given).
 
     ``in_room``: the paper's protocol for Tables I-III: the search is confined to the room that holds
@@ -172,11 +219,16 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
         x, y = v.x, v.y
         found = False
         for seg in step.segments:
+            if loop.s.looks >= config.max_looks:
+                break
             t += abs(float(wrap_angle(seg.yaw - yaw))) / robot.turn_radps + robot.detect_s
             yaw = seg.yaw
             segments += 1
             visible = target_visible(world, config.sensor, x, y, yaw, placement.x, placement.y, opaque)
-            detected = (visible and rng.random() < robot.p_detect) or (not visible and rng.random() < robot.p_false)
+            if camera is not None:
+                detected = camera.look(placement.target, visible, rng)
+            else:
+                detected = (visible and rng.random() < robot.p_detect) or (not visible and rng.random() < robot.p_false)
             if trace is not None:
                 trace.append({"room": step.room, "viewpoint": v.record(), "segment": seg.q, "yaw": seg.yaw,
                               "detected": bool(detected), "x": x, "y": y})

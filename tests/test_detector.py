@@ -133,3 +133,29 @@ def test_bad_model_files(tmp_path):
         load_detector(tmp_path / "junk.pt")
     with pytest.raises(InputError, match="neither"):
         decode(np.zeros((1, 7, 9)), 80)
+
+
+def test_simulator_uses_a_real_detector_on_given_images(models, tmp_path):
+    import cv2
+
+    from objsearch.profile import load_profile
+    from objsearch.priors import load_priors
+    from objsearch.simulation import ImageCamera, Placement, run_episode
+    from objsearch.world import load_world
+
+    from .conftest import EXAMPLE, PRIORS
+
+    for d in ("cup", "bowl", "background"):
+        (tmp_path / d).mkdir()
+        cv2.imwrite(str(tmp_path / d / "view.png"), np.zeros((480, 640, 3), np.uint8))
+    det = load_detector(models["v8"][1], threshold=0.05)
+    world, priors = load_world(EXAMPLE), load_priors(PRIORS)
+    config, robot, _ = load_profile()
+    # the model reports a cup in every image: the first look "finds" it; it never reports a bowl
+    cup = run_episode(world, priors, Placement("cup", 6.9, 0.85), config, seed=0, robot=robot, in_room=True,
+                      camera=ImageCamera.from_folder(det, tmp_path, "cup"))
+    assert cup["found"] and cup["segments"] == 1
+    config = __import__("dataclasses").replace(config, max_looks=6)
+    bowl = run_episode(world, priors, Placement("bowl", 6.6, 1.2), config, seed=0, robot=robot, in_room=True,
+                       camera=ImageCamera.from_folder(det, tmp_path, "bowl"))
+    assert not bowl["found"] and bowl["segments"] == 6
