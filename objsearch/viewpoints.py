@@ -74,7 +74,17 @@ class SearchSpace:
         self.scene = Scene.build(self.prob, self.searchable, self.opaque, st.radius)
 
     def with_prob(self, prob: np.ndarray) -> "SearchSpace":
-        s = SearchSpace(prob, self.searchable, self.standable, self.opaque, self.info, self.sensor)
+        """The same space over another probability map (after an eq.-(10) update); grids are shared."""
+        from dataclasses import replace as dc_replace
+
+        s = object.__new__(SearchSpace)
+        s.__dict__.update(self.__dict__)
+        s.prob = prob
+        flat = self.scene.prob.copy()
+        H, W = prob.shape
+        P = self.scene.pad
+        flat.reshape(H + 2 * P, W + 2 * P)[P : P + H, P : P + W] = prob
+        s.scene = dc_replace(self.scene, prob=flat)
         return s
 
 

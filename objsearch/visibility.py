@@ -46,7 +46,7 @@ class SensorModel:
         if not (isinstance(self.segments, int) and self.segments >= 1):
             raise InputError(f"sensor: segments must be a positive integer, got {self.segments}")
 
-    def segment_yaws(self, map_yaw: float = 0.0) -> np.ndarray:
+    def segment_yaws(self) -> np.ndarray:
         """ψ_q [rad] in the map frame, q = 0..Q−1."""
         return np.array([wrap_angle(2 * math.pi * q / self.segments) for q in range(self.segments)])
 
