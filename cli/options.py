@@ -43,6 +43,13 @@ def handle_errors(f):
             return f(*args, **kwargs)
         except ObjsearchError as exc:
             fail(str(exc))
+        except BrokenPipeError:
+            # the reader of our stdout went away (`| head`): stop quietly, as a SIGPIPE'd tool does
+            import os
+
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            sys.exit(141)
         except OSError as exc:
             name = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
             fail(f"{name}{exc.strerror or exc}")
