@@ -222,15 +222,18 @@ def simulate(world_yaml, priors, placements, targets, samples, strategies, seeds
 
         det = load_detector(detector_model, threshold=0.05)
         cameras = {t: ImageCamera.from_folder(det, images_dir, t) for t in sorted({pl.target for pl in pls})}
-    records = benchmark.run({"world": world}, {"world": pls}, p, config, robot, strategies, range(seeds), [start], jobs,
-                            keep_path=keep_path or bool(trace_dir), progress=progress, cameras=cameras)
-    for rec in records:
+    it = benchmark.iterate({"world": world}, {"world": pls}, p, config, robot, strategies, range(seeds), [start], jobs,
+                           keep_path=keep_path or bool(trace_dir), cameras=cameras)
+    n = next(it)
+    for i, rec in enumerate(it, 1):  # streamed: a pipeline sees each episode as soon as it ends
+        progress(i, n, rec)
         rec.pop("world", None)
         if trace_dir:
             _trace(world, p, rec, config, robot, Path(trace_dir))
             if not keep_path:
                 rec.pop("path", None)
         sys.stdout.write(dumps_record(rec) + "\n")
+        sys.stdout.flush()
 
 
 def _trace(world, priors, rec, config, robot, folder):

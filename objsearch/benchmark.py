@@ -59,15 +59,13 @@ def _run(job):
     return rec
 
 
-def run(worlds: dict, placements: dict, priors, config, robot, strategies, seeds, starts=("entrance",), jobs=1,
-        keep_path=False, progress: Callable[[int, int, dict], None] | None = None, in_room=False,
-        cameras: dict | None = None) -> list[dict]:
-    """Episodes for every combination; ``worlds`` and ``placements`` are keyed by world name.
+def iterate(worlds: dict, placements: dict, priors, config, robot, strategies, seeds, starts=("entrance",), jobs=1,
+            keep_path=False, in_room=False, cameras: dict | None = None):
+    """Episodes for every combination, yielded in job order as they finish (for streaming output).
 
-    ``in_room``: the paper's protocol (search confined to the target's room, from its entrance).
-    ``cameras``: target → :class:`~objsearch.simulation.ImageCamera`, a real detector on given images.
-
-    Workers are forked, so worlds and priors are shared, not pickled. Records come back in job order.
+    ``worlds`` and ``placements`` are keyed by world name. Workers are forked, so worlds and priors
+    are shared, not pickled. ``in_room``: the paper's protocol (search confined to the target's room,
+    from its entrance). ``cameras``: target → :class:`~objsearch.simulation.ImageCamera`.
     """
     for s in strategies:
         parse_strategy(s, config)
@@ -75,21 +73,27 @@ def run(worlds: dict, placements: dict, priors, config, robot, strategies, seeds
                    cameras=cameras)
     job_list = [(w, pl, s, seed, start) for w in worlds for start in starts for s in strategies
                 for pl in placements[w] for seed in seeds]
-    out = []
+    yield len(job_list)
     if jobs > 1:
         from multiprocessing import get_context
 
         with get_context("fork").Pool(jobs) as pool:
-            for i, rec in enumerate(pool.imap(_run, job_list, chunksize=1), 1):
-                out.append(rec)
-                if progress:
-                    progress(i, len(job_list), rec)
+            yield from pool.imap(_run, job_list, chunksize=1)
     else:
-        for i, job in enumerate(job_list, 1):
-            rec = _run(job)
-            out.append(rec)
-            if progress:
-                progress(i, len(job_list), rec)
+        yield from map(_run, job_list)
+
+
+def run(worlds: dict, placements: dict, priors, config, robot, strategies, seeds, starts=("entrance",), jobs=1,
+        keep_path=False, progress: Callable[[int, int, dict], None] | None = None, in_room=False,
+        cameras: dict | None = None) -> list[dict]:
+    """All episodes of :func:`iterate` as a list; ``progress(i, n, record)`` after each."""
+    it = iterate(worlds, placements, priors, config, robot, strategies, seeds, starts, jobs, keep_path, in_room, cameras)
+    n = next(it)
+    out = []
+    for i, rec in enumerate(it, 1):
+        out.append(rec)
+        if progress:
+            progress(i, n, rec)
     return out
 
 
