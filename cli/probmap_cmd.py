@@ -17,11 +17,13 @@ from .options import handle_errors, note, overwrite_opt, priors_opt
 @click.option("--room", default=None, help="Room id to search [default: r* of eq. (1)].")
 @click.option("--all-rooms", is_flag=True, help="One map over the whole house, rooms weighted by p(target | room).")
 @click.option("--sigma-m", type=float, default=0.3, show_default=True, help="Gaussian spread around objects [m].")
+@click.option("--background-scale", type=float, default=1.0, show_default=True,
+              help="lambda: eq. (2)'s room prior off objects times lambda (1 = the paper; the example profile uses 0.02).")
 @click.option("-o", "--output", required=True, type=click.Path(),
               help="Output YAML (one target) or folder (several: TARGET.yaml each).")
 @overwrite_opt
 @handle_errors
-def probmap(world_yaml, priors, targets, targets_list, room, all_rooms, sigma_m, output, overwrite):
+def probmap(world_yaml, priors, targets, targets_list, room, all_rooms, sigma_m, background_scale, output, overwrite):
     """Probability map p(target | cell): map-server-style YAML beside a float64 .npy.
 
     The ranked rooms of eq. (1) are printed on stderr and stored in the YAML.
@@ -40,6 +42,8 @@ def probmap(world_yaml, priors, targets, targets_list, room, all_rooms, sigma_m,
         raise click.UsageError("--room and --all-rooms exclude each other")
     if sigma_m < 0:
         raise click.BadParameter(f"must be non-negative, got {sigma_m}", param_hint="--sigma-m")
+    if not 0 < background_scale <= 1:
+        raise click.BadParameter(f"must lie in (0, 1], got {background_scale}", param_hint="--background-scale")
     names = [t for spec in list(targets) + ([targets_list] if targets_list else []) for t in spec.split(",") if t.strip()]
     if not names:
         raise click.UsageError("give --target NAME (or --targets a,b / all)")
@@ -56,7 +60,8 @@ def probmap(world_yaml, priors, targets, targets_list, room, all_rooms, sigma_m,
     if not single:
         Path(output).mkdir(parents=True, exist_ok=True)
     for i, target in enumerate(names, 1):
-        pm, notices = build_probmap(world, p, target, room_id=room, all_rooms=all_rooms, sigma_m=sigma_m)
+        pm, notices = build_probmap(world, p, target, room_id=room, all_rooms=all_rooms, sigma_m=sigma_m,
+                                    background_scale=background_scale)
         for n in dict.fromkeys(notices):
             note(f"note: {n}")
         if len(names) == 1:

@@ -134,7 +134,11 @@ def room_probability(
     f_sum = np.zeros(support.shape, dtype=np.float64)
     weighted = np.zeros(support.shape, dtype=np.float64)
     unknown = set()
-    for obj, fp, (p_to, est) in zip(world.objects, world.object_footprints, object_weights(world, priors, target, room_prior)):
+    if not (0 < background_scale <= 1):
+        raise InputError(f"background_scale: must lie in (0, 1], got {background_scale}")
+    background = background_scale * room_prior
+    # an object whose class the priors do not know says nothing: its cells get the background value
+    for obj, fp, (p_to, est) in zip(world.objects, world.object_footprints, object_weights(world, priors, target, background)):
         if fp.cells == 0:
             continue
         win = fp.window
@@ -144,10 +148,8 @@ def room_probability(
         if est is None and (support[win] & fp.mask).any():
             unknown.add(obj.cls)
     if unknown:
-        notices.append(f"no object–object prior for {', '.join(sorted(unknown))}: their cells use p({target} | room)")
-    if not (0 < background_scale <= 1):
-        raise InputError(f"background_scale: must lie in (0, 1], got {background_scale}")
-    raw = np.where(f_sum > 0, weighted, background_scale * room_prior) * support
+        notices.append(f"no object–object prior for {', '.join(sorted(unknown))}: their cells get the background value")
+    raw = np.where(f_sum > 0, weighted, background) * support
     total = raw.sum()
     if not total > 0:
         notices.append(f"priors give 0 everywhere in room {room_id!r}: using a uniform map")

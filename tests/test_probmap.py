@@ -123,3 +123,19 @@ def test_priors_that_give_zero_fall_back_to_uniform(six_room, tmp_path):
     values, notices = room_probability(world, pri, "cup", "k", sigma_m=0.0, room_prior=0.0)
     assert any("0 everywhere" in n for n in notices)
     np.testing.assert_allclose(values[world.searchable("k")], 1 / 36)
+
+
+def test_background_scale_and_unknown_objects_by_hand(tmp_path):
+    art = "########\n#......#\n#......#\n#......#\n########"
+    m = write_ascii_map(tmp_path, art, resolution=1.0)
+    w = write_world(tmp_path, m, rooms=[{"id": "k", "type": "kitchen", "polygon": box(1, 1, 7, 4)}],
+                    objects=[{"id": "t", "class": "dining table", "confidence": 1.0, "footprint": box(1, 1, 2, 2)},
+                             {"id": "u", "class": "zorblax", "confidence": 1.0, "footprint": box(6, 3, 7, 4)}])
+    world = load_world(w)
+    pm, notices = build_probmap(world, hand_priors(tmp_path), "cup", sigma_m=0.0, background_scale=0.5)
+    # 18 cells: the table cell 0.6, the unknown object and the 16 others the background 0.5 * 0.1 = 0.05
+    total = 0.6 + 17 * 0.05
+    assert pm.values[3, 1] == pytest.approx(0.6 / total)  # table at x 1..2, y 1..2 -> image row 3, column 1
+    assert pm.values[1, 6] == pytest.approx(0.05 / total)  # the unknown "zorblax" gets the background
+    assert pm.values[2, 3] == pytest.approx(0.05 / total)
+    assert any("zorblax" in n for n in notices)
