@@ -14,7 +14,7 @@ robot:
   p_false: 0.0
 search:
   rho: 0.85
-  beta: 2.7577
+  beta: 2.1958
   sigma: 0.9
   sigma_mode: relative
   distance: euclidean
@@ -30,44 +30,44 @@ meta:
     --plot docs/figures/beta_fit.png --report docs/tuning.md --overwrite
   data: 306 simulated episodes (small_house/world)
   fit:
-    beta_star: 2.757695
-    beta_std: 0.243872
-    b_m: 1.809089
+    beta_star: 2.19576
+    beta_std: 0.122414
+    b_m: 2.210672
     groups: 18
-    mean_offset_m: 33.924029
+    mean_offset_m: 35.298468
     n: 306
-    rss: 34837.608164
-    rss_constant: 40071.192962
-    r2: 0.130607
-    f_test_p: 0.0
+    rss: 34058.297622
+    rss_constant: 37065.90646
+    r2: 0.081142
+    f_test_p: 6.0e-06
     beta_range:
     - 0.0
     - 4.0
     inside_range: true
     warnings: []
-  beta_used: 2.7577
+  beta_used: 2.1958
   held_out:
   - beta: beta*
-    value: 2.758
-    mean_distance_m: 35.5673
-    ci95_m: 12.3311
+    value: 2.196
+    mean_distance_m: 35.6973
+    ci95_m: 12.0167
     found: 1.0
     n: 54
   - beta: beta = 0 (greedy)
     value: 0.0
-    mean_distance_m: 48.3729
-    ci95_m: 16.5732
-    found: 1.0
+    mean_distance_m: 44.4342
+    ci95_m: 14.569
+    found: 0.9815
     n: 54
   - beta: beta = 1 (Shubina & Tsotsos)
     value: 1.0
-    mean_distance_m: 40.5137
-    ci95_m: 13.8892
+    mean_distance_m: 36.5667
+    ci95_m: 11.8853
     found: 0.9815
     n: 54
   - beta: grid's best
-    value: 2.25
-    mean_distance_m: 36.9271
-    ci95_m: 12.6732
-    found: 0.9815
+    value: 2.5
+    mean_distance_m: 34.5051
+    ci95_m: 11.1086
+    found: 1.0
     n: 54
