@@ -175,7 +175,7 @@ def placements_for(world, path, targets, samples, seed):
 @click.option("--seeds", type=click.IntRange(min=1), default=1, show_default=True, help="Episodes per placement: seeds 0..N-1.")
 @click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True, help="Parallel processes.")
 @click.option("--keep-path", is_flag=True, help="Keep the driven path in each record.")
-@click.option("--trace", "trace_dir", type=click.Path(file_okay=False), default=None, help="Folder for a PNG per look of each episode.")
+@click.option("--trace", "trace_dir", type=click.Path(file_okay=False), default=None, help="Folder for a PNG per look of each episode and an animated episode.gif.")
 @click.option("--detector-model", type=click.Path(dir_okay=False), default=None,
               help="Run this detector (ONNX/TorchScript) on given images at each look instead of drawing with --p-detect.")
 @click.option("--images", "images_dir", type=click.Path(file_okay=False), default=None,

@@ -171,3 +171,10 @@ def plot_episode_steps(pm, world, record, trace, placement, folder, sensor, dpi=
         plot_probmap(pm, world, folder / f"step_{i:03d}.png", overlays=ov, sensor=sensor, dpi=dpi,
                      title=f"look {i + 1}/{len(trace)}: room {t['room']}, segment {t['segment']}"
                            f"{' - detected' if t['detected'] else ''}")
+    frames = sorted(folder.glob("step_*.png"))
+    if frames:
+        from PIL import Image  # Pillow comes with matplotlib
+
+        images = [Image.open(f).convert("P", palette=Image.ADAPTIVE) for f in frames]
+        with atomic_path(folder / "episode.gif") as tmp:
+            images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=700, loop=0)

@@ -160,3 +160,15 @@ def test_tune_beta_on_measurements(tmp_path):
     (tmp_path / "flat.csv").write_text("beta,target,distance_m\n0,cup,3\n1,cup,3\n2,cup,3\n3,cup,3\n")
     r = CliRunner().invoke(cli, ["tune-beta", "--measurements", str(tmp_path / "flat.csv"), "-o", str(tmp_path / "p2.yaml")])
     assert r.exit_code == 1 and "no measurable effect" in r.stderr and not (tmp_path / "p2.yaml").exists()
+
+
+def test_trace_writes_a_png_per_look_and_a_gif(tmp_path):
+    pl = tmp_path / "pl.yaml"
+    pl.write_text("placements:\n- {target: remote, x: -0.6, y: -1.2, support: SofaC_01_001}\n")
+    r = CliRunner().invoke(cli, ["simulate", str(EXAMPLE), "--placements", str(pl), "--trace", str(tmp_path / "tr")],
+                           catch_exceptions=False)
+    assert r.exit_code == 0, r.stderr
+    rec = json.loads(r.stdout)
+    (folder,) = (tmp_path / "tr").iterdir()
+    assert len(list(folder.glob("step_*.png"))) == rec["segments"]
+    assert (folder / "episode.gif").read_bytes()[:6] == b"GIF89a"
