@@ -9,7 +9,7 @@ import os
 import sys
 import tempfile
 from pathlib import Path
-from typing import IO, Any, Iterable, Iterator
+from typing import IO, Any, Iterator
 
 import yaml
 
@@ -90,11 +90,6 @@ def _clean(obj: Any) -> Any:
 def dumps_record(record: dict) -> str:
     """One JSON Lines record, keys in insertion order, no trailing newline."""
     return json.dumps(_clean(record), separators=(",", ":"), allow_nan=False)
-
-
-def write_jsonl(records: Iterable[dict], fh: IO[str]) -> None:
-    for rec in records:
-        fh.write(dumps_record(rec) + "\n")
 
 
 def read_jsonl(source: str | os.PathLike | IO[str], what: str = "records") -> list[dict]:

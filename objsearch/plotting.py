@@ -75,7 +75,7 @@ def draw_overlays(ax, records, sensor=None):
     d_min = getattr(sensor, "d_min_m", 0.8)
     d_max = getattr(sensor, "d_max_m", 3.5)
     fov = getattr(sensor, "fov_deg", 58.0)
-    vps = [r for r in records if "x" in r and "y" in r and "segments" in r or ("row" in r and "x" in r)]
+    vps = [r for r in records if "x" in r and "y" in r and ("segments" in r or "row" in r)]
     if vps:
         ax.scatter([v["x"] for v in vps], [v["y"] for v in vps], s=14, c="#00bcd4", ec="k", lw=0.4, zorder=6, label="viewpoints")
     for r in records:

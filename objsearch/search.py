@@ -212,8 +212,10 @@ class SearchLoop:
         room_id = room_id or self.room
         if room_id is None or room_id not in self.s.explored:
             return 0.0
+        from .viewpoints import coverage_fraction
+
         sp = self._spaces.get(room_id) or self.space(room_id)
-        return len(self.s.explored[room_id]) / float(sp.searchable.sum())
+        return coverage_fraction(sp, self.s.explored[room_id])
 
     def state(self) -> dict:
         """Plain data to resume from (JSON-friendly)."""
