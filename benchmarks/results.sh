@@ -3,7 +3,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 W=examples/small_house/world.yaml
-STRATS="--strategy paper --strategy random --strategy greedy --strategy shubina --strategy nearest"
+STRATS="--strategy paper --strategy paper+here --strategy random --strategy greedy --strategy shubina --strategy nearest"
 objsearch tune-beta $W --profile examples/small_house/base_profile.yaml --betas 0:4:0.25 --seeds 1 --holdout-seeds 3 \
   --jobs 2 -o examples/small_house/profile.yaml --plot docs/figures/beta_fit.png --report docs/tuning.md --overwrite
 # the paper's protocol (Tables I and III): in the target's room, from its entrance

@@ -10,7 +10,7 @@ import click
 
 from .options import handle_errors, note, overwrite_opt, parse_xy, priors_opt, seed_opt, sensor_options
 
-STRATEGY_HELP = "paper, greedy, shubina, nearest, random; add switches: paper+occlusion, paper+path, paper+bayes."
+STRATEGY_HELP = "paper, greedy, shubina, nearest, random; add switches: paper+occlusion, paper+path, paper+bayes, paper+here."
 
 
 def _start(ctx, param, value):

@@ -17,6 +17,7 @@ SWITCHES = {
     "occlusion": lambda c: replace(c, sensor=replace(c.sensor, occlusion=True)),
     "path": lambda c: replace(c, distance="path"),
     "bayes": lambda c: replace(c, update="bayes"),
+    "here": lambda c: replace(c, look_from_here=True),
 }
 
 #: the paper's averages (Hernandez et al. 2020): Table I (method, simulated home), Table III (random baseline)

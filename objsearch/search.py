@@ -102,6 +102,7 @@ class SearchConfig:
     miss_rate: float = 0.2
     sigma_m: float = 0.3
     background_scale: float = 1.0
+    look_from_here: bool = False  # [beyond] the robot's own cell is the first candidate viewpoint
     max_looks: int = 200
 
     def __post_init__(self):
@@ -252,7 +253,12 @@ class SearchLoop:
             if self.coverage(room) > self.config.rho:
                 self.s.room_index += 1
                 continue
-            gen = generate(sp, rho=self.config.rho, rng=self.rng)
+            here = None
+            if self.config.look_from_here:
+                r, c = world_to_cell(self.world.map.info, x, y)
+                if in_bounds(self.world.map.info, r, c):
+                    here = (int(r), int(c))
+            gen = generate(sp, rho=self.config.rho, rng=self.rng, first_cell=here)
             scored = score(sp, gen.viewpoints)
             explored = np.zeros(sp.scene.searchable.shape, dtype=bool)
             explored[self.s.explored[room]] = True

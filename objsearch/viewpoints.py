@@ -126,12 +126,14 @@ def coverage_fraction(space: SearchSpace, covered_flat: np.ndarray) -> float:
 
 
 def generate(space: SearchSpace, rho: float = DEFAULT_COVERAGE, rng=None, already_covered: np.ndarray | None = None,
-             max_viewpoints: int = 10_000) -> Generation:
+             max_viewpoints: int = 10_000, first_cell: tuple[int, int] | None = None) -> Generation:
     """Eq. (3)–(4): random viewpoints in F(r), each at least d_min from the others, until C(r) > ρ.
 
     Viewpoints are drawn uniformly among standable cells not within d_min of an earlier one; when
     none is left before ρ is reached, generation stops with ``reached=False`` (it cannot loop).
     ``already_covered`` (padded flat indices) counts as covered from the start, for re-planning.
+    [beyond] ``first_cell`` (row, col): the first viewpoint there instead of at random (the robot's
+    own cell, so that looking without moving is a candidate); ignored when it is not standable.
     """
     if not 0 < rho <= 1:
         raise InputError(f"coverage: rho must lie in (0, 1], got {rho}")
@@ -153,8 +155,11 @@ def generate(space: SearchSpace, rho: float = DEFAULT_COVERAGE, rng=None, alread
         idx = np.flatnonzero(cand)
         if idx.size == 0:
             break
-        pick = int(idx[rng.integers(idx.size)])
-        r, c = divmod(pick, W)
+        if first_cell is not None and not vps and cand[first_cell]:
+            r, c = int(first_cell[0]), int(first_cell[1])
+        else:
+            pick = int(idx[rng.integers(idx.size)])
+            r, c = divmod(pick, W)
         cells = covered_cells(scene, st, int(scene.flat(r, c)), space.sensor.occlusion)
         new = cells[~covered[cells]]
         covered[new] = True

@@ -172,3 +172,14 @@ def test_trace_writes_a_png_per_look_and_a_gif(tmp_path):
     (folder,) = (tmp_path / "tr").iterdir()
     assert len(list(folder.glob("step_*.png"))) == rec["segments"]
     assert (folder / "episode.gif").read_bytes()[:6] == b"GIF89a"
+
+
+def test_look_from_here_switch_looks_before_moving(hall):
+    from objsearch.benchmark import parse_strategy
+
+    world, pri, cfg = hall
+    base, here = parse_strategy("paper+here", cfg)
+    assert base == "paper" and here.look_from_here and not cfg.look_from_here
+    loop = SearchLoop(world, pri, "cup", here, rng=0)
+    step = loop.plan(1.25, 1.25)
+    assert (step.viewpoint.x, step.viewpoint.y) == (1.25, 1.25)  # the robot's own cell centre

@@ -146,3 +146,13 @@ def test_beta_trades_probability_for_distance():
 def test_sensor_validation():
     with pytest.raises(InputError):
         SensorModel(3.0, 1.0)
+
+
+def test_first_viewpoint_at_the_robot_cell():
+    space = open_space(n=30, res=0.1, sensor=SensorModel(0.3, 1.0, 58, 8))
+    g = generate(space, rho=0.85, rng=3, first_cell=(5, 7))
+    assert (g.viewpoints[0].row, g.viewpoints[0].col) == (5, 7)
+    blocked = open_space(n=30, res=0.1, sensor=SensorModel(0.3, 1.0, 58, 8))
+    blocked.standable[5, 7] = False
+    g2 = generate(blocked, rho=0.85, rng=3, first_cell=(5, 7))
+    assert (g2.viewpoints[0].row, g2.viewpoints[0].col) != (5, 7)  # not standable: ignored
