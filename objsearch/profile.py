@@ -5,7 +5,8 @@ A profile is YAML with three sections; every key is optional and unknown keys ar
     sensor: {d_min_m: 0.8, d_max_m: 3.5, fov_deg: 58, segments: 8, occlusion: false}
     robot:  {radius_m: 0.18, speed_mps: 0.2, turn_radps: 0.5, detect_s: 2.0, p_detect: 0.9, p_false: 0.0}
     search: {beta: 1.0, sigma: 0.9, sigma_mode: relative, rho: 0.85, distance: euclidean,
-             update: halve, miss_rate: 0.2, sigma_m: 0.3, background_scale: 1.0, max_looks: 200}
+             update: halve, miss_rate: 0.2, sigma_m: 0.3, background_scale: 1.0,
+             look_from_here: false, max_looks: 200}
 
 ``objsearch/profiles/paper.yaml`` holds the paper's settings (the defaults); ``tune-beta`` writes
 profiles with a fitted β. Command-line options override a profile's values.

@@ -22,6 +22,7 @@ search:
   miss_rate: 0.2
   sigma_m: 0.3
   background_scale: 0.02
+  look_from_here: false
   max_looks: 200
 meta:
   tuned_by: objsearch tune-beta

@@ -11,4 +11,5 @@ search:
   miss_rate: 0.2         # only used by update: bayes
   sigma_m: 0.3
   background_scale: 1.0  # eq. (2) as written
+  look_from_here: false  # [beyond] paper+here
   max_looks: 200
