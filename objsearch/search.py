@@ -258,22 +258,38 @@ class SearchLoop:
                 r, c = world_to_cell(self.world.map.info, x, y)
                 if in_bounds(self.world.map.info, r, c):
                     here = (int(r), int(c))
-            gen = generate(sp, rho=self.config.rho, rng=self.rng, first_cell=here)
-            scored = score(sp, gen.viewpoints)
-            explored = np.zeros(sp.scene.searchable.shape, dtype=bool)
-            explored[self.s.explored[room]] = True
-            d = distances_from(self.world, scored, x, y, self.config.distance, self.config.robot_radius_m)
-            ranking = self._rank(scored, d)
-            for v in ranking:
-                segs = [s for s in best_segments(v, self.config.sigma, self.config.sigma_mode)
-                        if self._new_cells(sp, v, s.q, explored) > 0]
-                if not segs and self.chooser == "random":
-                    segs = [s for s in v.segments if self._new_cells(sp, v, s.q, explored) > 0]
-                if segs:
+            step = None
+            for _ in range(self.PLAN_ATTEMPTS):
+                step = self._plan_room(room, sp, x, y, here)
+                if step is not None:
                     self.s.viewpoints += 1
-                    return Step(room, v, segs, len(scored))
-            # nothing new can be seen from here: the room is as covered as it gets
+                    return step
+            # no fresh set of viewpoints shows anything new: the room is as covered as it gets
             self.s.room_index += 1
+        return None
+
+    #: fresh viewpoint sets drawn before a room counts as covered as it gets
+    PLAN_ATTEMPTS = 3
+
+    def _plan_room(self, room, sp, x, y, here) -> Step | None:
+        """One draw of viewpoints (eq. 3-4), scored (eq. 5-6), ranked (eq. 7-8): the best viewpoint
+        whose best segments (eq. 9) show unexplored cells, with those segments; None when no
+        viewpoint of this draw has one (the caller draws again before leaving the room)."""
+        from .utility import best_segments
+
+        gen = generate(sp, rho=self.config.rho, rng=self.rng, first_cell=here)
+        scored = score(sp, gen.viewpoints)
+        explored = np.zeros(sp.scene.searchable.shape, dtype=bool)
+        explored[self.s.explored[room]] = True
+        d = distances_from(self.world, scored, x, y, self.config.distance, self.config.robot_radius_m)
+        for v in self._rank(scored, d):
+            # eq. (9), then the best segments that would show nothing new are dropped
+            segs = [s for s in best_segments(v, self.config.sigma, self.config.sigma_mode)
+                    if self._new_cells(sp, v, s.q, explored) > 0]
+            if not segs and self.chooser == "random":
+                segs = [s for s in v.segments if self._new_cells(sp, v, s.q, explored) > 0]
+            if segs:
+                return Step(room, v, segs, len(scored))
         return None
 
     def _rank(self, scored, d):
