@@ -61,7 +61,8 @@ def test_rooms_in_eq1_order_and_never_firing_detector_covers_everything(hall):
     assert not loop.found
     assert visited[0] == "west" and visited[-1] == "east" and visited == sorted(visited, key=["west", "east"].index)
     assert loop.s.rooms_searched == ["west", "east"]
-    assert loop.coverage("west") > 0.85 or loop.coverage("west") > 0.5
+    # every room was left because it was covered (C > rho), not given up early
+    assert loop.coverage("west") > 0.85 and loop.coverage("east") > 0.85
 
 
 def test_found_in_the_first_room(hall):
