@@ -14,7 +14,7 @@ robot:
   p_false: 0.0
 search:
   rho: 0.85
-  beta: 2.1958
+  beta: 2.2188
   sigma: 0.9
   sigma_mode: relative
   distance: euclidean
@@ -31,44 +31,44 @@ meta:
     --plot docs/figures/beta_fit.png --report docs/tuning.md --overwrite
   data: 306 simulated episodes (small_house/world)
   fit:
-    beta_star: 2.19576
-    beta_std: 0.122414
-    b_m: 2.210672
+    beta_star: 2.218794
+    beta_std: 0.154924
+    b_m: 1.988486
     groups: 18
-    mean_offset_m: 35.298468
+    mean_offset_m: 37.667059
     n: 306
-    rss: 34058.297622
-    rss_constant: 37065.90646
-    r2: 0.081142
-    f_test_p: 6.0e-06
+    rss: 42913.77249
+    rss_constant: 45416.518185
+    r2: 0.055107
+    f_test_p: 0.000302
     beta_range:
     - 0.0
     - 4.0
     inside_range: true
     warnings: []
-  beta_used: 2.1958
+  beta_used: 2.2188
   held_out:
   - beta: beta*
-    value: 2.196
-    mean_distance_m: 35.6973
-    ci95_m: 12.0167
+    value: 2.219
+    mean_distance_m: 39.6257
+    ci95_m: 14.2974
     found: 1.0
     n: 54
   - beta: beta = 0 (greedy)
     value: 0.0
-    mean_distance_m: 44.4342
-    ci95_m: 14.569
+    mean_distance_m: 49.2819
+    ci95_m: 16.7806
     found: 0.9815
     n: 54
   - beta: beta = 1 (Shubina & Tsotsos)
     value: 1.0
-    mean_distance_m: 36.5667
-    ci95_m: 11.8853
+    mean_distance_m: 41.0944
+    ci95_m: 14.3597
     found: 0.9815
     n: 54
   - beta: grid's best
-    value: 2.5
-    mean_distance_m: 34.5051
-    ci95_m: 11.1086
+    value: 2.75
+    mean_distance_m: 38.8978
+    ci95_m: 14.0679
     found: 1.0
     n: 54
