@@ -24,10 +24,7 @@ class Decision:
 
 def passable_grid(world, robot_radius_m: float) -> np.ndarray:
     """Cells the robot's centre can occupy anywhere on the map (free, off objects, radius kept)."""
-    from .viewpoints import standable_cells
-
-    free = world.map.free & ~world.object_mask
-    return standable_cells(free, np.ones_like(free), world.map.info.resolution, robot_radius_m)
+    return world.passable(robot_radius_m)
 
 
 def distances_from(world, viewpoints, x: float, y: float, mode: str, robot_radius_m: float) -> np.ndarray:
@@ -243,7 +240,6 @@ class SearchLoop:
 
     def plan(self, x: float, y: float) -> Step | None:
         """The next viewpoint and segments from the robot at (x, y); None when the search is over."""
-        from .utility import best_segments
 
         while not self.found and self.room is not None and self.s.looks < self.config.max_looks:
             room = self.room

@@ -6,7 +6,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.ndimage import distance_transform_edt
 
 from .errors import InputError
 from .mapio import cell_to_world
@@ -88,22 +87,11 @@ class SearchSpace:
         return s
 
 
-def standable_cells(free_of_obstacles: np.ndarray, region: np.ndarray, resolution: float, robot_radius_m: float) -> np.ndarray:
-    """F(r) of eq. (3) with the robot's radius: cells of ``region`` farther than the radius from
-    every cell that is not free of obstacles (walls, unknown space, object footprints)."""
-    if robot_radius_m <= 0:
-        return region & free_of_obstacles
-    clearance = distance_transform_edt(free_of_obstacles) * resolution  # [m] to the nearest blocked cell centre
-    return region & (clearance > robot_radius_m)
-
-
 def search_space(world, prob: np.ndarray, room_id: str | None, sensor: SensorModel,
                  robot_radius_m: float = DEFAULT_ROBOT_RADIUS_M) -> SearchSpace:
     """The search space of ``room_id`` (None: every room) on a world."""
     omap = world.map
-    passable = omap.free & ~world.object_mask
-    region = world.room_mask(room_id)
-    standable = standable_cells(passable, region, omap.info.resolution, robot_radius_m)
+    standable = world.room_mask(room_id) & world.passable(robot_radius_m)
     searchable = world.searchable(room_id)
     if not standable.any():
         where = f"room {room_id!r}" if room_id else "the world"

@@ -161,6 +161,20 @@ class World:
         near = distance_transform_edt(~self.object_mask) * self.map.info.resolution <= self.FOOTPRINT_MARGIN_M + 1e-9
         return (self.map.occupied | self.map.unknown) & ~near
 
+    @cached_property
+    def clearance_m(self) -> np.ndarray:
+        """(H, W) float: distance [m] from each cell that is free and under no object to the nearest
+        cell that is not (0 on those); computed once, shared by every robot radius."""
+        from scipy.ndimage import distance_transform_edt
+
+        return distance_transform_edt(self.map.free & ~self.object_mask) * self.map.info.resolution
+
+    def passable(self, robot_radius_m: float) -> np.ndarray:
+        """Cells the robot's centre can occupy: free, off objects, farther than its radius from both."""
+        if robot_radius_m <= 0:
+            return self.map.free & ~self.object_mask
+        return self.clearance_m > robot_radius_m
+
     def room_at(self, x: float, y: float) -> Room | None:
         from .mapio import in_bounds, world_to_cell
 
