@@ -37,21 +37,11 @@ def path_distances(viewpoints: list[Viewpoint], distance_field: np.ndarray) -> n
     return np.array([distance_field[v.row, v.col] for v in viewpoints], dtype=float)
 
 
-def geodesic_distance(passable: np.ndarray, start: tuple[int, int], resolution: float) -> np.ndarray:
-    """Shortest 8-connected path length [m] from ``start`` to every passable cell (inf elsewhere).
-
-    Dijkstra (scipy.sparse.csgraph) over the passable cells only; diagonal steps cost √2 cells.
-    The start cell is always treated as passable (the robot is standing on it).
-    """
+def _grid_graph(passable: np.ndarray, resolution: float):
+    """(ids, cells, CSR graph) of the 8-connected grid over ``passable``; diagonals cost √2 cells."""
     from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import dijkstra
 
     H, W = passable.shape
-    sr, sc = start
-    if not (0 <= sr < H and 0 <= sc < W):
-        raise InputError(f"start cell {start} lies outside the map")
-    passable = passable.copy()
-    passable[sr, sc] = True
     ids = -np.ones((H, W), dtype=np.int64)
     cells = np.flatnonzero(passable)
     ids.ravel()[cells] = np.arange(len(cells))
@@ -68,6 +58,37 @@ def geodesic_distance(passable: np.ndarray, start: tuple[int, int], resolution: 
         w.append(np.full(int(ok.sum()), math.hypot(dr, dc) * resolution))
     n = len(cells)
     g = coo_matrix((np.concatenate(w), (np.concatenate(rows_i), np.concatenate(cols_i))), shape=(n, n)).tocsr()
+    return ids, cells, g
+
+
+# the last graph built: a search asks for many distance fields on the same grid, and building the
+# graph costs more than Dijkstra itself
+_GRAPH_CACHE: dict = {}
+
+
+def geodesic_distance(passable: np.ndarray, start: tuple[int, int], resolution: float) -> np.ndarray:
+    """Shortest 8-connected path length [m] from ``start`` to every passable cell (inf elsewhere).
+
+    Dijkstra (scipy.sparse.csgraph) over the passable cells only; diagonal steps cost √2 cells.
+    The start cell is always treated as passable (the robot is standing on it). The graph of the
+    last grid seen is kept, so repeated calls on one grid only run Dijkstra.
+    """
+    from scipy.sparse.csgraph import dijkstra
+
+    H, W = passable.shape
+    sr, sc = start
+    if not (0 <= sr < H and 0 <= sc < W):
+        raise InputError(f"start cell {start} lies outside the map")
+    passable = np.ascontiguousarray(passable, dtype=bool)
+    if not passable[sr, sc]:
+        passable = passable.copy()
+        passable[sr, sc] = True
+    key = (passable.shape, float(resolution), hash(passable.tobytes()))
+    cached = _GRAPH_CACHE.get("last")
+    if cached is None or cached[0] != key or not np.array_equal(cached[1], passable):
+        cached = (key, passable.copy(), _grid_graph(passable, resolution))
+        _GRAPH_CACHE["last"] = cached
+    ids, cells, g = cached[2]
     dist = dijkstra(g, directed=False, indices=int(ids[sr, sc]))
     out = np.full((H, W), np.inf)
     out.ravel()[cells] = dist
