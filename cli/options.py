@@ -102,16 +102,13 @@ def sensor_options(f):
     return f
 
 
-def sensor_from(kwargs, profile=None):
-    """SensorModel and robot radius from the sensor options (over a profile's values)."""
-    from objsearch.visibility import SensorModel
-    from objsearch.viewpoints import DEFAULT_ROBOT_RADIUS_M
+def sensor_from(kwargs):
+    """SensorModel and robot radius: the sensor options over the paper profile's values."""
+    from objsearch.profile import load_profile, override
 
-    base = profile or {}
-    pick = lambda k, d: kwargs.get(k) if kwargs.get(k) is not None else base.get(k, d)
-    sensor = SensorModel(pick("d_min_m", 0.8), pick("d_max_m", 3.5), pick("fov_deg", 58.0), int(pick("segments", 8)),
-                         bool(pick("occlusion", False)))
-    return sensor, float(pick("robot_radius_m", DEFAULT_ROBOT_RADIUS_M))
+    keys = ("d_min_m", "d_max_m", "fov_deg", "segments", "occlusion", "robot_radius_m")
+    config, _ = override(*load_profile()[:2], **{k: kwargs.get(k) for k in keys})
+    return config.sensor, config.robot_radius_m
 
 
 def parse_xy(ctx, param, value):

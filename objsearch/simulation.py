@@ -238,6 +238,7 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
         if found:
             break
     success = loop.found and target_visible_any(world, config.sensor, x, y, placement, opaque)
+    target_room = world.room_at(placement.x, placement.y)
     if success and math.isfinite(ell):
         spl = ell / max(dist, ell) if max(dist, ell) > 0 else 1.0  # seen from the start: optimal
     else:
@@ -247,7 +248,7 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
         "found": bool(loop.found), "success": bool(success), "distance_m": round(dist, 4), "time_s": round(t, 3),
         "coverage": round(loop.coverage(first_room), 4), "viewpoints": loop.s.viewpoints, "segments": segments,
         "rooms_searched": len(loop.s.rooms_searched), "first_room": first_room,
-        "target_room": (world.room_at(placement.x, placement.y).id if world.room_at(placement.x, placement.y) else None),
+        "target_room": target_room.id if target_room else None,
         "shortest_m": round(ell, 4) if math.isfinite(ell) else None, "spl": round(spl, 4),
         "path": [[round(a, 3), round(b, 3)] for a, b in path],
     }
