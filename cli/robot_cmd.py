@@ -155,7 +155,7 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
     from objsearch.world import load_world
 
     topics = _topics(kw)
-    config, _robot = config_from(_pop_search(kw))
+    config, timing = config_from(_pop_search(kw))
     target = normalise(target)
     p = load_priors(priors)
     p.check_target(target)
@@ -184,7 +184,7 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
         raise click.BadParameter(f"expected topic:/NAME or model:FILE, got {detector!r}", param_hint="--detector")
 
     if dry_run and from_xy is not None:
-        return _dry_run(world, p, target, config, from_xy, emit, seed)
+        return _dry_run(world, p, target, config, from_xy, emit, seed, timing)
     auth = Auth.from_file(auth_secret) if auth_secret else None
     try:
         robot = RosbridgeRobot(bridge, topics, auth=auth, pose_timeout_s=pose_timeout_s,
@@ -196,11 +196,11 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
         if detect_fn is not None:
             robot.subscribe_camera()
         if dry_run:
-            x, y, _ = robot.pose()
-            return _dry_run(world, p, target, config, (x, y), emit, seed)
+            x, y, yaw = robot.pose()
+            return _dry_run(world, p, target, config, (x, y, yaw), emit, seed, timing)
         try:
             code = serve(world, p, target, config, robot, emit, state_path, look_s, threshold, detect_fn, seed,
-                         on_update=_live_plot(world, target, config, plot_path) if plot_path else None)
+                         on_update=_live_plot(world, target, config, plot_path) if plot_path else None, timing=timing)
         except RobotError as exc:
             emit("robot_failure", error=str(exc))
             fail(str(exc), int(Exit.ROBOT_FAILURE))
@@ -228,12 +228,12 @@ def _live_plot(world, target, config, path):
     return draw
 
 
-def _dry_run(world, priors, target, config, xy, emit, seed):
+def _dry_run(world, priors, target, config, xy, emit, seed, timing=None):
     from objsearch.search import SearchLoop
     from .viewpoints_cmd import goal_list
 
-    loop = SearchLoop(world, priors, target, config, rng=seed)
-    step = loop.plan(xy[0], xy[1])
+    loop = SearchLoop(world, priors, target, config, rng=seed, robot=timing)
+    step = loop.plan(xy[0], xy[1], xy[2] if len(xy) > 2 else None)
     if step is None:
         emit("gave_up", rooms=[], looks=0)
         return

@@ -10,7 +10,8 @@ import click
 
 from .options import handle_errors, note, overwrite_opt, parse_xy, priors_opt, seed_opt, sensor_options
 
-STRATEGY_HELP = "paper, greedy, shubina, nearest, random; add switches: paper+occlusion, paper+path, paper+bayes, paper+here."
+STRATEGY_HELP = ("paper, greedy, shubina, nearest, random; add switches: paper+occlusion, paper+path, paper+bayes, "
+                 "paper+here, paper+rate.")
 
 
 def _start(ctx, param, value):
@@ -18,6 +19,11 @@ def _start(ctx, param, value):
         return value
     return parse_xy(ctx, param, value)
 
+
+protocol_opt = click.option(
+    "--protocol", type=click.Choice(["house", "room"]), default="house", show_default=True,
+    help="house: search every room in eq. (1) order; room: the paper's protocol, the search confined to the "
+         "target's room from its entrance.")
 
 profile_opt = click.option("--profile", type=click.Path(dir_okay=False), default=None,
                            help="Search profile YAML [default: the paper's settings]; options below override it.")
@@ -32,6 +38,9 @@ def search_options(f):
         click.option("--distance", type=click.Choice(["euclidean", "path"]), default=None, help="d(V) of eq. (7) [profile: euclidean]."),
         click.option("--update", type=click.Choice(["halve", "bayes"]), default=None,
                      help="halve: eq. (10); bayes: Bayes' rule with the miss rate [profile: halve]."),
+        click.option("--selection", type=click.Choice(["utility", "rate"]), default=None,
+                     help="utility: eq. (7)-(9); rate: the segment with the most probability per second of robot "
+                          "time, one look at a time [profile: utility]."),
         click.option("--background-scale", type=float, default=None,
                      help="lambda: eq. (2)'s room prior off objects is multiplied by it [profile: 1, the paper]."),
         click.option("--p-detect", type=float, default=None, help="Simulated detector: probability to detect a visible target [0.9]."),
@@ -51,7 +60,7 @@ def config_from(kwargs):
 
 
 def _pop_search(kwargs):
-    keys = ("profile", "beta", "sigma", "rho", "distance", "update", "background_scale", "p_detect",
+    keys = ("profile", "beta", "sigma", "rho", "distance", "update", "selection", "background_scale", "p_detect",
             "d_min_m", "d_max_m", "fov_deg", "segments", "robot_radius_m", "occlusion")
     return {k: kwargs.pop(k) for k in keys if k in kwargs}
 
@@ -113,9 +122,9 @@ def search(world_yaml, priors, target, placements, index, strategy, output, star
     note("p(%s | room): %s" % (target, ", ".join(f"{r.room_id} {r.probability:.3f}" for r in pm.ranked_rooms)))
     save_probmap(pm, out / f"{target.replace(' ', '_')}.yaml", overwrite=overwrite)
 
-    loop = SearchLoop(world, p, target, config, strategy=base, rng=seed)
-    x, y, _ = start_pose(world, start, loop.room)
-    step = loop.plan(x, y)
+    loop = SearchLoop(world, p, target, config, strategy=base, rng=seed, robot=robot)
+    x, y, yaw = start_pose(world, start, loop.room)
+    step = loop.plan(x, y, yaw)
     overlays = []
     if step is not None:
         sel = {"best": step.viewpoint.record(), "best_segments": [{"q": s.q, "yaw": s.yaw, "p": s.p} for s in step.segments]}
@@ -180,10 +189,11 @@ def placements_for(world, path, targets, samples, seed):
               help="Run this detector (ONNX/TorchScript) on given images at each look instead of drawing with --p-detect.")
 @click.option("--images", "images_dir", type=click.Path(file_okay=False), default=None,
               help="With --detector-model: IMAGES/TARGET/* show the target, IMAGES/background/* do not.")
+@protocol_opt
 @search_options
 @handle_errors
 def simulate(world_yaml, priors, placements, targets, samples, strategies, seeds, jobs, keep_path, trace_dir,
-             detector_model, images_dir, start, **kwargs):
+             detector_model, images_dir, protocol, start, **kwargs):
     """Simulated searches: one JSON Lines record per episode on stdout.
 
     Each record: target, x, y, strategy, seed, found, distance_m, time_s, coverage, viewpoints,
@@ -223,20 +233,20 @@ def simulate(world_yaml, priors, placements, targets, samples, strategies, seeds
         det = load_detector(detector_model, threshold=0.05)
         cameras = {t: ImageCamera.from_folder(det, images_dir, t) for t in sorted({pl.target for pl in pls})}
     it = benchmark.iterate({"world": world}, {"world": pls}, p, config, robot, strategies, range(seeds), [start], jobs,
-                           keep_path=keep_path or bool(trace_dir), cameras=cameras)
+                           keep_path=keep_path or bool(trace_dir), in_room=protocol == "room", cameras=cameras)
     n = next(it)
     for i, rec in enumerate(it, 1):  # streamed: a pipeline sees each episode as soon as it ends
         progress(i, n, rec)
         rec.pop("world", None)
         if trace_dir:
-            _trace(world, p, rec, config, robot, Path(trace_dir))
+            _trace(world, p, rec, config, robot, Path(trace_dir), protocol == "room")
             if not keep_path:
                 rec.pop("path", None)
         sys.stdout.write(dumps_record(rec) + "\n")
         sys.stdout.flush()
 
 
-def _trace(world, priors, rec, config, robot, folder):
+def _trace(world, priors, rec, config, robot, folder, in_room=False):
     """Re-run an episode with its trace and draw one PNG per look."""
     from objsearch.benchmark import parse_strategy
     from objsearch.plotting import plot_episode_steps
@@ -247,7 +257,8 @@ def _trace(world, priors, rec, config, robot, folder):
     base, cfg = parse_strategy(rec["strategy"], config)
     trace = []
     start = rec["start"] if rec["start"] in ("entrance", "home") else tuple(float(v) for v in rec["start"].split(","))
-    run_episode(world, priors, pl, cfg, strategy=base, seed=rec["seed"], start=start, robot=robot, trace=trace)
+    run_episode(world, priors, pl, cfg, strategy=base, seed=rec["seed"], start=start, robot=robot, trace=trace,
+                in_room=in_room)
     house, _ = build_probmap(world, priors, rec["target"], all_rooms=True, sigma_m=cfg.sigma_m, background_scale=cfg.background_scale)
     dest = folder / f"{rec['strategy']}_{rec['target']}_{rec['x']:g}_{rec['y']:g}_seed{rec['seed']}"
     plot_episode_steps(house, world, rec, trace, pl, dest, cfg.sensor)
@@ -266,9 +277,7 @@ def _trace(world, priors, rec, config, robot, folder):
 @click.option("-o", "--output", required=True, type=click.Path(file_okay=False),
               help="Folder: episodes.jsonl, summary.csv, summary.md, distributions.png.")
 @click.option("--report", type=click.Path(dir_okay=False), default=None, help="Also write the Markdown report here (e.g. docs/results.md).")
-@click.option("--protocol", type=click.Choice(["house", "room"]), default="house", show_default=True,
-              help="house: search every room in eq. (1) order; room: the paper's protocol, the search confined to "
-                   "the target's room from its entrance.")
+@protocol_opt
 @search_options
 @overwrite_opt
 @handle_errors

@@ -18,6 +18,7 @@ SWITCHES = {
     "path": lambda c: replace(c, distance="path"),
     "bayes": lambda c: replace(c, update="bayes"),
     "here": lambda c: replace(c, look_from_here=True),
+    "rate": lambda c: replace(c, selection="rate"),
 }
 
 #: the paper's averages (Hernandez et al. 2020): Table I (method, simulated home), Table III (random baseline)

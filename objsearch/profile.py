@@ -3,10 +3,10 @@
 A profile is YAML with three sections; every key is optional and unknown keys are errors::
 
     sensor: {d_min_m: 0.8, d_max_m: 3.5, fov_deg: 58, segments: 8, occlusion: false}
-    robot:  {radius_m: 0.18, speed_mps: 0.2, turn_radps: 0.5, detect_s: 2.0, p_detect: 0.9, p_false: 0.0}
+    robot:  {radius_m: 0.18, speed_mps: 0.2, turn_radps: 0.5, detect_s: 20.0, p_detect: 0.9, p_false: 0.0}
     search: {beta: 1.0, sigma: 0.9, sigma_mode: relative, rho: 0.85, distance: euclidean,
              update: halve, miss_rate: 0.2, sigma_m: 0.3, background_scale: 1.0,
-             look_from_here: false, max_looks: 200}
+             look_from_here: false, selection: utility, max_looks: 200}
 
 ``objsearch/profiles/paper.yaml`` holds the paper's settings (the defaults); ``tune-beta`` writes
 profiles with a fitted β. Command-line options override a profile's values.
@@ -21,7 +21,7 @@ from importlib import resources
 
 from .errors import InputError
 from .fileio import atomic_text, read_yaml_mapping
-from .search import DISTANCES, UPDATES, SearchConfig
+from .search import DISTANCES, SELECTIONS, UPDATES, SearchConfig
 from .simulation import RobotModel
 from .visibility import SensorModel
 
@@ -53,6 +53,8 @@ def profile_from_dict(doc: dict, path="profile") -> tuple[SearchConfig, RobotMod
         raise InputError(f"{path}: search.distance: expected one of {', '.join(DISTANCES)}")
     if "update" in q and q["update"] not in UPDATES:
         raise InputError(f"{path}: search.update: expected one of {', '.join(UPDATES)}")
+    if "selection" in q and q["selection"] not in SELECTIONS:
+        raise InputError(f"{path}: search.selection: expected one of {', '.join(SELECTIONS)}")
     try:
         sensor = SensorModel(**s)
         robot = RobotModel(**{k: v for k, v in r.items() if k != "radius_m"})

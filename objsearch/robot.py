@@ -338,18 +338,19 @@ def load_state(path) -> dict:
 
 
 def serve(world, priors, target, config, robot, emit, state_path=None, look_s=1.0, threshold=0.5,
-          detect_fn=None, seed=0, on_update=None) -> Exit:
+          detect_fn=None, seed=0, on_update=None, timing=None) -> Exit:
     """Run a whole search on a robot; returns the outcome. ``emit(kind, **fields)`` gets every event.
 
     ``robot`` offers ``pose()``, ``go_to()``, ``detections()``, ``cancel()``, ``publish_map()`` and
     ``publish_markers()`` (:class:`RosbridgeRobot`, or a test double). ``detect_fn(robot)``, when
     given, replaces topic detections (the in-process detector on camera images). ``on_update(loop,
-    path, viewpoint, segment, detected)`` is called after every look (live plots).
+    path, viewpoint, segment, detected)`` is called after every look (live plots). ``timing``: the
+    robot's :class:`~objsearch.search.RobotModel` (speeds, time per look) for the ``rate`` selection.
     """
     from .probmap import build_probmap
     from .search import SearchLoop
 
-    loop = SearchLoop(world, priors, target, config, rng=seed)
+    loop = SearchLoop(world, priors, target, config, rng=seed, robot=timing)
     if state_path and os.path.exists(state_path):
         doc = load_state(state_path)
         if doc.get("target") != target:
@@ -386,7 +387,7 @@ def serve(world, priors, target, config, robot, emit, state_path=None, look_s=1.
             x, y, yaw = robot.pose()
             path.append((x, y))
             room_before = loop.room
-            step = loop.plan(x, y)
+            step = loop.plan(x, y, yaw)
             if loop.room != room_before and room_before is not None:
                 emit("room_covered", room=room_before, coverage=round(loop.coverage(room_before), 4))
             if step is None:

@@ -11,6 +11,7 @@ from .errors import InputError
 from .mapio import in_bounds, world_to_cell
 from .utility import DEFAULT_BETA, DEFAULT_SIGMA, Selection, euclidean_distances, geodesic_distance, path_distances, select
 from .viewpoints import DEFAULT_COVERAGE, Generation, SearchSpace, generate, score
+from .visibility import wrap_angle
 
 DISTANCES = ("euclidean", "path")
 
@@ -57,6 +58,21 @@ def decide(world, space: SearchSpace, start_xy, rho=DEFAULT_COVERAGE, beta=DEFAU
 
 
 UPDATES = ("halve", "bayes")
+SELECTIONS = ("utility", "rate")
+
+
+@dataclass
+class RobotModel:
+    """The robot's timing and detector (TurtleBot 2 defaults): the simulator's clock, and the costs of
+    the ``rate`` selection."""
+
+    speed_mps: float = 0.2  # [m/s]
+    turn_radps: float = 0.5  # [rad/s]
+    # [s] per look: the paper's Tables I and III give 22.4 s per segment (and 78.5 s per viewpoint)
+    # beyond driving at 0.2 m/s; less a typical 45-90 degree turn at 0.5 rad/s, 20 s
+    detect_s: float = 20.0
+    p_detect: float = 0.9  # probability a visible target is detected
+    p_false: float = 0.0  # probability of a false positive on a look without the target
 
 
 def update_halve(prob: np.ndarray, explored: np.ndarray) -> np.ndarray:
@@ -100,6 +116,7 @@ class SearchConfig:
     sigma_m: float = 0.3
     background_scale: float = 1.0
     look_from_here: bool = False  # [beyond] the robot's own cell is the first candidate viewpoint
+    selection: str = "utility"  # eq. (7)-(9); [beyond] "rate": probability mass per second, one segment a look
     max_looks: int = 200
 
     def __post_init__(self):
@@ -109,6 +126,8 @@ class SearchConfig:
             self.sensor = SensorModel()
         if self.update not in UPDATES:
             raise InputError(f"update: expected one of {', '.join(UPDATES)}, got {self.update!r}")
+        if self.selection not in SELECTIONS:
+            raise InputError(f"selection: expected one of {', '.join(SELECTIONS)}, got {self.selection!r}")
 
 
 STRATEGIES = {
@@ -143,6 +162,7 @@ class SearchState:
     viewpoints: int = 0
     rooms_searched: list = field(default_factory=list)
     blocked: list = field(default_factory=list)  # [x, y] of viewpoints the robot could not reach
+    last_stop: list | None = None  # [row, col] of the last planned viewpoint: a viewpoint is counted once per stop
 
 
 class SearchLoop:
@@ -161,7 +181,7 @@ class SearchLoop:
     """
 
     def __init__(self, world, priors, target: str, config: SearchConfig, strategy: str = "paper", rng=None,
-                 room: str | None = None):
+                 room: str | None = None, robot: RobotModel | None = None):
         from .probmap import rank_rooms
 
         if strategy not in STRATEGIES:
@@ -169,6 +189,7 @@ class SearchLoop:
         self.world, self.priors, self.target, self.config, self.strategy = world, priors, target, config, strategy
         self.use_priors, self.chooser, beta = STRATEGIES[strategy]
         self.beta = config.beta if beta is None else beta
+        self.robot = robot or RobotModel()
         self.rng = np.random.default_rng(rng)
         self.found = False
         self._spaces = {}
@@ -221,12 +242,14 @@ class SearchLoop:
                 "prob": {k: v.tolist() for k, v in self.s.prob.items()},
                 "explored": {k: v.tolist() for k, v in self.s.explored.items()},
                 "looks": self.s.looks, "viewpoints": self.s.viewpoints, "rooms_searched": self.s.rooms_searched,
-                "blocked": self.s.blocked, "found": self.found, "rng": self.rng.bit_generator.state}
+                "blocked": self.s.blocked, "last_stop": self.s.last_stop, "found": self.found,
+                "rng": self.rng.bit_generator.state}
 
     def restore(self, d: dict) -> None:
         self.s = SearchState(d["room_order"], d["room_index"], {k: np.array(v) for k, v in d["prob"].items()},
                              {k: np.array(v, dtype=np.int64) for k, v in d["explored"].items()}, d["looks"],
-                             d["viewpoints"], list(d["rooms_searched"]), [list(b) for b in d.get("blocked", [])])
+                             d["viewpoints"], list(d["rooms_searched"]), [list(b) for b in d.get("blocked", [])],
+                             d.get("last_stop"))
         self.found = d["found"]
         self.rng.bit_generator.state = d["rng"]
 
@@ -238,8 +261,9 @@ class SearchLoop:
         """Mark a viewpoint unreachable (move_base aborted or rejected it): never plan near it again."""
         self.s.blocked.append([float(x), float(y)])
 
-    def plan(self, x: float, y: float) -> Step | None:
-        """The next viewpoint and segments from the robot at (x, y); None when the search is over."""
+    def plan(self, x: float, y: float, yaw: float | None = None) -> Step | None:
+        """The next viewpoint and segments from the robot at (x, y) [m] facing ``yaw`` [rad] (used by
+        the ``rate`` selection's turning cost; None: no turning cost); None when the search is over."""
 
         while not self.found and self.room is not None and self.s.looks < self.config.max_looks:
             room = self.room
@@ -250,15 +274,22 @@ class SearchLoop:
                 self.s.room_index += 1
                 continue
             here = None
-            if self.config.look_from_here:
+            rate = self.config.selection == "rate" and self.chooser == "utility"
+            if self.config.look_from_here or rate:
                 r, c = world_to_cell(self.world.map.info, x, y)
                 if in_bounds(self.world.map.info, r, c):
                     here = (int(r), int(c))
             step = None
             for _ in range(self.PLAN_ATTEMPTS):
-                step = self._plan_room(room, sp, x, y, here)
+                if rate:
+                    step = self._plan_rate(room, sp, x, y, yaw, here)
+                else:
+                    step = self._plan_room(room, sp, x, y, here)
                 if step is not None:
-                    self.s.viewpoints += 1
+                    stop = [int(step.viewpoint.row), int(step.viewpoint.col)]
+                    if stop != self.s.last_stop:
+                        self.s.viewpoints += 1
+                        self.s.last_stop = stop
                     return step
             # no fresh set of viewpoints shows anything new: the room is as covered as it gets
             self.s.room_index += 1
@@ -286,6 +317,42 @@ class SearchLoop:
                 segs = [s for s in v.segments if self._new_cells(sp, v, s.q, explored) > 0]
             if segs:
                 return Step(room, v, segs, len(scored))
+        return None
+
+    def _plan_rate(self, room, sp, x, y, yaw, here) -> Step | None:
+        """[beyond] The ``rate`` selection: the one segment, over every candidate viewpoint of this draw
+        and the robot's own cell, that shows the most probability per second of robot time,
+
+            rate(V, θ_q) = M(θ_q) / (d(V) / v + |ψ_q − ψ| / ω + t_look),   M(θ_q) = Σ_{P ∈ S(θ_q)} p(o_τ | P),
+
+        v, ω and t_look from the robot model, ψ the robot's heading. M is the chance (under the current,
+        eq.-(10)-updated map) that the target lies in the segment: the index rule of optimal search
+        (probability of detection per unit cost) rather than eq. (7)'s mean probability with a
+        β / d(V) bonus that is unbounded at d → 0. Only segments that show unexplored cells compete.
+        """
+        gen = generate(sp, rho=self.config.rho, rng=self.rng, first_cell=here)
+        scored = score(sp, gen.viewpoints)
+        if not scored:
+            return None
+        d = distances_from(self.world, scored, x, y, self.config.distance, self.config.robot_radius_m)
+        mass = np.array([[s.p * s.cells for s in v.segments] for v in scored])  # eq. (6)'s mean × |S(θ_q)|
+        yaws = np.array([s.yaw for s in scored[0].segments])
+        turn = np.zeros_like(mass) if yaw is None else np.abs(wrap_angle(yaws[None, :] - yaw))
+        seconds = d[:, None] / self.robot.speed_mps + turn / self.robot.turn_radps + self.robot.detect_s
+        rate = np.where(np.isfinite(seconds) & (mass > 0), mass / seconds, -np.inf)
+        for k in range(len(scored)):
+            v = scored[k]
+            if any(math.hypot(v.x - bx, v.y - by) <= self.BLOCK_RADIUS_M for bx, by in self.s.blocked):
+                rate[k] = -np.inf
+        explored = np.zeros(sp.scene.searchable.shape, dtype=bool)
+        explored[self.s.explored[room]] = True
+        # stable order, ties to the lower viewpoint id, then the lower segment
+        for flat in np.argsort(-rate, axis=None, kind="stable"):
+            k, q = divmod(int(flat), rate.shape[1])
+            if not np.isfinite(rate[k, q]):
+                break
+            if self._new_cells(sp, scored[k], q, explored) > 0:
+                return Step(room, scored[k], [scored[k].segments[q]], len(scored))
         return None
 
     def _rank(self, scored, d):

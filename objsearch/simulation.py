@@ -11,7 +11,7 @@ import numpy as np
 from .errors import InputError
 from .fileio import read_yaml_mapping
 from .mapio import in_bounds, world_to_cell
-from .search import SearchConfig, SearchLoop, passable_grid
+from .search import RobotModel, SearchConfig, SearchLoop, passable_grid  # noqa: F401 (RobotModel re-exported)
 from .utility import geodesic_distance
 from .visibility import reference_line_of_sight, wrap_angle
 
@@ -84,17 +84,6 @@ class ImageCamera:
         if not pos:
             raise InputError(f"{folder}/{target.replace(' ', '_')}: no images of the target")
         return cls(detector, pos, neg, threshold)
-
-
-@dataclass
-class RobotModel:
-    """TurtleBot 2 defaults."""
-
-    speed_mps: float = 0.2  # [m/s]
-    turn_radps: float = 0.5  # [rad/s]
-    detect_s: float = 2.0  # [s] per detector run
-    p_detect: float = 0.9  # probability a visible target is detected
-    p_false: float = 0.0  # probability of a false positive on a look without the target
 
 
 def target_visible(world, sensor, vx, vy, yaw, tx, ty, opaque) -> bool:
@@ -188,7 +177,7 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
         if r is None:
             raise InputError(f"placement ({placement.x:g}, {placement.y:g}) of {placement.target} lies in no room")
         room = r.id
-    loop = SearchLoop(world, priors, placement.target, config, strategy=strategy, rng=seed, room=room)
+    loop = SearchLoop(world, priors, placement.target, config, strategy=strategy, rng=seed, room=room, robot=robot)
     info = world.map.info
     opaque = world.opaque
     passable = passable_grid(world, config.robot_radius_m)
@@ -203,7 +192,7 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
     path = [(x, y)]
     first_room = loop.room
     while True:
-        step = loop.plan(x, y)
+        step = loop.plan(x, y, yaw)
         if step is None:
             break
         v = step.viewpoint

@@ -184,3 +184,139 @@ def test_look_from_here_switch_looks_before_moving(hall):
     loop = SearchLoop(world, pri, "cup", here, rng=0)
     step = loop.plan(1.25, 1.25)
     assert (step.viewpoint.x, step.viewpoint.y) == (1.25, 1.25)  # the robot's own cell centre
+
+
+# -- the rate selection ([beyond]: probability mass per second of robot time) -----------------
+
+
+def _rate_loop(hall, masses, robot, yaw=0.0):
+    """A loop confined to the hall's west room whose map holds ``masses`` {(x, y): p} and nothing else."""
+    from dataclasses import replace
+
+    from objsearch.mapio import world_to_cell
+    from objsearch.search import RobotModel
+
+    world, pri, cfg = hall
+    loop = SearchLoop(world, pri, "cup", replace(cfg, selection="rate"), rng=3, room="west",
+                      robot=RobotModel(**robot))
+    sp = loop.space("west")
+    prob = np.zeros(sp.prob.shape)
+    for (x, y), p in masses.items():
+        r, c = world_to_cell(world.map.info, x, y)
+        prob[r, c] = p
+    loop.s.prob["west"] = prob.ravel()
+    return loop
+
+
+def _sees(step, x, y, sensor):
+    import math
+
+    v, seg = step.viewpoint, step.segments[0]
+    d = math.hypot(x - v.x, y - v.y)
+    off = (math.atan2(y - v.y, x - v.x) - seg.yaw + math.pi) % (2 * math.pi) - math.pi
+    return sensor.d_min_m <= d <= sensor.d_max_m and abs(off) <= math.radians(sensor.fov_deg) / 2
+
+
+def test_rate_looks_from_where_it_stands_when_looking_is_cheap_and_drives_when_it_is_dear(hall):
+    # The robot stands at the centre of cell (1.25, 1.75). P1 (mass 0.2) is 1 m straight ahead: segment 0
+    # of its own cell sees it. P2 (mass 0.8) is 2.24 m away, beyond d_max = 2 m: only a viewpoint the
+    # robot drives to sees it.
+    cfg = hall[2]
+    masses = {(2.25, 1.75): 0.2, (3.25, 0.75): 0.8}
+    # a slow robot with a quick detector: here 0.2 / 2 s = 0.1 per s; any drive of >= 0.24 m at 0.02 m/s
+    # costs >= 12 s, so P2 gives at most 0.8 / 14 s = 0.057 per s
+    step = _rate_loop(hall, masses, {"speed_mps": 0.02, "detect_s": 2.0}).plan(1.25, 1.75, 0.0)
+    assert (step.viewpoint.x, step.viewpoint.y) == (1.25, 1.75) and [s.q for s in step.segments] == [0]
+    assert _sees(step, 2.25, 1.75, cfg.sensor)
+    # the paper's robot (20 s a look, 0.2 m/s): here 0.2 / 20 s = 0.01 per s; P2 from any cell of the
+    # room (< 3.5 m, a turn < pi) gives > 0.8 / (17.5 + 20 + 6.3) s = 0.018 per s
+    step = _rate_loop(hall, masses, {"speed_mps": 0.2, "detect_s": 20.0}).plan(1.25, 1.75, 0.0)
+    assert (step.viewpoint.x, step.viewpoint.y) != (1.25, 1.75) and len(step.segments) == 1
+    assert _sees(step, 3.25, 0.75, cfg.sensor)
+
+
+def test_rate_choice_is_the_best_of_a_direct_recount(hall):
+    """A second implementation: regenerate the same candidates, sum p over each segment's cells, and
+    check that the planned segment has the highest mass / seconds, from several poses and headings."""
+    import math
+
+    from objsearch.mapio import cell_to_world
+    from objsearch.viewpoints import generate
+    from objsearch.visibility import segment_cells, wrap_angle
+
+    world, _, cfg = hall
+    rng = np.random.default_rng(11)
+    rows, cols = np.nonzero(world.searchable("west"))
+    xs, ys = cell_to_world(world.map.info, rows, cols)
+    masses = {(float(x), float(y)): float(rng.random() ** 4) for x, y in zip(xs, ys)}
+    robot = {"speed_mps": 0.2, "turn_radps": 0.5, "detect_s": 5.0}
+    for x, y, yaw in [(1.75, 1.25, 1.0), (1.25, 1.75, -2.5), (2.75, 0.75, 3.0), (0.75, 2.25, 0.2)]:
+        loop = _rate_loop(hall, masses, robot)
+        sp = loop.space("west")
+        gen = generate(sp, rho=cfg.rho, rng=np.random.default_rng(3), first_cell=world_to_cell_int(world, x, y))
+        best = (-1.0, None)
+        for v in gen.viewpoints:
+            for q, psi in enumerate(cfg.sensor.segment_yaws()):
+                cells = segment_cells(sp.scene, sp.stencil, int(sp.scene.flat(v.row, v.col)), q, False)
+                mass = float(sp.scene.prob[cells].sum())
+                t = math.hypot(v.x - x, v.y - y) / 0.2 + abs(float(wrap_angle(psi - yaw))) / 0.5 + 5.0
+                if mass > 0 and mass / t > best[0] + 1e-12:
+                    best = (mass / t, (v.row, v.col, q))
+        step = loop.plan(x, y, yaw)
+        assert (step.viewpoint.row, step.viewpoint.col, step.segments[0].q) == best[1], (x, y, yaw)
+
+
+def world_to_cell_int(world, x, y):
+    from objsearch.mapio import world_to_cell
+
+    r, c = world_to_cell(world.map.info, x, y)
+    return int(r), int(c)
+
+
+def test_rate_counts_a_viewpoint_once_per_stop_and_resumes(hall):
+    world, pri, cfg = hall
+    from dataclasses import replace
+
+    rate = replace(cfg, selection="rate")
+
+    def run(split_after=None):
+        loop = SearchLoop(world, pri, "cup", rate, rng=4)
+        x, y, yaw, looks, stops = 1.0, 1.5, 0.0, [], []
+        while (step := loop.plan(x, y, yaw)) is not None:
+            (seg,) = step.segments
+            loop.looked(step, seg, False)
+            looks.append((step.room, step.viewpoint.row, step.viewpoint.col, seg.q))
+            if not stops or stops[-1] != looks[-1][:3]:
+                stops.append(looks[-1][:3])
+            x, y, yaw = step.viewpoint.x, step.viewpoint.y, seg.yaw
+            if split_after is not None and len(looks) >= split_after:
+                saved = json.loads(json.dumps(loop.state()))
+                loop = SearchLoop(world, pri, "cup", rate, rng=0)
+                loop.restore(saved)
+                split_after = None
+        return looks, len(stops), loop
+
+    looks, stops, loop = run()
+    assert not loop.found and loop.coverage("west") > 0.85 and loop.coverage("east") > 0.85
+    assert loop.s.viewpoints == stops < len(looks)  # several looks from one stop count once
+    assert run(split_after=4)[0] == looks
+
+
+def test_selection_is_validated(tmp_path):
+    from objsearch.errors import InputError
+    from objsearch.profile import load_profile
+
+    (tmp_path / "p.yaml").write_text("search: {selection: fastest}\n")
+    with pytest.raises(InputError, match="search.selection: expected one of utility, rate"):
+        load_profile(tmp_path / "p.yaml")
+
+
+def test_simulate_paper_protocol_with_rate(tmp_path):
+    pl = tmp_path / "pl.yaml"
+    pl.write_text("placements:\n- {target: remote, x: 1.7, y: -1.5, support: CoffeeTable_01_001}\n")
+    r = CliRunner().invoke(cli, ["simulate", str(EXAMPLE), "--placements", str(pl), "--protocol", "room",
+                                 "--strategy", "paper+rate", "--seeds", "2"], catch_exceptions=False)
+    assert r.exit_code == 0, r.stderr
+    recs = [json.loads(line) for line in r.stdout.splitlines()]
+    assert [x["strategy"] for x in recs] == ["paper+rate"] * 2
+    assert all(x["first_room"] == x["target_room"] == "living_room" and x["rooms_searched"] == 1 for x in recs)

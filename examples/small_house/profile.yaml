@@ -9,7 +9,7 @@ robot:
   radius_m: 0.18
   speed_mps: 0.2
   turn_radps: 0.5
-  detect_s: 2.0
+  detect_s: 20.0
   p_detect: 0.9
   p_false: 0.0
 search:
@@ -23,6 +23,7 @@ search:
   sigma_m: 0.3
   background_scale: 0.02
   look_from_here: false
+  selection: utility
   max_looks: 200
 meta:
   tuned_by: objsearch tune-beta

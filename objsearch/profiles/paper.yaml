@@ -1,6 +1,7 @@
 # The paper's settings (Hernandez et al., IROS 2020; METHOD.md), objsearch's defaults.
 sensor: {d_min_m: 0.8, d_max_m: 3.5, fov_deg: 58.0, segments: 8, occlusion: false}   # Xtion Pro Live
-robot: {radius_m: 0.18, speed_mps: 0.2, turn_radps: 0.5, detect_s: 2.0, p_detect: 0.9, p_false: 0.0}  # TurtleBot 2
+# TurtleBot 2; detect_s: the paper's tables imply 22.4 s per segment including the turn (docs/method.md)
+robot: {radius_m: 0.18, speed_mps: 0.2, turn_radps: 0.5, detect_s: 20.0, p_detect: 0.9, p_false: 0.0}
 search:
   beta: 1.0              # Shubina & Tsotsos 2010
   sigma: 0.9             # best segments: p >= 0.9 x best segment (relative)
@@ -12,4 +13,5 @@ search:
   sigma_m: 0.3
   background_scale: 1.0  # eq. (2) as written
   look_from_here: false  # [beyond] paper+here
+  selection: utility     # eq. (7)-(9); [beyond] rate: paper+rate
   max_looks: 200
