@@ -3,21 +3,25 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 W=examples/small_house/world.yaml
-STRATS="--strategy paper --strategy paper+here --strategy random --strategy greedy --strategy shubina --strategy nearest"
+STRATS="--strategy paper --strategy paper+rate --strategy paper+here --strategy random --strategy greedy --strategy shubina --strategy nearest"
 objsearch tune-beta $W --profile examples/small_house/base_profile.yaml --betas 0:4:0.25 --seeds 1 --holdout-seeds 3 \
   --jobs 2 -o examples/small_house/profile.yaml --plot docs/figures/beta_fit.png --report docs/tuning.md --overwrite
 # the paper's protocol (Tables I and III): in the target's room, from its entrance
-objsearch benchmark $W --profile examples/small_house/profile.yaml $STRATS --protocol room --seeds 5 --jobs 2 \
+objsearch benchmark $W --profile examples/small_house/profile.yaml $STRATS --protocol room --seeds 10 --jobs 2 \
   -o docs/figures/benchmark_room --overwrite
 # whole-house searches from the first room's entrance and from home
 objsearch benchmark $W --profile examples/small_house/profile.yaml $STRATS --seeds 5 --starts entrance,home --jobs 2 \
   -o docs/figures/benchmark --overwrite
 # the paper's settings unchanged (background scale 1, beta 1)
-objsearch benchmark $W --strategy paper --strategy random --seeds 5 --starts entrance --jobs 2 \
-  -o docs/figures/benchmark_paper_profile --overwrite
+objsearch benchmark $W --strategy paper --strategy paper+rate --strategy random --seeds 5 --starts entrance --jobs 2 \
+  -o docs/figures/benchmark_paper_profile --overwrite --title "whole-house searches with the paper's settings unchanged: lambda 1, beta 1"
+# the time per look: a robot whose looks are cheap (2 s instead of the paper's 20 s)
+objsearch benchmark $W --profile examples/small_house/profile.yaml --strategy paper --strategy paper+rate --strategy random \
+  --protocol room --detect-s 2 --seeds 10 --jobs 2 -o docs/figures/benchmark_room_fast_looks --overwrite \
+  --title "the paper's protocol with cheap looks: 2 s per look instead of 20 s"
 # docs/results.md: the header, then each run (headings one level down) and the held-out beta evaluation
 cp benchmarks/results_header.md docs/results.md
-for run in benchmark_room benchmark benchmark_paper_profile; do
+for run in benchmark_room benchmark benchmark_paper_profile benchmark_room_fast_looks; do
   { echo; sed -e 's/^#/##/' -e "s|](distributions.png)|](figures/$run/distributions.png)|" docs/figures/$run/summary.md; } >> docs/results.md
 done
 { echo; sed 's/^#/##/' docs/tuning.md; } >> docs/results.md

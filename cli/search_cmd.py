@@ -44,6 +44,8 @@ def search_options(f):
         click.option("--background-scale", type=float, default=None,
                      help="lambda: eq. (2)'s room prior off objects is multiplied by it [profile: 1, the paper]."),
         click.option("--p-detect", type=float, default=None, help="Simulated detector: probability to detect a visible target [0.9]."),
+        click.option("--detect-s", type=float, default=None,
+                     help="Seconds per look (detector run), for the simulator's clock and the rate selection [profile: 20]."),
         click.option("--start", default="entrance", show_default=True, callback=_start,
                      help="entrance (of the first room searched), home, or X,Y[,YAW]."),
     ]):
@@ -60,7 +62,7 @@ def config_from(kwargs):
 
 
 def _pop_search(kwargs):
-    keys = ("profile", "beta", "sigma", "rho", "distance", "update", "selection", "background_scale", "p_detect",
+    keys = ("profile", "beta", "sigma", "rho", "distance", "update", "selection", "background_scale", "p_detect", "detect_s",
             "d_min_m", "d_max_m", "fov_deg", "segments", "robot_radius_m", "occlusion")
     return {k: kwargs.pop(k) for k in keys if k in kwargs}
 
@@ -277,11 +279,13 @@ def _trace(world, priors, rec, config, robot, folder, in_room=False):
 @click.option("-o", "--output", required=True, type=click.Path(file_okay=False),
               help="Folder: episodes.jsonl, summary.csv, summary.md, distributions.png.")
 @click.option("--report", type=click.Path(dir_okay=False), default=None, help="Also write the Markdown report here (e.g. docs/results.md).")
+@click.option("--title", default=None, help="What the report's heading says the runs are [default: from --protocol].")
 @protocol_opt
 @search_options
 @overwrite_opt
 @handle_errors
-def benchmark_cmd(worlds, priors, placement_files, strategies, seeds, starts, jobs, output, report, protocol, overwrite, start,
+def benchmark_cmd(worlds, priors, placement_files, strategies, seeds, starts, jobs, output, report, title, protocol, overwrite,
+                  start,
                   **kwargs):
     """Many searches (worlds x placements x strategies x seeds x starts) in parallel, and summary
     tables laid out like the paper's Tables I and III, with distance and time distributions.
@@ -337,7 +341,7 @@ def benchmark_cmd(worlds, priors, placement_files, strategies, seeds, starts, jo
         summ.to_csv(fh, index=False, float_format="%.4f")
     benchmark.plot_distributions(records, out / "distributions.png", overwrite=overwrite)
     cmd = " ".join(["objsearch"] + sys.argv[1:])
-    md = render_report(records, summ, cmd, elapsed, jobs, config, search_kw, out / "distributions.png", report, protocol)
+    md = render_report(records, summ, cmd, elapsed, jobs, config, robot, out / "distributions.png", report, protocol, title)
     with atomic_text(out / "summary.md", overwrite=overwrite) as fh:
         fh.write(md)
     if report:
@@ -347,22 +351,23 @@ def benchmark_cmd(worlds, priors, placement_files, strategies, seeds, starts, jo
     note(f"{len(records)} episodes in {elapsed:.0f} s; wrote {out}/episodes.jsonl, summary.csv, summary.md, distributions.png")
 
 
-def render_report(records, summ, cmd, elapsed, jobs, config, search_kw, plot_path, report_path, protocol="house"):
+def render_report(records, summ, cmd, elapsed, jobs, config, robot, plot_path, report_path, protocol="house", title=None):
     import os
 
     from objsearch import benchmark
 
     plot_rel = os.path.relpath(plot_path, Path(report_path).parent) if report_path else plot_path.name
-    title = ("the paper's protocol: each search confined to the target's room, from its entrance" if protocol == "room"
-             else "whole-house searches, rooms in the order of eq. (1)")
+    title = title or ("the paper's protocol: each search confined to the target's room, from its entrance"
+                      if protocol == "room" else "whole-house searches, rooms in the order of eq. (1)")
     lines = [
         f"# Results: simulated searches on the example house ({title})",
         "",
         f"Regenerate with:\n\n```bash\n{cmd}\n```\n",
         f"{len(records)} episodes in {elapsed:.0f} s with {jobs} processes. Settings: beta {config.beta}, sigma {config.sigma} "
         f"({config.sigma_mode}), rho {config.rho}, distance {config.distance}, update {config.update}, "
-        f"background scale {config.background_scale}, occlusion {config.sensor.occlusion}; simulated detector p_detect "
-        f"{search_kw.get('p_detect') or 0.9}.",
+        f"selection {config.selection}, background scale {config.background_scale}, occlusion {config.sensor.occlusion}; "
+        f"robot {robot.speed_mps} m/s, {robot.turn_radps} rad/s, {robot.detect_s:g} s per look; simulated detector "
+        f"p_detect {robot.p_detect}.",
         "",
         "## All strategies and starts (means)",
         "",
@@ -381,8 +386,9 @@ def render_report(records, summ, cmd, elapsed, jobs, config, search_kw, plot_pat
                 lines += [f"### Episodes whose target is in the first room searched (start: {start})", "",
                           "The paper's setting: the robot starts at the room's entrance and the target is in that room.", "",
                           benchmark.markdown_table(fr), ""]
-            pt = benchmark.per_target(records, "paper", start)
-            if len(pt):
-                lines += [f"### paper, per target (start: {start})", "", benchmark.markdown_table(pt), ""]
+            for strategy in ("paper", "paper+rate"):
+                pt = benchmark.per_target(records, strategy, start)
+                if len(pt):
+                    lines += [f"### {strategy}, per target (start: {start})", "", benchmark.markdown_table(pt), ""]
     lines += [f"![distributions]({plot_rel})", ""]
     return "\n".join(lines)

@@ -133,18 +133,27 @@ def markdown_table(df, floatfmt=".2f") -> str:
 
 
 def paper_comparison(records, start="entrance") -> str:
-    """Tables I and III side by side with the paper's averages, for episodes from ``start``."""
+    """Tables I and III side by side with the paper's averages, for episodes from ``start``: every
+    ``paper`` variant of the run, ``random``, and each one's ratios to ``random`` next to the paper's."""
     import pandas as pd
 
     df = pd.DataFrame([r for r in records if r.get("start") == start])
-    rows = []
-    for strategy, ref in (("paper", PAPER["paper"]), ("random", PAPER["random"])):
+    keys = list(PAPER["paper"])
+    variants = [s for s in dict.fromkeys(df.strategy) if s.split("+")[0] == "paper"] if len(df) else []
+
+    def means(strategy):
         sub = df[df.strategy == strategy] if len(df) else df
-        row = {"": f"{strategy} (objsearch, this house)"}
-        for k in ref:
-            row[k] = sub[k].mean() if len(sub) else math.nan
-        rows.append(row)
-        rows.append({"": f"{strategy} (paper, Table {'I' if strategy == 'paper' else 'III'})", **ref})
+        return {k: sub[k].mean() if len(sub) else math.nan for k in keys}
+
+    rows = [{"": f"{s} (objsearch, this house)", **means(s)} for s in variants or ["paper"]]
+    rows.append({"": "paper (paper, Table I)", **PAPER["paper"]})
+    rows.append({"": "random (objsearch, this house)", **means("random")})
+    rows.append({"": "random (paper, Table III)", **PAPER["random"]})
+    base = means("random")
+    for s in variants:
+        m = means(s)
+        rows.append({"": f"{s} / random (objsearch)", **{k: m[k] / base[k] if base[k] else math.nan for k in keys}})
+    rows.append({"": "paper / random (paper, Tables I / III)", **{k: PAPER["paper"][k] / PAPER["random"][k] for k in keys}})
     return markdown_table(pd.DataFrame(rows))
 
 

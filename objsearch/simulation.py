@@ -11,7 +11,7 @@ import numpy as np
 from .errors import InputError
 from .fileio import read_yaml_mapping
 from .mapio import in_bounds, world_to_cell
-from .search import RobotModel, SearchConfig, SearchLoop, passable_grid  # noqa: F401 (RobotModel re-exported)
+from .search import RobotModel, SearchConfig, SearchLoop, passable_grid  # RobotModel: re-exported
 from .utility import geodesic_distance
 from .visibility import reference_line_of_sight, wrap_angle
 

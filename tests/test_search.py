@@ -93,13 +93,18 @@ def test_resume_gives_the_same_result(hall):
     assert run() == run(split_after=3)
 
 
-def test_simulate_command_records(tmp_path):
+def _simulate(tmp_path, placement: str, *args) -> list[dict]:
+    """``objsearch simulate`` on the example house with one placement; its records."""
     pl = tmp_path / "pl.yaml"
-    pl.write_text("placements:\n- {target: cup, x: 6.9, y: 0.85, support: KitchenTable_01_001}\n")
-    r = CliRunner().invoke(cli, ["simulate", str(EXAMPLE), "--placements", str(pl), "--strategy", "paper",
-                                 "--strategy", "random", "--seeds", "1"], catch_exceptions=False)
+    pl.write_text(f"placements:\n- {placement}\n")
+    r = CliRunner().invoke(cli, ["simulate", str(EXAMPLE), "--placements", str(pl), *args], catch_exceptions=False)
     assert r.exit_code == 0, r.stderr
-    recs = [json.loads(line) for line in r.stdout.splitlines()]
+    return [json.loads(line) for line in r.stdout.splitlines()]
+
+
+def test_simulate_command_records(tmp_path):
+    recs = _simulate(tmp_path, "{target: cup, x: 6.9, y: 0.85, support: KitchenTable_01_001}", "--strategy", "paper",
+                     "--strategy", "random", "--seeds", "1")
     assert [x["strategy"] for x in recs] == ["paper", "random"]
     for rec in recs:
         assert {"target", "x", "y", "strategy", "seed", "found", "distance_m", "time_s", "coverage", "viewpoints",
@@ -312,11 +317,23 @@ def test_selection_is_validated(tmp_path):
 
 
 def test_simulate_paper_protocol_with_rate(tmp_path):
-    pl = tmp_path / "pl.yaml"
-    pl.write_text("placements:\n- {target: remote, x: 1.7, y: -1.5, support: CoffeeTable_01_001}\n")
-    r = CliRunner().invoke(cli, ["simulate", str(EXAMPLE), "--placements", str(pl), "--protocol", "room",
-                                 "--strategy", "paper+rate", "--seeds", "2"], catch_exceptions=False)
-    assert r.exit_code == 0, r.stderr
-    recs = [json.loads(line) for line in r.stdout.splitlines()]
+    recs = _simulate(tmp_path, "{target: remote, x: 1.7, y: -1.5, support: CoffeeTable_01_001}", "--protocol", "room",
+                     "--strategy", "paper+rate", "--seeds", "2")
     assert [x["strategy"] for x in recs] == ["paper+rate"] * 2
     assert all(x["first_room"] == x["target_room"] == "living_room" and x["rooms_searched"] == 1 for x in recs)
+
+
+def test_paper_comparison_ratios_by_hand():
+    from objsearch.benchmark import paper_comparison
+
+    def rec(strategy, d, segs):
+        return {"start": "entrance", "strategy": strategy, "time_s": 10.0 * segs, "distance_m": d, "coverage": 0.5,
+                "viewpoints": 2.0, "segments": segs}
+
+    records = [rec("paper+rate", 1.0, 2), rec("paper+rate", 3.0, 4), rec("random", 8.0, 9), rec("random", 8.0, 9)]
+    rows = {line.split(" | ")[0].strip("| "): line for line in paper_comparison(records).splitlines()}
+    # paper+rate: distance (1 + 3) / 2 = 2 m, segments 3; random: 8 m, 9 segments
+    assert rows["paper+rate / random (objsearch)"] == "| paper+rate / random (objsearch) | 0.33 | 0.25 | 1.00 | 1.00 | 0.33 |"
+    # the paper's ratios: 157.87 / 395.31, 1.44 / 4.41, 0.19 / 0.28, 1.42 / 2.16, 1.75 / 9.09
+    assert rows["paper / random (paper, Tables I / III)"].endswith("| 0.40 | 0.33 | 0.68 | 0.66 | 0.19 |")
+    assert "paper+rate (objsearch, this house)" in rows and "random (paper, Table III)" in rows
