@@ -82,6 +82,15 @@ def test_found_end_to_end(sim, tmp_path):
     assert state["loop"]["found"] is True
 
 
+def test_rate_selection_on_the_robot(sim, tmp_path):
+    s = sim()
+    code, ev, err = serve(s.url, "--selection", "rate", "--state", str(tmp_path / "state.json"))
+    assert code == 0, err
+    planned = [e for e in ev if e["event"] == "planned"]
+    assert planned and all(len(e["segments"]) == 1 for e in planned)  # one look per plan
+    assert kinds(ev)[-1] == "found"
+
+
 def test_connection_dropped_mid_goal_reconnects_and_finds(sim, tmp_path):
     s = sim("--fault", "drop-connection:1")
     code, ev, err = serve(s.url, "--state", str(tmp_path / "s.json"))
