@@ -10,7 +10,8 @@ objsearch tune-beta $W --profile examples/small_house/base_profile.yaml --betas 
 objsearch benchmark $W --profile examples/small_house/profile.yaml $STRATS --protocol room --seeds 10 --jobs 2 \
   -o docs/figures/benchmark_room --overwrite
 # whole-house searches from the first room's entrance and from home
-objsearch benchmark $W --profile examples/small_house/profile.yaml $STRATS --seeds 5 --starts entrance,home --jobs 2 \
+objsearch benchmark $W --profile examples/small_house/profile.yaml $STRATS --strategy paper+joint --seeds 5 \
+  --starts entrance,home --jobs 2 \
   -o docs/figures/benchmark --overwrite
 # the paper's settings unchanged (background scale 1, beta 1)
 objsearch benchmark $W --strategy paper --strategy paper+rate --strategy random --seeds 5 --starts entrance --jobs 2 \

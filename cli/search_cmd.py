@@ -11,7 +11,7 @@ import click
 from .options import handle_errors, note, overwrite_opt, parse_xy, priors_opt, seed_opt, sensor_options
 
 STRATEGY_HELP = ("paper, greedy, shubina, nearest, random; add switches: paper+occlusion, paper+path, paper+bayes, "
-                 "paper+here, paper+rate.")
+                 "paper+here, paper+rate, paper+joint (rate with rooms: joint).")
 
 
 def _start(ctx, param, value):
@@ -41,6 +41,9 @@ def search_options(f):
         click.option("--selection", type=click.Choice(["utility", "rate"]), default=None,
                      help="utility: eq. (7)-(9); rate: the segment with the most probability per second of robot "
                           "time, one look at a time [profile: utility]."),
+        click.option("--rooms", type=click.Choice(["in_order", "joint"]), default=None,
+                     help="in_order: one room at a time in eq. (1)'s order; joint: with --selection rate, every room "
+                          "not yet covered competes at each look [profile: in_order]."),
         click.option("--background-scale", type=float, default=None,
                      help="lambda: eq. (2)'s room prior off objects is multiplied by it [profile: 1, the paper]."),
         click.option("--p-detect", type=float, default=None, help="Simulated detector: probability to detect a visible target [0.9]."),
@@ -62,7 +65,8 @@ def config_from(kwargs):
 
 
 def _pop_search(kwargs):
-    keys = ("profile", "beta", "sigma", "rho", "distance", "update", "selection", "background_scale", "p_detect", "detect_s",
+    keys = ("profile", "beta", "sigma", "rho", "distance", "update", "selection", "rooms", "background_scale", "p_detect",
+            "detect_s",
             "d_min_m", "d_max_m", "fov_deg", "segments", "robot_radius_m", "occlusion")
     return {k: kwargs.pop(k) for k in keys if k in kwargs}
 

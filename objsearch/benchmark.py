@@ -19,6 +19,7 @@ SWITCHES = {
     "bayes": lambda c: replace(c, update="bayes"),
     "here": lambda c: replace(c, look_from_here=True),
     "rate": lambda c: replace(c, selection="rate"),
+    "joint": lambda c: replace(c, selection="rate", rooms="joint"),
 }
 
 #: the paper's averages (Hernandez et al. 2020): Table I (method, simulated home), Table III (random baseline)

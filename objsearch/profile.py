@@ -6,7 +6,7 @@ A profile is YAML with three sections; every key is optional and unknown keys ar
     robot:  {radius_m: 0.18, speed_mps: 0.2, turn_radps: 0.5, detect_s: 20.0, p_detect: 0.9, p_false: 0.0}
     search: {beta: 1.0, sigma: 0.9, sigma_mode: relative, rho: 0.85, distance: euclidean,
              update: halve, miss_rate: 0.2, sigma_m: 0.3, background_scale: 1.0,
-             look_from_here: false, selection: utility, max_looks: 200}
+             look_from_here: false, selection: utility, rooms: in_order, max_looks: 200}
 
 ``objsearch/profiles/paper.yaml`` holds the paper's settings (the defaults); ``tune-beta`` writes
 profiles with a fitted β. Command-line options override a profile's values.
@@ -21,7 +21,7 @@ from importlib import resources
 
 from .errors import InputError
 from .fileio import atomic_text, read_yaml_mapping
-from .search import DISTANCES, SELECTIONS, UPDATES, SearchConfig
+from .search import DISTANCES, ROOM_MODES, SELECTIONS, UPDATES, SearchConfig
 from .simulation import RobotModel
 from .visibility import SensorModel
 
@@ -55,6 +55,8 @@ def profile_from_dict(doc: dict, path="profile") -> tuple[SearchConfig, RobotMod
         raise InputError(f"{path}: search.update: expected one of {', '.join(UPDATES)}")
     if "selection" in q and q["selection"] not in SELECTIONS:
         raise InputError(f"{path}: search.selection: expected one of {', '.join(SELECTIONS)}")
+    if "rooms" in q and q["rooms"] not in ROOM_MODES:
+        raise InputError(f"{path}: search.rooms: expected one of {', '.join(ROOM_MODES)}")
     try:
         sensor = SensorModel(**s)
         robot = RobotModel(**{k: v for k, v in r.items() if k != "radius_m"})

@@ -59,6 +59,7 @@ def decide(world, space: SearchSpace, start_xy, rho=DEFAULT_COVERAGE, beta=DEFAU
 
 UPDATES = ("halve", "bayes")
 SELECTIONS = ("utility", "rate")
+ROOM_MODES = ("in_order", "joint")
 
 
 @dataclass
@@ -117,6 +118,7 @@ class SearchConfig:
     background_scale: float = 1.0
     look_from_here: bool = False  # [beyond] the robot's own cell is the first candidate viewpoint
     selection: str = "utility"  # eq. (7)-(9); [beyond] "rate": probability mass per second, one segment a look
+    rooms: str = "in_order"  # eq. (1)'s order, one room at a time; [beyond] "joint": all rooms compete (rate only)
     max_looks: int = 200
 
     def __post_init__(self):
@@ -128,6 +130,8 @@ class SearchConfig:
             raise InputError(f"update: expected one of {', '.join(UPDATES)}, got {self.update!r}")
         if self.selection not in SELECTIONS:
             raise InputError(f"selection: expected one of {', '.join(SELECTIONS)}, got {self.selection!r}")
+        if self.rooms not in ROOM_MODES:
+            raise InputError(f"rooms: expected one of {', '.join(ROOM_MODES)}, got {self.rooms!r}")
 
 
 STRATEGIES = {
@@ -163,6 +167,7 @@ class SearchState:
     rooms_searched: list = field(default_factory=list)
     blocked: list = field(default_factory=list)  # [x, y] of viewpoints the robot could not reach
     last_stop: list | None = None  # [row, col] of the last planned viewpoint: a viewpoint is counted once per stop
+    closed: list = field(default_factory=list)  # rooms: "joint": rooms that no fresh draw shows anything new in
 
 
 class SearchLoop:
@@ -193,10 +198,13 @@ class SearchLoop:
         self.rng = np.random.default_rng(rng)
         self.found = False
         self._spaces = {}
+        self._room_p = {}
         if room is not None:
             order = [room]
         elif self.use_priors:
-            order = [r.room_id for r in rank_rooms(world, priors, target)]
+            ranked = rank_rooms(world, priors, target)
+            order = [r.room_id for r in ranked]
+            self._room_p = {r.room_id: r.probability for r in ranked}
         else:
             order = [r.id for r in world.rooms]
             self.rng.shuffle(order)
@@ -242,14 +250,14 @@ class SearchLoop:
                 "prob": {k: v.tolist() for k, v in self.s.prob.items()},
                 "explored": {k: v.tolist() for k, v in self.s.explored.items()},
                 "looks": self.s.looks, "viewpoints": self.s.viewpoints, "rooms_searched": self.s.rooms_searched,
-                "blocked": self.s.blocked, "last_stop": self.s.last_stop, "found": self.found,
+                "blocked": self.s.blocked, "last_stop": self.s.last_stop, "closed": self.s.closed, "found": self.found,
                 "rng": self.rng.bit_generator.state}
 
     def restore(self, d: dict) -> None:
         self.s = SearchState(d["room_order"], d["room_index"], {k: np.array(v) for k, v in d["prob"].items()},
                              {k: np.array(v, dtype=np.int64) for k, v in d["explored"].items()}, d["looks"],
                              d["viewpoints"], list(d["rooms_searched"]), [list(b) for b in d.get("blocked", [])],
-                             d.get("last_stop"))
+                             d.get("last_stop"), list(d.get("closed", [])))
         self.found = d["found"]
         self.rng.bit_generator.state = d["rng"]
 
@@ -265,6 +273,14 @@ class SearchLoop:
         """The next viewpoint and segments from the robot at (x, y) [m] facing ``yaw`` [rad] (used by
         the ``rate`` selection's turning cost; None: no turning cost); None when the search is over."""
 
+        rate = self.config.selection == "rate" and self.chooser == "utility"
+        here = None
+        if self.config.look_from_here or rate:
+            r, c = world_to_cell(self.world.map.info, x, y)
+            if in_bounds(self.world.map.info, r, c):
+                here = (int(r), int(c))
+        if rate and self.config.rooms == "joint" and len(self.s.room_order) > 1:
+            return self._plan_joint(x, y, yaw, here)
         while not self.found and self.room is not None and self.s.looks < self.config.max_looks:
             room = self.room
             sp = self.space(room)
@@ -273,26 +289,54 @@ class SearchLoop:
             if self.coverage(room) > self.config.rho:
                 self.s.room_index += 1
                 continue
-            here = None
-            rate = self.config.selection == "rate" and self.chooser == "utility"
-            if self.config.look_from_here or rate:
-                r, c = world_to_cell(self.world.map.info, x, y)
-                if in_bounds(self.world.map.info, r, c):
-                    here = (int(r), int(c))
-            step = None
             for _ in range(self.PLAN_ATTEMPTS):
                 if rate:
-                    step = self._plan_rate(room, sp, x, y, yaw, here)
+                    step = self._best_rate([self._rate_candidates(room, sp, x, y, yaw, here)])
                 else:
                     step = self._plan_room(room, sp, x, y, here)
                 if step is not None:
-                    stop = [int(step.viewpoint.row), int(step.viewpoint.col)]
-                    if stop != self.s.last_stop:
-                        self.s.viewpoints += 1
-                        self.s.last_stop = stop
-                    return step
+                    return self._count_stop(step)
             # no fresh set of viewpoints shows anything new: the room is as covered as it gets
             self.s.room_index += 1
+        return None
+
+    def _count_stop(self, step: Step) -> Step:
+        stop = [int(step.viewpoint.row), int(step.viewpoint.col)]
+        if stop != self.s.last_stop:
+            self.s.viewpoints += 1
+            self.s.last_stop = stop
+        if step.room not in self.s.rooms_searched:
+            self.s.rooms_searched.append(step.room)
+        return step
+
+    def _plan_joint(self, x, y, yaw, here) -> Step | None:
+        """[beyond] ``rooms: joint``: every room not yet covered competes at every look, its map
+        weighted by w_j = p(o_τ | l_j) / Σ_j' p(o_τ | l_j') (eq. 1's numbers as a distribution over
+        rooms), so a likely room next door can come before a slightly likelier one across the house.
+        d(V) is the path length on the grid here, since straight lines cross the walls between rooms."""
+        total = sum(self._room_p.get(r, 0.0) for r in self.s.room_order) or 1.0
+        field_m = None
+        while not self.found and self.s.looks < self.config.max_looks:
+            open_rooms = [r for r in self.s.room_order if r not in self.s.closed]
+            for r in open_rooms:
+                self.space(r)
+            open_rooms = [r for r in open_rooms if self.coverage(r) <= self.config.rho]
+            if not open_rooms:
+                break
+            if field_m is None:
+                info = self.world.map.info
+                r0, c0 = world_to_cell(info, x, y)
+                field_m = geodesic_distance(passable_grid(self.world, self.config.robot_radius_m), (int(r0), int(c0)),
+                                            info.resolution)
+            for _ in range(self.PLAN_ATTEMPTS):
+                cands = [self._rate_candidates(r, self.space(r), x, y, yaw, here, self._room_p.get(r, 0.0) / total,
+                                               field_m) for r in open_rooms]
+                step = self._best_rate(cands)
+                if step is not None:
+                    self.s.room_index = self.s.room_order.index(step.room)
+                    return self._count_stop(step)
+            self.s.closed.extend(open_rooms)  # no draw shows anything new in any of them
+        self.s.room_index = len(self.s.room_order)
         return None
 
     #: fresh viewpoint sets drawn before a room counts as covered as it gets
@@ -319,7 +363,7 @@ class SearchLoop:
                 return Step(room, v, segs, len(scored))
         return None
 
-    def _plan_rate(self, room, sp, x, y, yaw, here) -> Step | None:
+    def _rate_candidates(self, room, sp, x, y, yaw, here, weight=1.0, field_m=None):
         """[beyond] The ``rate`` selection: the one segment, over every candidate viewpoint of this draw
         and the robot's own cell, that shows the most probability per second of robot time,
 
@@ -329,13 +373,20 @@ class SearchLoop:
         eq.-(10)-updated map) that the target lies in the segment: the index rule of optimal search
         (probability of detection per unit cost) rather than eq. (7)'s mean probability with a
         β / d(V) bonus that is unbounded at d → 0. Only segments that show unexplored cells compete.
+
+        Returns (room, space, scored viewpoints, rate array (V, Q), explored mask) for
+        :meth:`_best_rate`; M is multiplied by ``weight`` (a room's share, for ``rooms: joint``), and
+        ``field_m`` (a geodesic distance field) gives d(V) as path lengths when given.
         """
         gen = generate(sp, rho=self.config.rho, rng=self.rng, first_cell=here)
         scored = score(sp, gen.viewpoints)
         if not scored:
-            return None
-        d = distances_from(self.world, scored, x, y, self.config.distance, self.config.robot_radius_m)
-        mass = np.array([[s.p * s.cells for s in v.segments] for v in scored])  # eq. (6)'s mean × |S(θ_q)|
+            return room, sp, scored, np.zeros((0, 0)), None
+        if field_m is not None:
+            d = path_distances(scored, field_m)
+        else:
+            d = distances_from(self.world, scored, x, y, self.config.distance, self.config.robot_radius_m)
+        mass = weight * np.array([[s.p * s.cells for s in v.segments] for v in scored])  # eq. (6)'s mean × |S(θ_q)|
         yaws = np.array([s.yaw for s in scored[0].segments])
         turn = np.zeros_like(mass) if yaw is None else np.abs(wrap_angle(yaws[None, :] - yaw))
         seconds = d[:, None] / self.robot.speed_mps + turn / self.robot.turn_radps + self.robot.detect_s
@@ -346,11 +397,15 @@ class SearchLoop:
                 rate[k] = -np.inf
         explored = np.zeros(sp.scene.searchable.shape, dtype=bool)
         explored[self.s.explored[room]] = True
-        # stable order, ties to the lower viewpoint id, then the lower segment
-        for flat in np.argsort(-rate, axis=None, kind="stable"):
-            k, q = divmod(int(flat), rate.shape[1])
-            if not np.isfinite(rate[k, q]):
-                break
+        return room, sp, scored, rate, explored
+
+    def _best_rate(self, candidates) -> Step | None:
+        """The highest rate over :meth:`_rate_candidates` results whose segment shows unexplored
+        cells; ties go to the earlier room, then the lower viewpoint id, then the lower segment."""
+        flat = [(-rate[k, q], i, k, q) for i, (_, _, _, rate, _) in enumerate(candidates)
+                for k, q in zip(*np.nonzero(np.isfinite(rate)))]
+        for _, i, k, q in sorted(flat):
+            room, sp, scored, _, explored = candidates[i]
             if self._new_cells(sp, scored[k], q, explored) > 0:
                 return Step(room, scored[k], [scored[k].segments[q]], len(scored))
         return None

@@ -226,6 +226,8 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
                 break
         if found:
             break
+    if loop.s.rooms_searched:  # rooms: joint may begin elsewhere than eq. (1)'s first room
+        first_room = loop.s.rooms_searched[0]
     success = loop.found and target_visible_any(world, config.sensor, x, y, placement, opaque)
     target_room = world.room_at(placement.x, placement.y)
     if success and math.isfinite(ell):

@@ -337,3 +337,53 @@ def test_paper_comparison_ratios_by_hand():
     # the paper's ratios: 157.87 / 395.31, 1.44 / 4.41, 0.19 / 0.28, 1.42 / 2.16, 1.75 / 9.09
     assert rows["paper / random (paper, Tables I / III)"].endswith("| 0.40 | 0.33 | 0.68 | 0.66 | 0.19 |")
     assert "paper+rate (objsearch, this house)" in rows and "random (paper, Table III)" in rows
+
+
+def test_joint_rooms_start_where_the_robot_is_when_driving_is_dear(hall):
+    # p(cup | kitchen) = 10/12, p(cup | bedroom) = 2/12 (alpha = 1): room shares 0.83 (west) and 0.17 (east).
+    # The robot stands in the east room, >= 2.5 m from any west viewpoint.
+    from dataclasses import replace
+
+    from objsearch.search import RobotModel
+
+    world, pri, cfg = hall
+    joint = replace(cfg, selection="rate", rooms="joint")
+    # 0.02 m/s and 2 s a look: an east look from here earns 0.17 f / 2 s; a west one at most
+    # 0.83 f' / (2.5 / 0.02 + 2) s, for segments showing fractions f, f' of similar rooms
+    slow = SearchLoop(world, pri, "cup", joint, rng=0, robot=RobotModel(speed_mps=0.02, detect_s=2.0))
+    assert slow.room == "west"  # eq. (1)'s first room, until the first plan
+    assert slow.plan(6.25, 1.25, 0.0).room == "east"
+    # the paper's robot: 0.17 f / 20 s here against 0.83 f' / (17.5 + 20) s across the wall: go west
+    dear = SearchLoop(world, pri, "cup", joint, rng=0, robot=RobotModel())
+    assert dear.plan(6.25, 1.25, 0.0).room == "west"
+    in_order = SearchLoop(world, pri, "cup", replace(cfg, selection="rate"), rng=0,
+                          robot=RobotModel(speed_mps=0.02, detect_s=2.0))
+    assert in_order.plan(6.25, 1.25, 0.0).room == "west"  # eq. (1) first, wherever the robot is
+
+
+def test_joint_rooms_never_firing_covers_every_room_and_resumes(hall):
+    from dataclasses import replace
+
+    world, pri, cfg = hall
+    joint = replace(cfg, selection="rate", rooms="joint")
+
+    def run(split_after=None):
+        loop = SearchLoop(world, pri, "cup", joint, rng=2)
+        x, y, yaw, looks = 1.25, 1.25, 0.0, []
+        while (step := loop.plan(x, y, yaw)) is not None:
+            (seg,) = step.segments
+            assert not loop.looked(step, seg, False)
+            looks.append((step.room, step.viewpoint.row, step.viewpoint.col, seg.q))
+            x, y, yaw = step.viewpoint.x, step.viewpoint.y, seg.yaw
+            if split_after is not None and len(looks) >= split_after:
+                saved = json.loads(json.dumps(loop.state()))
+                loop = SearchLoop(world, pri, "cup", joint, rng=0)
+                loop.restore(saved)
+                split_after = None
+        return looks, loop
+
+    looks, loop = run()
+    assert not loop.found and loop.room is None
+    assert loop.coverage("west") > 0.85 and loop.coverage("east") > 0.85
+    assert sorted(loop.s.rooms_searched) == ["east", "west"]
+    assert run(split_after=5)[0] == looks

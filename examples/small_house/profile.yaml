@@ -24,6 +24,7 @@ search:
   background_scale: 0.02
   look_from_here: false
   selection: utility
+  rooms: in_order
   max_looks: 200
 meta:
   tuned_by: objsearch tune-beta

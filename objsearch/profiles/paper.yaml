@@ -14,4 +14,5 @@ search:
   background_scale: 1.0  # eq. (2) as written
   look_from_here: false  # [beyond] paper+here
   selection: utility     # eq. (7)-(9); [beyond] rate: paper+rate
+  rooms: in_order        # eq. (1)'s order; [beyond] joint (with selection: rate): paper+joint
   max_looks: 200
