@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerate docs/tuning.md, docs/results.md, the tuned example profile and their figures (about 10 minutes on 2 cores).
+# Regenerate docs/tuning.md, docs/results.md, the tuned example profile and their figures (about 7 minutes on 2 cores).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 W=examples/small_house/world.yaml

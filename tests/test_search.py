@@ -40,6 +40,26 @@ def hall(tmp_path):
     return world, pri, cfg
 
 
+def never_firing(world, pri, cfg, start, rng, split_after=None):
+    """A whole search with a detector that never fires, from pose ``start`` (x, y, yaw); with
+    ``split_after`` the state is saved after that many looks and restored into a fresh loop (seeded
+    differently, so only the saved state can carry on). Returns the looks (room, row, col, q) and the loop."""
+    loop = SearchLoop(world, pri, "cup", cfg, rng=rng)
+    (x, y, yaw), looks = start, []
+    while (step := loop.plan(x, y, yaw)) is not None:
+        for seg in step.segments:
+            assert not loop.looked(step, seg, False)
+            looks.append((step.room, step.viewpoint.row, step.viewpoint.col, seg.q))
+            yaw = seg.yaw
+        x, y = step.viewpoint.x, step.viewpoint.y
+        if split_after is not None and len(looks) >= split_after:
+            saved = json.loads(json.dumps(loop.state()))
+            loop = SearchLoop(world, pri, "cup", cfg, rng=rng + 1000)
+            loop.restore(saved)
+            split_after = None
+    return looks, loop
+
+
 def test_eq10_and_bayes_by_hand():
     p = np.array([[0.4, 0.6]])
     np.testing.assert_allclose(update_halve(p, np.array([0])), [[0.2, 0.6]])
@@ -74,23 +94,8 @@ def test_found_in_the_first_room(hall):
 
 def test_resume_gives_the_same_result(hall):
     world, pri, cfg = hall
-
-    def run(split_after=None):
-        loop = SearchLoop(world, pri, "cup", cfg, rng=5)
-        x, y, looks = 1.0, 1.5, []
-        while (step := loop.plan(x, y)) is not None:
-            for seg in step.segments:
-                loop.looked(step, seg, False)
-                looks.append((step.viewpoint.row, step.viewpoint.col, seg.q))
-            x, y = step.viewpoint.x, step.viewpoint.y
-            if split_after is not None and len(looks) >= split_after:
-                saved = json.loads(json.dumps(loop.state()))
-                loop = SearchLoop(world, pri, "cup", cfg, rng=999)
-                loop.restore(saved)
-                split_after = None
-        return looks
-
-    assert run() == run(split_after=3)
+    looks, _ = never_firing(world, pri, cfg, (1.0, 1.5, 0.0), 5)
+    assert never_firing(world, pri, cfg, (1.0, 1.5, 0.0), 5, split_after=3)[0] == looks
 
 
 def _simulate(tmp_path, placement: str, *args) -> list[dict]:
@@ -279,32 +284,15 @@ def world_to_cell_int(world, x, y):
 
 
 def test_rate_counts_a_viewpoint_once_per_stop_and_resumes(hall):
-    world, pri, cfg = hall
     from dataclasses import replace
 
+    world, pri, cfg = hall
     rate = replace(cfg, selection="rate")
-
-    def run(split_after=None):
-        loop = SearchLoop(world, pri, "cup", rate, rng=4)
-        x, y, yaw, looks, stops = 1.0, 1.5, 0.0, [], []
-        while (step := loop.plan(x, y, yaw)) is not None:
-            (seg,) = step.segments
-            loop.looked(step, seg, False)
-            looks.append((step.room, step.viewpoint.row, step.viewpoint.col, seg.q))
-            if not stops or stops[-1] != looks[-1][:3]:
-                stops.append(looks[-1][:3])
-            x, y, yaw = step.viewpoint.x, step.viewpoint.y, seg.yaw
-            if split_after is not None and len(looks) >= split_after:
-                saved = json.loads(json.dumps(loop.state()))
-                loop = SearchLoop(world, pri, "cup", rate, rng=0)
-                loop.restore(saved)
-                split_after = None
-        return looks, len(stops), loop
-
-    looks, stops, loop = run()
+    looks, loop = never_firing(world, pri, rate, (1.0, 1.5, 0.0), 4)
+    stops = [k for k in range(len(looks)) if k == 0 or looks[k][:3] != looks[k - 1][:3]]
     assert not loop.found and loop.coverage("west") > 0.85 and loop.coverage("east") > 0.85
-    assert loop.s.viewpoints == stops < len(looks)  # several looks from one stop count once
-    assert run(split_after=4)[0] == looks
+    assert loop.s.viewpoints == len(stops) < len(looks)  # several looks from one stop count once
+    assert never_firing(world, pri, rate, (1.0, 1.5, 0.0), 4, split_after=4)[0] == looks
 
 
 def test_selection_is_validated(tmp_path):
@@ -366,24 +354,8 @@ def test_joint_rooms_never_firing_covers_every_room_and_resumes(hall):
 
     world, pri, cfg = hall
     joint = replace(cfg, selection="rate", rooms="joint")
-
-    def run(split_after=None):
-        loop = SearchLoop(world, pri, "cup", joint, rng=2)
-        x, y, yaw, looks = 1.25, 1.25, 0.0, []
-        while (step := loop.plan(x, y, yaw)) is not None:
-            (seg,) = step.segments
-            assert not loop.looked(step, seg, False)
-            looks.append((step.room, step.viewpoint.row, step.viewpoint.col, seg.q))
-            x, y, yaw = step.viewpoint.x, step.viewpoint.y, seg.yaw
-            if split_after is not None and len(looks) >= split_after:
-                saved = json.loads(json.dumps(loop.state()))
-                loop = SearchLoop(world, pri, "cup", joint, rng=0)
-                loop.restore(saved)
-                split_after = None
-        return looks, loop
-
-    looks, loop = run()
+    looks, loop = never_firing(world, pri, joint, (1.25, 1.25, 0.0), 2)
     assert not loop.found and loop.room is None
     assert loop.coverage("west") > 0.85 and loop.coverage("east") > 0.85
     assert sorted(loop.s.rooms_searched) == ["east", "west"]
-    assert run(split_after=5)[0] == looks
+    assert never_firing(world, pri, joint, (1.25, 1.25, 0.0), 2, split_after=5)[0] == looks
