@@ -302,6 +302,9 @@ def test_selection_is_validated(tmp_path):
     (tmp_path / "p.yaml").write_text("search: {selection: fastest}\n")
     with pytest.raises(InputError, match="search.selection: expected one of utility, rate"):
         load_profile(tmp_path / "p.yaml")
+    (tmp_path / "q.yaml").write_text("search: {rooms: all}\n")
+    with pytest.raises(InputError, match="search.rooms: expected one of in_order, joint"):
+        load_profile(tmp_path / "q.yaml")
 
 
 def test_simulate_paper_protocol_with_rate(tmp_path):
