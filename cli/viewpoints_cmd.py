@@ -121,9 +121,13 @@ def score_cmd(probmap_yaml, viewpoints, world_yaml, dense, **kwargs):
 
 @viewpoints_group.command("select", short_help="Utility, best viewpoint and best segments, eq (7)-(9).")
 @click.argument("scored", type=click.Path(allow_dash=True, dir_okay=False), default="-", required=False)
-@click.option("--from", "start", required=True, callback=parse_xy, help="Robot position X,Y [m] in the map frame.")
+@click.option("--from", "start", required=True, callback=parse_xy,
+              help="Robot pose X,Y[,YAW] [m, rad] in the map frame (YAW: the rate selection's turning cost).")
 @click.option("--profile", type=click.Path(dir_okay=False), default=None,
               help="Search profile: beta, sigma, distance, robot radius [default: the paper's]; options override it.")
+@click.option("--selection", type=click.Choice(["utility", "rate"]), default=None,
+              help="utility: eq. (7)-(9); rate: the one segment with the most probability per second of robot time "
+                   "(the profile's speed, turning rate and time per look) [profile: utility].")
 @click.option("--beta", type=float, default=None, help="beta of eq. (7): U = p (1 + beta / d) [profile: 1.0].")
 @click.option("--sigma", type=float, default=None, help="Best-segment threshold of eq. (9) [profile: 0.9].")
 @click.option("--sigma-mode", type=click.Choice(["relative", "absolute"]), default=None,
@@ -134,14 +138,17 @@ def score_cmd(probmap_yaml, viewpoints, world_yaml, dense, **kwargs):
               help="Probability map [default: the one the scored records name].")
 @click.option("--robot-radius-m", type=float, default=None, help="[profile: 0.18]")
 @handle_errors
-def select_cmd(scored, start, profile, beta, sigma, sigma_mode, distance, probmap_yaml, robot_radius_m):
+def select_cmd(scored, start, profile, selection, beta, sigma, sigma_mode, distance, probmap_yaml, robot_radius_m):
     """Utility (eq. 7) of each viewpoint, the ranking, V* (eq. 8) and its best segments (eq. 9).
 
-    Prints one JSON record: best viewpoint, best segments in visiting order, full ranking.
+    Prints one JSON record: best viewpoint, best segments in visiting order, full ranking. With
+    --selection rate: the one segment with the most probability per second, its viewpoint, and the
+    viewpoints ranked by their best segment's rate.
 
     \b
-    Example:
+    Examples:
       objsearch viewpoints score cup.yaml vps.jsonl | objsearch viewpoints select - --from -1.9,-0.8
+      objsearch viewpoints score cup.yaml vps.jsonl | objsearch viewpoints select - --from -1.9,-0.8,0 --selection rate
     """
     from objsearch.fileio import read_jsonl
     from objsearch.probmap import load_probmap
@@ -152,8 +159,8 @@ def select_cmd(scored, start, profile, beta, sigma, sigma_mode, distance, probma
 
     from objsearch.profile import load_profile, override
 
-    config, _ = override(*load_profile(profile)[:2], beta=beta, sigma=sigma, sigma_mode=sigma_mode, distance=distance,
-                         robot_radius_m=robot_radius_m)
+    config, robot = override(*load_profile(profile)[:2], beta=beta, sigma=sigma, sigma_mode=sigma_mode,
+                             distance=distance, robot_radius_m=robot_radius_m, selection=selection)
     beta, sigma, sigma_mode, distance, robot_radius_m = (config.beta, config.sigma, config.sigma_mode, config.distance,
                                                          config.robot_radius_m)
     if beta < 0 or not math.isfinite(beta):
@@ -170,6 +177,8 @@ def select_cmd(scored, start, profile, beta, sigma, sigma_mode, distance, probma
         raise click.UsageError(f"{pm_path} names no world")
     world = load_world(pm.world_path)
     d = distances_from(world, vps, start[0], start[1], distance, robot_radius_m)
+    if config.selection == "rate":
+        return _emit([_select_rate(vps, d, start, robot, pm, distance)])
     sel = select(vps, d, beta=beta, sigma=sigma, sigma_mode=sigma_mode, d_floor_m=world.map.info.resolution)
     if sel.best is None:
         fail("no viewpoint is reachable from --from")
@@ -190,6 +199,35 @@ def select_cmd(scored, start, profile, beta, sigma, sigma_mode, distance, probma
     note(f"V* = viewpoint {sel.best.id} at ({sel.best.x:.2f}, {sel.best.y:.2f}), d = {best_d:.2f} m, "
          f"{len(sel.best_segments)} best segment(s)")
     _emit([out])
+
+
+def _select_rate(vps, d, start, robot, pm, distance) -> dict:
+    """The rate selection's record for ``viewpoints select --selection rate``."""
+    import numpy as np
+
+    from objsearch.utility import segment_rates
+
+    if any(v.p is None for v in vps):
+        raise click.UsageError("viewpoints: not scored (run `objsearch viewpoints score` first)")
+    rate = segment_rates(vps, d, robot.speed_mps, robot.turn_radps, robot.detect_s, start[2] if len(start) > 2 else None)
+    best_q = rate.argmax(axis=1)
+    best_r = rate[np.arange(len(vps)), best_q]
+    order = sorted(range(len(vps)), key=lambda k: (-best_r[k], vps[k].id))
+    k = order[0]
+    if not np.isfinite(best_r[k]):
+        fail("no viewpoint is reachable from --from, or none shows any probability")
+    v, seg = vps[k], vps[k].segments[int(best_q[k])]
+    note(f"rate: viewpoint {v.id} at ({v.x:.2f}, {v.y:.2f}), d = {d[k]:.2f} m, segment {seg.q}, "
+         f"{best_r[k]:.3g} per s")
+    return {
+        "from": list(start), "selection": "rate", "distance": distance, "target": pm.target, "room": pm.room,
+        "speed_mps": robot.speed_mps, "turn_radps": robot.turn_radps, "detect_s": robot.detect_s,
+        "best": {**v.record(), "d_m": float(d[k]), "rate": float(best_r[k])},
+        "best_segments": [{"q": seg.q, "yaw": seg.yaw, "p": seg.p}],
+        "ranking": [{"id": vps[j].id, "x": vps[j].x, "y": vps[j].y, "p": vps[j].p, "d_m": float(d[j]),
+                     "segment": int(best_q[j]), "rate": float(best_r[j]) if np.isfinite(best_r[j]) else None}
+                    for j in order],
+    }
 
 
 def goal_list(selection: dict, frame: str) -> list[dict]:

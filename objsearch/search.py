@@ -9,9 +9,9 @@ import numpy as np
 
 from .errors import InputError
 from .mapio import in_bounds, world_to_cell
-from .utility import DEFAULT_BETA, DEFAULT_SIGMA, Selection, euclidean_distances, geodesic_distance, path_distances, select
+from .utility import (DEFAULT_BETA, DEFAULT_SIGMA, Selection, euclidean_distances, geodesic_distance, path_distances,
+                      segment_rates, select)
 from .viewpoints import DEFAULT_COVERAGE, Generation, SearchSpace, generate, score
-from .visibility import wrap_angle
 
 DISTANCES = ("euclidean", "path")
 
@@ -364,19 +364,17 @@ class SearchLoop:
         return None
 
     def _rate_candidates(self, room, sp, x, y, yaw, here, weight=1.0, field_m=None):
-        """[beyond] The ``rate`` selection: the one segment, over every candidate viewpoint of this draw
-        and the robot's own cell, that shows the most probability per second of robot time,
+        """[beyond] The ``rate`` selection (:func:`~objsearch.utility.segment_rates`): over every
+        candidate viewpoint of a fresh draw and the robot's own cell, the segment that shows the most
+        probability per second of robot time (drive, turn, look) wins, one look at a time. M(θ_q), the
+        probability mass the segment shows, is the chance (under the current, eq.-(10)-updated map)
+        that the target lies there: the index rule of optimal search (probability of detection per
+        unit cost) rather than eq. (7)'s mean probability with a β / d(V) bonus that is unbounded at
+        d → 0. Only segments that show unexplored cells compete (see :meth:`_best_rate`).
 
-            rate(V, θ_q) = M(θ_q) / (d(V) / v + |ψ_q − ψ| / ω + t_look),   M(θ_q) = Σ_{P ∈ S(θ_q)} p(o_τ | P),
-
-        v, ω and t_look from the robot model, ψ the robot's heading. M is the chance (under the current,
-        eq.-(10)-updated map) that the target lies in the segment: the index rule of optimal search
-        (probability of detection per unit cost) rather than eq. (7)'s mean probability with a
-        β / d(V) bonus that is unbounded at d → 0. Only segments that show unexplored cells compete.
-
-        Returns (room, space, scored viewpoints, rate array (V, Q), explored mask) for
-        :meth:`_best_rate`; M is multiplied by ``weight`` (a room's share, for ``rooms: joint``), and
-        ``field_m`` (a geodesic distance field) gives d(V) as path lengths when given.
+        Returns (room, space, scored viewpoints, rates (V, Q), explored mask); M is multiplied by
+        ``weight`` (a room's share, for ``rooms: joint``), and ``field_m`` (a geodesic distance
+        field) gives d(V) as path lengths when given.
         """
         gen = generate(sp, rho=self.config.rho, rng=self.rng, first_cell=here)
         scored = score(sp, gen.viewpoints)
@@ -386,13 +384,8 @@ class SearchLoop:
             d = path_distances(scored, field_m)
         else:
             d = distances_from(self.world, scored, x, y, self.config.distance, self.config.robot_radius_m)
-        mass = weight * np.array([[s.p * s.cells for s in v.segments] for v in scored])  # eq. (6)'s mean × |S(θ_q)|
-        yaws = np.array([s.yaw for s in scored[0].segments])
-        turn = np.zeros_like(mass) if yaw is None else np.abs(wrap_angle(yaws[None, :] - yaw))
-        seconds = d[:, None] / self.robot.speed_mps + turn / self.robot.turn_radps + self.robot.detect_s
-        rate = np.where(np.isfinite(seconds) & (mass > 0), mass / seconds, -np.inf)
-        for k in range(len(scored)):
-            v = scored[k]
+        rate = segment_rates(scored, d, self.robot.speed_mps, self.robot.turn_radps, self.robot.detect_s, yaw, weight)
+        for k, v in enumerate(scored):
             if any(math.hypot(v.x - bx, v.y - by) <= self.BLOCK_RADIUS_M for bx, by in self.s.blocked):
                 rate[k] = -np.inf
         explored = np.zeros(sp.scene.searchable.shape, dtype=bool)

@@ -28,6 +28,30 @@ def utility(p_v: np.ndarray, d_m: np.ndarray, beta: float, d_floor_m: float) -> 
     return np.where(np.isfinite(d), u, -np.inf)
 
 
+def segment_rates(viewpoints: list[Viewpoint], distances_m: np.ndarray, speed_mps: float, turn_radps: float,
+                  look_s: float, yaw: float | None = None, weight: float = 1.0) -> np.ndarray:
+    """[beyond] The rate selection's score of every segment of every viewpoint, shape (V, Q):
+
+        rate(V, θ_q) = M(θ_q) / (d(V) / v + |ψ_q − ψ| / ω + t_look),   M(θ_q) = Σ_{P ∈ S(θ_q)} p(o_τ | P),
+
+    probability per second; M is eq. (6)'s mean × |S(θ_q)| (times ``weight``), ``yaw`` ψ the robot's
+    heading [rad] (None: no turning cost). Unreachable viewpoints and empty segments get −inf.
+    """
+    if not viewpoints:
+        return np.zeros((0, 0))
+    if not (speed_mps > 0 and turn_radps > 0 and look_s >= 0):
+        raise InputError(f"robot: speed and turning rate must be > 0 and the time per look >= 0, got "
+                         f"{speed_mps}, {turn_radps}, {look_s}")
+    from .visibility import wrap_angle
+
+    mass = weight * np.array([[s.p * s.cells for s in v.segments] for v in viewpoints], dtype=float)
+    yaws = np.array([s.yaw for s in viewpoints[0].segments])
+    turn = np.zeros_like(mass) if yaw is None else np.abs(wrap_angle(yaws[None, :] - yaw))
+    seconds = np.asarray(distances_m, dtype=float)[:, None] / speed_mps + turn / turn_radps + look_s
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isfinite(seconds) & (mass > 0), mass / seconds, -np.inf)
+
+
 def euclidean_distances(viewpoints: list[Viewpoint], x: float, y: float) -> np.ndarray:
     return np.array([math.hypot(v.x - x, v.y - y) for v in viewpoints])
 

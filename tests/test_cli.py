@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -111,6 +112,21 @@ def test_pipeline_probmap_viewpoints_goals(run, tmp_path):
     assert rows[0].startswith("seq,x,y,yaw,frame_id") and len(rows) == 1 + len(chosen["best_segments"])
     r = run("plot", pm, "--overlay", "-", "-o", tmp_path / "fig", input=sel.stdout)
     assert r.exit_code == 0 and (tmp_path / "fig" / "cup.png").exists()
+    # the rate selection, recounted from the scored records: mass = mean p x cells, seconds =
+    # straight-line d / 0.2 m/s + turn from yaw 0 / 0.5 rad/s + 20 s per look (the paper profile)
+    sel = run("viewpoints", "select", "-", "--from", "5.2,-3.5,0", "--selection", "rate", input=scored.stdout)
+    assert sel.exit_code == 0, sel.stderr
+    chosen = json.loads(sel.stdout)
+
+    def rate(rec, seg):
+        turn = abs((seg["yaw"] + math.pi) % (2 * math.pi) - math.pi)
+        return seg["p"] * seg["cells"] / (math.hypot(rec["x"] - 5.2, rec["y"] + 3.5) / 0.2 + turn / 0.5 + 20.0)
+
+    best = max(((rate(r, g), r["id"], g["q"]) for r in recs for g in r["segments"]), key=lambda t: (t[0], -t[1], -t[2]))
+    assert (chosen["best"]["id"], chosen["best_segments"][0]["q"]) == best[1:]
+    assert chosen["best"]["rate"] == pytest.approx(best[0]) and len(chosen["best_segments"]) == 1
+    goals = run("goals", "-", "--format", "yaml", input=sel.stdout)
+    assert goals.exit_code == 0 and len(yaml.safe_load(goals.stdout)["goals"]) == 1
 
 
 def test_bad_pipeline_input(run, tmp_path):
