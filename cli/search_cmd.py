@@ -155,7 +155,7 @@ def search(world_yaml, priors, target, placements, index, strategy, output, star
                                      background_scale=config.background_scale)
             plot_probmap(house, world, out / "episode.png", overlays=episode_overlays(record, trace, pl), sensor=config.sensor,
                          overwrite=overwrite, title=f"{strategy}: {target} {'found' if record['found'] else 'not found'} after "
-                                                    f"{record['distance_m']:.1f} m, {record['segments']} segments")
+                                                    f"{record['distance_m']:.1f} m, {record['segments']} segment{'' if record['segments'] == 1 else 's'}")
             with atomic_text(out / "episode.json", overwrite=overwrite) as fh:
                 json.dump(record, fh, indent=1)
         else:
