@@ -386,10 +386,11 @@ def serve(world, priors, target, config, robot, emit, state_path=None, look_s=1.
         while True:
             x, y, yaw = robot.pose()
             path.append((x, y))
-            room_before = loop.room
+            done_before = set(loop.rooms_done())
             step = loop.plan(x, y, yaw)
-            if loop.room != room_before and room_before is not None:
-                emit("room_covered", room=room_before, coverage=round(loop.coverage(room_before), 4))
+            for room in loop.rooms_done():
+                if room not in done_before:
+                    emit("room_covered", room=room, coverage=round(loop.coverage(room), 4))
             if step is None:
                 break
             v = step.viewpoint

@@ -279,7 +279,7 @@ class SearchLoop:
             r, c = world_to_cell(self.world.map.info, x, y)
             if in_bounds(self.world.map.info, r, c):
                 here = (int(r), int(c))
-        if rate and self.config.rooms == "joint" and len(self.s.room_order) > 1:
+        if self.joint:
             return self._plan_joint(x, y, yaw, here)
         while not self.found and self.room is not None and self.s.looks < self.config.max_looks:
             room = self.room
@@ -299,6 +299,19 @@ class SearchLoop:
             # no fresh set of viewpoints shows anything new: the room is as covered as it gets
             self.s.room_index += 1
         return None
+
+    @property
+    def joint(self) -> bool:
+        """Whether rooms compete at every look (``rooms: joint`` with the rate selection)."""
+        return (self.config.selection == "rate" and self.chooser == "utility" and self.config.rooms == "joint"
+                and len(self.s.room_order) > 1)
+
+    def rooms_done(self) -> list:
+        """The rooms the search has left for good: covered (C > ρ) or as covered as they get."""
+        order = self.s.room_order
+        if self.s.room_index >= len(order) or not self.joint:
+            return order[: self.s.room_index]
+        return [r for r in order if r in self.s.closed or (r in self._spaces and self.coverage(r) > self.config.rho)]
 
     def _count_stop(self, step: Step) -> Step:
         stop = [int(step.viewpoint.row), int(step.viewpoint.col)]

@@ -360,5 +360,10 @@ def test_joint_rooms_never_firing_covers_every_room_and_resumes(hall):
     looks, loop = never_firing(world, pri, joint, (1.25, 1.25, 0.0), 2)
     assert not loop.found and loop.room is None
     assert loop.coverage("west") > 0.85 and loop.coverage("east") > 0.85
-    assert sorted(loop.s.rooms_searched) == ["east", "west"]
+    assert sorted(loop.s.rooms_searched) == ["east", "west"] and sorted(loop.rooms_done()) == ["east", "west"]
     assert never_firing(world, pri, joint, (1.25, 1.25, 0.0), 2, split_after=5)[0] == looks
+    # mid-search, a room the robot merely left is not done: after the first look neither room is
+    early = SearchLoop(world, pri, "cup", joint, rng=2)
+    step = early.plan(1.25, 1.25, 0.0)
+    early.looked(step, step.segments[0], False)
+    assert early.plan(step.viewpoint.x, step.viewpoint.y, 0.0) is not None and early.rooms_done() == []
