@@ -385,6 +385,10 @@ def render_report(records, summ, cmd, elapsed, jobs, config, robot, plot_path, r
                       "(Gazebo home, 12 m x 8 m)." + ("" if protocol == "room" else " Here the target may be in any room "
                       "and the search moves on when a room is covered, so distances include travel between rooms."), "",
                       benchmark.paper_comparison(records, start), ""]
+            ci = benchmark.ratio_intervals(records, start)
+            if ci:
+                lines += ["Ratios to `random` with 95 % bootstrap intervals (episodes paired by placement and seed, "
+                          "pairs resampled 2000 times):", "", ci, ""]
             fr = benchmark.first_room_subset(records, start)
             if len(fr):
                 lines += [f"### Episodes whose target is in the first room searched (start: {start})", "",

@@ -158,6 +158,37 @@ def paper_comparison(records, start="entrance") -> str:
     return markdown_table(pd.DataFrame(rows))
 
 
+def ratio_intervals(records, start="entrance", keys=("time_s", "distance_m", "segments"), n_boot=2000, seed=0) -> str:
+    """Each ``paper`` variant's mean / random's mean with a 95 % bootstrap interval, as a Markdown table.
+
+    Episodes are paired with random's by (world, target, x, y, seed) and the pairs resampled with
+    replacement, so the interval reflects which placements and seeds happened to be drawn.
+    """
+    import pandas as pd
+
+    df = pd.DataFrame([r for r in records if r.get("start") == start])
+    if not len(df) or "random" not in set(df.strategy):
+        return ""
+    pair = [c for c in ("world", "target", "x", "y", "seed") if c in df.columns]
+    base = df[df.strategy == "random"][pair + list(keys)]
+    rng = np.random.default_rng(seed)
+    rows = []
+    for s in [s for s in dict.fromkeys(df.strategy) if s.split("+")[0] == "paper"]:
+        joined = df[df.strategy == s][pair + list(keys)].merge(base, on=pair, suffixes=("", "_random"))
+        if not len(joined):
+            continue
+        idx = rng.integers(0, len(joined), (n_boot, len(joined)))
+        row = {"": f"{s} / random", "pairs": len(joined)}
+        for k in keys:
+            a, b = joined[k].to_numpy(float), joined[k + "_random"].to_numpy(float)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                boot = a[idx].mean(axis=1) / b[idx].mean(axis=1)
+            lo, hi = np.nanpercentile(boot, [2.5, 97.5])
+            row[k] = f"{a.mean() / b.mean():.2f} [{lo:.2f}, {hi:.2f}]"
+        rows.append(row)
+    return markdown_table(pd.DataFrame(rows)) if rows else ""
+
+
 EPISODE_METRICS = ["found", "time_s", "distance_m", "coverage", "viewpoints", "segments", "spl"]
 
 

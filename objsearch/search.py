@@ -69,8 +69,8 @@ class RobotModel:
 
     speed_mps: float = 0.2  # [m/s]
     turn_radps: float = 0.5  # [rad/s]
-    # [s] per look: the paper's Tables I and III give 22.4 s per segment (and 78.5 s per viewpoint)
-    # beyond driving at 0.2 m/s; less a typical 45-90 degree turn at 0.5 rad/s, 20 s
+    # [s] per look: the means of the paper's Tables I and III solve to 22.4 s per segment (and 78.5 s
+    # per viewpoint) beyond driving at 0.2 m/s; less a typical 45-90 degree turn at 0.5 rad/s, 20 s
     detect_s: float = 20.0
     p_detect: float = 0.9  # probability a visible target is detected
     p_false: float = 0.0  # probability of a false positive on a look without the target

@@ -367,3 +367,23 @@ def test_joint_rooms_never_firing_covers_every_room_and_resumes(hall):
     step = early.plan(1.25, 1.25, 0.0)
     early.looked(step, step.segments[0], False)
     assert early.plan(step.viewpoint.x, step.viewpoint.y, 0.0) is not None and early.rooms_done() == []
+
+
+def test_ratio_intervals_by_hand():
+    from objsearch.benchmark import ratio_intervals
+
+    def rec(strategy, target, seed, d, segs):
+        return {"start": "entrance", "strategy": strategy, "target": target, "x": 0.0, "y": 0.0, "seed": seed,
+                "time_s": 10.0 * segs, "distance_m": d, "segments": segs}
+
+    # every pair has half random's distance and a quarter of its segments: the interval is a point
+    records = [rec("random", t, k, 2.0 + k, 4.0 * (1 + k)) for t in ("cup", "bowl") for k in range(3)]
+    records += [rec("paper+rate", t, k, (2.0 + k) / 2, 1.0 + k) for t in ("cup", "bowl") for k in range(3)]
+    rows = ratio_intervals(records).splitlines()
+    assert rows[2] == "| paper+rate / random | 6 | 0.25 [0.25, 0.25] | 0.50 [0.50, 0.50] | 0.25 [0.25, 0.25] |"
+    # one pair far off: paper+rate's distances sum to 1 + 1.5 + 2 + 1 + 1.5 + 40 = 47 against random's 18,
+    # ratio 2.61; a third of the resamples (5/6)^6 leave that pair out and give exactly 0.5
+    records[-1]["distance_m"] = 40.0
+    cell = ratio_intervals(records).splitlines()[2].split(" | ")[3]
+    mean, lo, hi = (float(v) for v in cell.replace("[", "").replace("]", "").replace(",", "").split())
+    assert mean == 2.61 and lo == 0.5 and hi > mean
