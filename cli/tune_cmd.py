@@ -71,6 +71,9 @@ def tune_beta(worlds, priors, placement_files, betas, seeds, holdout_seeds, meas
     else:
         if not worlds:
             raise click.UsageError("give WORLD files to simulate, or --measurements FILE.csv")
+        if config.selection == "rate":
+            raise InputError("search.selection: rate has no beta to tune (it weighs probability by the robot's "
+                             "time, not by eq. (7)); tune with selection: utility")
         from objsearch.priors import load_priors
         from objsearch.simulation import load_placements
         from objsearch.world import load_world

@@ -387,3 +387,8 @@ def test_ratio_intervals_by_hand():
     cell = ratio_intervals(records).splitlines()[2].split(" | ")[3]
     mean, lo, hi = (float(v) for v in cell.replace("[", "").replace("]", "").replace(",", "").split())
     assert mean == 2.61 and lo == 0.5 and hi > mean
+
+
+def test_tune_beta_refuses_the_rate_selection(tmp_path):
+    r = CliRunner().invoke(cli, ["tune-beta", str(EXAMPLE), "--selection", "rate", "-o", str(tmp_path / "p.yaml")])
+    assert r.exit_code == 1 and "has no beta to tune" in r.stderr and not (tmp_path / "p.yaml").exists()
