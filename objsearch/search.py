@@ -75,6 +75,13 @@ class RobotModel:
     p_detect: float = 0.9  # probability a visible target is detected
     p_false: float = 0.0  # probability of a false positive on a look without the target
 
+    def __post_init__(self):
+        for name, ok, want in (("speed_mps", self.speed_mps > 0, "> 0"), ("turn_radps", self.turn_radps > 0, "> 0"),
+                               ("detect_s", self.detect_s >= 0, ">= 0"), ("p_detect", 0 <= self.p_detect <= 1, "in [0, 1]"),
+                               ("p_false", 0 <= self.p_false <= 1, "in [0, 1]")):
+            if not (ok and math.isfinite(getattr(self, name))):
+                raise InputError(f"robot.{name}: must be finite and {want}, got {getattr(self, name)}")
+
 
 def update_halve(prob: np.ndarray, explored: np.ndarray) -> np.ndarray:
     """Eq. (10): p_{t+1}(P) = 0.5 · p_t(P) on the explored cells (flat indices), unchanged elsewhere."""

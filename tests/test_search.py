@@ -305,6 +305,12 @@ def test_selection_is_validated(tmp_path):
     (tmp_path / "q.yaml").write_text("search: {rooms: all}\n")
     with pytest.raises(InputError, match="search.rooms: expected one of in_order, joint"):
         load_profile(tmp_path / "q.yaml")
+    (tmp_path / "r.yaml").write_text("robot: {speed_mps: 0}\n")
+    with pytest.raises(InputError, match="r.yaml: robot.speed_mps: must be finite and > 0, got 0"):
+        load_profile(tmp_path / "r.yaml")
+    r = CliRunner().invoke(cli, ["simulate", str(EXAMPLE), "--placements", str(EXAMPLE.parent / "targets.yaml"),
+                                 "--detect-s", "-1"])
+    assert r.exit_code == 1 and r.stderr.strip() == "objsearch: error: robot.detect_s: must be finite and >= 0, got -1.0"
 
 
 def test_simulate_paper_protocol_with_rate(tmp_path):
