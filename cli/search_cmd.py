@@ -307,8 +307,7 @@ def benchmark_cmd(worlds, priors, placement_files, strategies, seeds, starts, jo
     from objsearch.simulation import load_placements
     from objsearch.world import load_world
 
-    search_kw = _pop_search(kwargs)
-    config, robot = config_from(dict(search_kw))
+    config, robot = config_from(_pop_search(kwargs))
     p = load_priors(priors)
     if placement_files and len(placement_files) != len(worlds):
         raise click.UsageError("give one --placements per world, or none")

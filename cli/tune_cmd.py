@@ -54,8 +54,7 @@ def tune_beta(worlds, priors, placement_files, betas, seeds, holdout_seeds, meas
     from objsearch.profile import save_profile
     from objsearch.tuning import fit_beta, parse_grid, plot_fit
 
-    search_kw = _pop_search(kwargs)
-    config, robot = config_from(dict(search_kw))
+    config, robot = config_from(_pop_search(kwargs))
     rows = None
     evaluation = None
     if measurements:

@@ -207,8 +207,6 @@ def _select_rate(vps, d, start, robot, pm, distance) -> dict:
 
     from objsearch.utility import segment_rates
 
-    if any(v.p is None for v in vps):
-        raise click.UsageError("viewpoints: not scored (run `objsearch viewpoints score` first)")
     rate = segment_rates(vps, d, robot.speed_mps, robot.turn_radps, robot.detect_s, start[2] if len(start) > 2 else None)
     best_q = rate.argmax(axis=1)
     best_r = rate[np.arange(len(vps)), best_q]

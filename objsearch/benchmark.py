@@ -133,6 +133,11 @@ def markdown_table(df, floatfmt=".2f") -> str:
     return "\n".join(lines)
 
 
+def _paper_variants(df) -> list[str]:
+    """The run's ``paper`` strategies (``paper``, ``paper+rate``, ...) in the order they appear."""
+    return [s for s in dict.fromkeys(df.strategy) if s.split("+")[0] == "paper"] if len(df) else []
+
+
 def paper_comparison(records, start="entrance") -> str:
     """Tables I and III side by side with the paper's averages, for episodes from ``start``: every
     ``paper`` variant of the run, ``random``, and each one's ratios to ``random`` next to the paper's."""
@@ -140,7 +145,7 @@ def paper_comparison(records, start="entrance") -> str:
 
     df = pd.DataFrame([r for r in records if r.get("start") == start])
     keys = list(PAPER["paper"])
-    variants = [s for s in dict.fromkeys(df.strategy) if s.split("+")[0] == "paper"] if len(df) else []
+    variants = _paper_variants(df)
 
     def means(strategy):
         sub = df[df.strategy == strategy] if len(df) else df
@@ -173,7 +178,7 @@ def ratio_intervals(records, start="entrance", keys=("time_s", "distance_m", "se
     base = df[df.strategy == "random"][pair + list(keys)]
     rng = np.random.default_rng(seed)
     rows = []
-    for s in [s for s in dict.fromkeys(df.strategy) if s.split("+")[0] == "paper"]:
+    for s in _paper_variants(df):
         joined = df[df.strategy == s][pair + list(keys)].merge(base, on=pair, suffixes=("", "_random"))
         if not len(joined):
             continue

@@ -28,19 +28,28 @@ def passable_grid(world, robot_radius_m: float) -> np.ndarray:
     return world.passable(robot_radius_m)
 
 
-def distances_from(world, viewpoints, x: float, y: float, mode: str, robot_radius_m: float) -> np.ndarray:
-    """d(V) of eq. (7): straight line, or the shortest path on the grid with the robot's radius."""
-    if mode not in DISTANCES:
-        raise InputError(f"distance: expected one of {', '.join(DISTANCES)}, got {mode!r}")
+def _start_cell(world, x: float, y: float) -> tuple[int, int]:
     info = world.map.info
     r, c = world_to_cell(info, x, y)
     if not in_bounds(info, r, c):
         x0, y0, x1, y1 = info.bounds
         raise InputError(f"--from ({x:g}, {y:g}) lies outside the map [{x0:g}, {x1:g}] x [{y0:g}, {y1:g}]")
+    return int(r), int(c)
+
+
+def path_field(world, x: float, y: float, robot_radius_m: float) -> np.ndarray:
+    """Shortest-path length [m] on the grid, robot radius kept, from (x, y) to every cell (inf where unreachable)."""
+    return geodesic_distance(passable_grid(world, robot_radius_m), _start_cell(world, x, y), world.map.info.resolution)
+
+
+def distances_from(world, viewpoints, x: float, y: float, mode: str, robot_radius_m: float) -> np.ndarray:
+    """d(V) of eq. (7): straight line, or the shortest path on the grid with the robot's radius."""
+    if mode not in DISTANCES:
+        raise InputError(f"distance: expected one of {', '.join(DISTANCES)}, got {mode!r}")
     if mode == "euclidean":
+        _start_cell(world, x, y)
         return euclidean_distances(viewpoints, x, y)
-    field_m = geodesic_distance(passable_grid(world, robot_radius_m), (int(r), int(c)), info.resolution)
-    return path_distances(viewpoints, field_m)
+    return path_distances(viewpoints, path_field(world, x, y, robot_radius_m))
 
 
 def decide(world, space: SearchSpace, start_xy, rho=DEFAULT_COVERAGE, beta=DEFAULT_BETA, sigma=DEFAULT_SIGMA,
@@ -280,7 +289,7 @@ class SearchLoop:
         """The next viewpoint and segments from the robot at (x, y) [m] facing ``yaw`` [rad] (used by
         the ``rate`` selection's turning cost; None: no turning cost); None when the search is over."""
 
-        rate = self.config.selection == "rate" and self.chooser == "utility"
+        rate = self.rate
         here = None
         if self.config.look_from_here or rate:
             r, c = world_to_cell(self.world.map.info, x, y)
@@ -308,17 +317,21 @@ class SearchLoop:
         return None
 
     @property
+    def rate(self) -> bool:
+        """Whether the rate selection plans (it replaces eq. (7)-(9) for the prior-based strategies)."""
+        return self.config.selection == "rate" and self.chooser == "utility"
+
+    @property
     def joint(self) -> bool:
         """Whether rooms compete at every look (``rooms: joint`` with the rate selection)."""
-        return (self.config.selection == "rate" and self.chooser == "utility" and self.config.rooms == "joint"
-                and len(self.s.room_order) > 1)
+        return self.rate and self.config.rooms == "joint" and len(self.s.room_order) > 1
 
     def rooms_done(self) -> list:
         """The rooms the search has left for good: covered (C > ρ) or as covered as they get."""
         order = self.s.room_order
         if self.s.room_index >= len(order) or not self.joint:
             return order[: self.s.room_index]
-        return [r for r in order if r in self.s.closed or (r in self._spaces and self.coverage(r) > self.config.rho)]
+        return [r for r in order if r in self.s.closed or self.coverage(r) > self.config.rho]
 
     def _count_stop(self, step: Step) -> Step:
         stop = [int(step.viewpoint.row), int(step.viewpoint.col)]
@@ -337,17 +350,12 @@ class SearchLoop:
         total = sum(self._room_p.get(r, 0.0) for r in self.s.room_order) or 1.0
         field_m = None
         while not self.found and self.s.looks < self.config.max_looks:
-            open_rooms = [r for r in self.s.room_order if r not in self.s.closed]
-            for r in open_rooms:
-                self.space(r)
-            open_rooms = [r for r in open_rooms if self.coverage(r) <= self.config.rho]
+            done = set(self.rooms_done())
+            open_rooms = [r for r in self.s.room_order if r not in done]
             if not open_rooms:
                 break
             if field_m is None:
-                info = self.world.map.info
-                r0, c0 = world_to_cell(info, x, y)
-                field_m = geodesic_distance(passable_grid(self.world, self.config.robot_radius_m), (int(r0), int(c0)),
-                                            info.resolution)
+                field_m = path_field(self.world, x, y, self.config.robot_radius_m)
             for _ in range(self.PLAN_ATTEMPTS):
                 cands = [self._rate_candidates(r, self.space(r), x, y, yaw, here, self._room_p.get(r, 0.0) / total,
                                                field_m) for r in open_rooms]

@@ -39,6 +39,8 @@ def segment_rates(viewpoints: list[Viewpoint], distances_m: np.ndarray, speed_mp
     """
     if not viewpoints:
         return np.zeros((0, 0))
+    if any(v.p is None for v in viewpoints):
+        raise InputError("viewpoints: not scored (run `objsearch viewpoints score` first)")
     if not (speed_mps > 0 and turn_radps > 0 and look_s >= 0):
         raise InputError(f"robot: speed and turning rate must be > 0 and the time per look >= 0, got "
                          f"{speed_mps}, {turn_radps}, {look_s}")
