@@ -34,6 +34,9 @@ def search_options(f):
         profile_opt,
         click.option("--beta", type=float, default=None, help="beta of eq. (7) [profile: 1.0]."),
         click.option("--sigma", type=float, default=None, help="Best-segment threshold of eq. (9) [profile: 0.9, relative]."),
+        click.option("--sigma-mode", type=click.Choice(["relative", "absolute"]), default=None,
+                     help="relative: p(segment) >= sigma * best segment's p; absolute: p(segment) > sigma (the paper) "
+                          "[profile: relative]."),
         click.option("--coverage", "rho", type=float, default=None, help="rho: a room is covered when C(r) > rho [profile: 0.85]."),
         click.option("--distance", type=click.Choice(["euclidean", "path"]), default=None, help="d(V) of eq. (7) [profile: euclidean]."),
         click.option("--update", type=click.Choice(["halve", "bayes"]), default=None,
@@ -50,7 +53,7 @@ def search_options(f):
         click.option("--detect-s", type=float, default=None,
                      help="Seconds per look (detector run), for the simulator's clock and the rate selection [profile: 20]."),
         click.option("--start", default="entrance", show_default=True, callback=_start,
-                     help="entrance (of the first room searched), home, or X,Y[,YAW]."),
+                     help="entrance (of eq. (1)'s first room, the same for every strategy), home, or X,Y[,YAW]."),
     ]):
         f = o(f)
     return sensor_options(f)
@@ -65,7 +68,7 @@ def config_from(kwargs):
 
 
 def _pop_search(kwargs):
-    keys = ("profile", "beta", "sigma", "rho", "distance", "update", "selection", "rooms", "background_scale", "p_detect",
+    keys = ("profile", "beta", "sigma", "sigma_mode", "rho", "distance", "update", "selection", "rooms", "background_scale", "p_detect",
             "detect_s",
             "d_min_m", "d_max_m", "fov_deg", "segments", "robot_radius_m", "occlusion")
     return {k: kwargs.pop(k) for k in keys if k in kwargs}
@@ -108,7 +111,7 @@ def search(world_yaml, priors, target, placements, index, strategy, output, star
     from objsearch.priors import load_priors
     from objsearch.probmap import build_probmap, save_probmap
     from objsearch.search import SearchLoop
-    from objsearch.simulation import load_placements, run_episode, start_pose
+    from objsearch.simulation import load_placements, run_episode, start_pose, start_room
     from objsearch.vocabulary import normalise
     from objsearch.world import load_world
     from .viewpoints_cmd import goal_list
@@ -129,7 +132,7 @@ def search(world_yaml, priors, target, placements, index, strategy, output, star
     save_probmap(pm, out / f"{target.replace(' ', '_')}.yaml", overwrite=overwrite)
 
     loop = SearchLoop(world, p, target, config, strategy=base, rng=seed, robot=robot)
-    x, y, yaw = start_pose(world, start, loop.room)
+    x, y, yaw = start_pose(world, start, start_room(world, p, target))
     step = loop.plan(x, y, yaw)
     overlays = []
     if step is not None:

@@ -198,6 +198,10 @@ def select_cmd(scored, start, profile, selection, beta, sigma, sigma_mode, dista
     }
     note(f"V* = viewpoint {sel.best.id} at ({sel.best.x:.2f}, {sel.best.y:.2f}), d = {best_d:.2f} m, "
          f"{len(sel.best_segments)} best segment(s)")
+    if not sel.best_segments:
+        top = max((s.p for s in sel.best.segments), default=0.0)
+        note(f"warning: no segment of V* passes sigma {sigma:g} ({sigma_mode}; its best segment has p = {top:.3g}): "
+             f"nothing to look at")
     _emit([out])
 
 

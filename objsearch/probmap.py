@@ -72,10 +72,12 @@ def object_weights(world: World, priors: Priors, target: str, room_prior: float)
 def gaussian_spread(values: np.ndarray, support: np.ndarray, sigma_px: float) -> np.ndarray:
     """Spread probability with a Gaussian of ``sigma_px`` cells, keep it on ``support``, renormalise.
 
-    One filter pass over the support's bounding box (padded by 4σ), whatever the number of
-    objects: the convolution is linear, so blurring the sum equals summing the blurred objects.
-    Mass that the blur moves off the support (into walls) is returned by renormalising, so the
-    result sums to what ``values`` summed to over the support.
+    One filter pass over the support's bounding box, whatever the number of objects: the
+    convolution is linear, so blurring the sum equals summing the blurred objects. No padding is
+    needed: outside the support ``values`` count as 0, which is what ``mode="constant"`` assumes
+    beyond the window, and only cells of the support are kept. Mass that the blur moves off the
+    support (into walls) is returned by renormalising, so the result sums to what ``values``
+    summed to over the support.
     """
     from scipy.ndimage import gaussian_filter
 
@@ -83,10 +85,7 @@ def gaussian_spread(values: np.ndarray, support: np.ndarray, sigma_px: float) ->
         return values * support
     rows = np.flatnonzero(support.any(axis=1))
     cols = np.flatnonzero(support.any(axis=0))
-    pad = int(math.ceil(4 * sigma_px)) + 1
-    r0, r1 = max(rows[0] - pad, 0), min(rows[-1] + pad + 1, values.shape[0])
-    c0, c1 = max(cols[0] - pad, 0), min(cols[-1] + pad + 1, values.shape[1])
-    window = (slice(r0, r1), slice(c0, c1))
+    window = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
     sub = values[window] * support[window]
     total = sub.sum()
     blurred = gaussian_filter(sub, sigma_px, mode="constant", truncate=4.0) * support[window]
@@ -113,7 +112,9 @@ def room_probability(
         p(o_τ | P) = Σ_s f(o_s, P) · p(o_τ | o_s)   where Σ_s f(o_s, P) > 0
         p(o_τ | P) = p(o_τ | r*)                   elsewhere in the room
 
-    then normalised over the room and spread by a Gaussian of ``sigma_m`` metres.
+    then normalised over the room; the first line's values (the objects' cells) are spread by a
+    Gaussian of ``sigma_m`` metres (:func:`gaussian_spread`: cut to the room, renormalised to the
+    objects' share), the second line's background stays as it is.
 
     [beyond] ``background_scale`` λ multiplies the second line (λ · p(o_τ | r*)); λ = 1 is the
     paper. Object–room priors counted per room (iTHOR) are much larger than per-image object–object
@@ -156,8 +157,11 @@ def room_probability(
         raw = support.astype(np.float64)
         total = raw.sum()
     raw /= total
+    # the Gaussian spreads each object's probability around it (the sum of per-object blurs); the
+    # background of the second line stays flat, so floor by a wall is worth as much as mid-room
+    on_objects = f_sum > 0
     sigma_px = sigma_m / world.map.info.resolution
-    return gaussian_spread(raw, support, sigma_px), notices
+    return np.where(on_objects, 0.0, raw) + gaussian_spread(np.where(on_objects, raw, 0.0), support, sigma_px), notices
 
 
 def build_probmap(

@@ -9,7 +9,7 @@ import numpy as np
 
 from .errors import InputError
 from .mapio import in_bounds, world_to_cell
-from .utility import (DEFAULT_BETA, DEFAULT_SIGMA, Selection, euclidean_distances, geodesic_distance, path_distances,
+from .utility import (DEFAULT_BETA, DEFAULT_SIGMA, SIGMA_MODES, Selection, check_sigma_can_pass, euclidean_distances, geodesic_distance, path_distances,
                       segment_rates, select)
 from .viewpoints import DEFAULT_COVERAGE, Generation, SearchSpace, generate, score
 
@@ -148,6 +148,10 @@ class SearchConfig:
             raise InputError(f"selection: expected one of {', '.join(SELECTIONS)}, got {self.selection!r}")
         if self.rooms not in ROOM_MODES:
             raise InputError(f"rooms: expected one of {', '.join(ROOM_MODES)}, got {self.rooms!r}")
+        if self.sigma_mode not in SIGMA_MODES:
+            raise InputError(f"sigma_mode: expected one of {', '.join(SIGMA_MODES)}, got {self.sigma_mode!r}")
+        if self.sigma_mode == "relative" and not 0 < self.sigma <= 1:
+            raise InputError(f"sigma: in relative mode it must lie in (0, 1], got {self.sigma}")
 
 
 STRATEGIES = {
@@ -184,6 +188,8 @@ class SearchState:
     blocked: list = field(default_factory=list)  # [x, y] of viewpoints the robot could not reach
     last_stop: list | None = None  # [row, col] of the last planned viewpoint: a viewpoint is counted once per stop
     closed: list = field(default_factory=list)  # rooms: "joint": rooms that no fresh draw shows anything new in
+    visit: list | None = None  # [room, row, col] of the stop the last look was made from
+    visit_halved: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # cells halved there
 
 
 class SearchLoop:
@@ -241,6 +247,8 @@ class SearchLoop:
                 m = self.world.searchable(room_id)
                 prob = m / m.sum()
             sp = search_space(self.world, prob, room_id, self.config.sensor, self.config.robot_radius_m)
+            if self.chooser != "random" and not self.rate:
+                check_sigma_can_pass(self.config.sigma, self.config.sigma_mode, float(sp.prob.max()), f"room {room_id!r}")
             self._spaces[room_id] = sp
             self.s.prob.setdefault(room_id, sp.prob.ravel().copy())
             self.s.explored.setdefault(room_id, np.zeros(0, dtype=np.int64))
@@ -267,13 +275,14 @@ class SearchLoop:
                 "explored": {k: v.tolist() for k, v in self.s.explored.items()},
                 "looks": self.s.looks, "viewpoints": self.s.viewpoints, "rooms_searched": self.s.rooms_searched,
                 "blocked": self.s.blocked, "last_stop": self.s.last_stop, "closed": self.s.closed, "found": self.found,
-                "rng": self.rng.bit_generator.state}
+                "visit": self.s.visit, "visit_halved": self.s.visit_halved.tolist(), "rng": self.rng.bit_generator.state}
 
     def restore(self, d: dict) -> None:
         self.s = SearchState(d["room_order"], d["room_index"], {k: np.array(v) for k, v in d["prob"].items()},
                              {k: np.array(v, dtype=np.int64) for k, v in d["explored"].items()}, d["looks"],
                              d["viewpoints"], list(d["rooms_searched"]), [list(b) for b in d.get("blocked", [])],
-                             d.get("last_stop"), list(d.get("closed", [])))
+                             d.get("last_stop"), list(d.get("closed", [])), d.get("visit"),
+                             np.array(d.get("visit_halved", []), dtype=np.int64))
         self.found = d["found"]
         self.rng.bit_generator.state = d["rng"]
 
@@ -452,7 +461,13 @@ class SearchLoop:
         return int((~explored[cells]).sum())
 
     def looked(self, step: Step, segment, detected: bool) -> bool:
-        """Report one look; updates probabilities (eq. 10) and coverage (eq. 4). Returns found."""
+        """Report one look; updates probabilities (eq. 10) and coverage (eq. 4). Returns found.
+
+        Eq. (10) halves the cells of the explored area once per visit: the looks made from one stop
+        (one viewpoint, consecutive looks) halve each cell once, so the 13° where neighbouring
+        segments overlap are not halved twice. A new stop halves again. The Bayes update instead
+        counts every look, since each detector run is one more observation with miss rate m.
+        """
         from .visibility import segment_cells
 
         self.s.looks += 1
@@ -467,7 +482,12 @@ class SearchLoop:
         flat = r * sp.prob.shape[1] + c
         prob = self.s.prob[step.room].reshape(sp.prob.shape)
         if self.config.update == "halve":
-            prob = update_halve(prob, flat)
+            stop = [step.room, int(step.viewpoint.row), int(step.viewpoint.col)]
+            if stop != self.s.visit:
+                self.s.visit, self.s.visit_halved = stop, np.zeros(0, dtype=np.int64)
+            fresh = np.setdiff1d(flat, self.s.visit_halved)
+            self.s.visit_halved = np.union1d(self.s.visit_halved, fresh)
+            prob = update_halve(prob, fresh)
         else:
             prob = update_bayes(prob, flat, self.config.miss_rate)
         self.s.prob[step.room] = prob.ravel()

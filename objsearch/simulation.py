@@ -145,6 +145,17 @@ def shortest_success_path(world, sensor, passable, start_cell, tx, ty, opaque) -
     return best
 
 
+def start_room(world, priors, target: str, room: str | None = None) -> str | None:
+    """The room whose entrance an episode starts at, the same for every strategy: ``room`` (the
+    paper's protocol), else eq. (1)'s first room that a robot can stand in. ``random`` searches its
+    rooms in its own shuffled order, but from this same pose, so that ratios compare like with like."""
+    if room is not None:
+        return room
+    from .probmap import rank_rooms
+
+    return next((r.room_id for r in rank_rooms(world, priors, target) if world.standable(r.room_id).any()), None)
+
+
 def start_pose(world, spec, first_room: str | None):
     """``entrance`` (of the first room searched), ``home``, or an (x, y, yaw) tuple."""
     if isinstance(spec, tuple):
@@ -181,7 +192,7 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
     info = world.map.info
     opaque = world.opaque
     passable = passable_grid(world, config.robot_radius_m)
-    x, y, yaw = start_pose(world, start, loop.room)
+    x, y, yaw = start_pose(world, start, start_room(world, priors, placement.target, room))
     sr, sc = world_to_cell(info, x, y)
     if not in_bounds(info, sr, sc):
         raise InputError(f"start ({x:g}, {y:g}) lies outside the map")
@@ -190,7 +201,7 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
     dist = t = 0.0
     segments = 0
     path = [(x, y)]
-    first_room = loop.room
+    searched_first = loop.room
     while True:
         step = loop.plan(x, y, yaw)
         if step is None:
@@ -227,7 +238,7 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
         if found:
             break
     if loop.s.rooms_searched:  # rooms: joint may begin elsewhere than eq. (1)'s first room
-        first_room = loop.s.rooms_searched[0]
+        searched_first = loop.s.rooms_searched[0]
     success = loop.found and target_visible_any(world, config.sensor, x, y, placement, opaque)
     target_room = world.room_at(placement.x, placement.y)
     if success and math.isfinite(ell):
@@ -237,8 +248,8 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
     return {
         "target": placement.target, "x": placement.x, "y": placement.y, "strategy": strategy, "seed": seed,
         "found": bool(loop.found), "success": bool(success), "distance_m": round(dist, 4), "time_s": round(t, 3),
-        "coverage": round(loop.coverage(first_room), 4), "viewpoints": loop.s.viewpoints, "segments": segments,
-        "rooms_searched": len(loop.s.rooms_searched), "first_room": first_room,
+        "coverage": round(loop.coverage(searched_first), 4), "viewpoints": loop.s.viewpoints, "segments": segments,
+        "rooms_searched": len(loop.s.rooms_searched), "first_room": searched_first,
         "target_room": target_room.id if target_room else None,
         "shortest_m": round(ell, 4) if math.isfinite(ell) else None, "spl": round(spl, 4),
         "path": [[round(a, 3), round(b, 3)] for a, b in path],

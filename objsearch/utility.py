@@ -150,6 +150,16 @@ def best_segments(v: Viewpoint, sigma: float, mode: str = "relative") -> tuple[S
     return tuple(sorted(chosen, key=lambda s: (-s.p, s.q)))
 
 
+def check_sigma_can_pass(sigma: float, mode: str, p_max: float, where: str) -> None:
+    """Refuse an absolute σ of eq. (9) that no segment can pass: p(θ_q) is a mean of cell
+    probabilities (eq. 6), so it never exceeds the map's largest cell ``p_max``, and the search
+    would end at once with nothing looked at. Pixel probabilities scale with 1 / |R(r)|."""
+    if mode == "absolute" and not sigma < p_max:
+        raise InputError(f"sigma: {sigma:g} (absolute) is not below the highest cell probability of {where} "
+                         f"({p_max:.3g}), so no segment can pass eq. (9); use --sigma-mode relative or a "
+                         f"sigma below {p_max:.3g}")
+
+
 def select(viewpoints: list[Viewpoint], distances_m: np.ndarray, beta: float = DEFAULT_BETA,
            sigma: float = DEFAULT_SIGMA, sigma_mode: str = "relative", d_floor_m: float = 0.05) -> Selection:
     """Eq. (7)–(9) over scored viewpoints; ties broken by lower viewpoint id."""

@@ -41,9 +41,33 @@ def test_gaussian_keeps_mass_in_room(six_room, tmp_path):
     pm, _ = build_probmap(world, hand_priors(tmp_path), "cup", sigma_m=1.0)
     assert pm.values.sum() == pytest.approx(1.0, abs=1e-12)
     assert (pm.values[0, :] == 0).all() and (pm.values[:, 0] == 0).all()  # walls stay 0
-    r, c = np.unravel_index(pm.values.argmax(), pm.values.shape)
-    assert 4 <= r <= 5 and 2 <= c <= 3  # the table still peaks
     assert pm.values[1, 6] < pm.values[4, 2]
+    # the background is not blurred: the objects' cells keep their share of the mass, 1.2 / 4.4
+    assert pm.values[1:7, 1:7].sum() - 32 * 0.1 / 4.4 == pytest.approx(1.2 / 4.4, abs=1e-12)
+
+
+def test_gaussian_spreads_each_object_and_leaves_the_background_flat(tmp_path):
+    """A 9x9 room at 0.5 m per cell, one cell of dining table in the middle, sigma = 0.5 m = 1 cell.
+
+    Before the blur: the table 0.6 / 8.6, each of the 80 other cells 0.1 / 8.6. The blur uses
+    scipy's kernel w(k) = exp(-k^2 / 2) / sum_{j=-4..4} exp(-j^2 / 2) (truncated at 4 sigma, which
+    is exactly the room), so nothing leaves the room and every cell gets
+    background + 0.6 / 8.6 * w(dr) * w(dc); the table's own cell gets no background.
+    """
+    art = "\n".join(["#" * 11] + ["#" + "." * 9 + "#"] * 9 + ["#" * 11])
+    m = write_ascii_map(tmp_path, art, resolution=0.5)
+    w = write_world(tmp_path, m, rooms=[{"id": "k", "type": "kitchen", "polygon": box(0.5, 0.5, 5.0, 5.0)}],
+                    objects=[{"id": "t", "class": "dining table", "confidence": 1.0,
+                              "footprint": box(2.5, 2.5, 3.0, 3.0)}])
+    pm, _ = build_probmap(load_world(w), hand_priors(tmp_path), "cup", sigma_m=0.5)
+    k = np.arange(-4, 5)
+    wk = np.exp(-k**2 / 2) / np.exp(-k**2 / 2).sum()
+    expected = np.zeros((11, 11))
+    expected[1:10, 1:10] = 0.1 / 8.6 + 0.6 / 8.6 * np.outer(wk, wk)
+    expected[5, 5] = 0.6 / 8.6 * wk[4] ** 2
+    np.testing.assert_allclose(pm.values, expected, rtol=1e-12, atol=0)
+    # sigma in cells is sigma_m / resolution: the next cell holds exp(-1/2) of the centre's blur
+    assert (pm.values[5, 6] - 0.1 / 8.6) / pm.values[5, 5] == pytest.approx(np.exp(-0.5), rel=1e-12)
 
 
 def two_rooms(tmp_path, objects=()):

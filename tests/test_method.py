@@ -1,0 +1,212 @@
+"""The method and the baseline as docs/method.md states them, from hand-computed values.
+
+Eq. (10) once per visit per cell, the absolute σ of eq. (9) refused when no segment can pass,
+every strategy of an episode starting from the same pose, and the facts docs/method.md states
+about the shipped priors.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from objsearch.errors import InputError
+from objsearch.priors import load_priors
+from objsearch.search import SearchConfig, SearchLoop, Step, update_bayes
+from objsearch.simulation import Placement, run_episode
+from objsearch.viewpoints import Segment, Viewpoint
+from objsearch.visibility import SensorModel
+from objsearch.world import load_world
+from objsearch_cli.main import cli
+
+from .conftest import EXAMPLE, PRIORS, box, write_ascii_map, write_priors, write_world
+
+# 12 x 4 free cells at 0.5 m: west is columns 1-6, east columns 7-12 (image rows 1-4 both)
+ART = """
+    ##############
+    #............#
+    #............#
+    #............#
+    #............#
+    ##############
+"""
+SENSOR = SensorModel(0.6, 2.0, 58.0, 8)
+
+
+@pytest.fixture
+def hall(tmp_path):
+    m = write_ascii_map(tmp_path, ART, resolution=0.5)
+    rooms = [{"id": "west", "type": "kitchen", "polygon": box(0.5, 0.5, 3.5, 2.5), "entrance": [1.0, 1.5]},
+             {"id": "east", "type": "bedroom", "polygon": box(3.5, 0.5, 6.5, 2.5), "entrance": [6.0, 1.5]}]
+    world = load_world(write_world(tmp_path, m, rooms))
+    pri = load_priors(write_priors(tmp_path / "p.json", room_pairs={("cup", "kitchen"): 9, ("cup", "bedroom"): 1},
+                                   room_givens={"kitchen": 10, "bedroom": 10}, obj_pairs={}, obj_givens={},
+                                   classes_room={"cup"}, classes_obj={"cup"}))
+    return world, pri, SearchConfig(sensor=SENSOR, robot_radius_m=0.1, rho=0.85)
+
+
+def sector_cells(row, col, q, rows=range(1, 5), cols=range(1, 7)):
+    """The west room's cells in segment q of a viewpoint at (row, col), by hand: 0.6 m <= distance
+    <= 2.0 m (0.5 m cells) and bearing within 29 degrees of q * 45 degrees (+x east, -row north)."""
+    out = set()
+    for r in rows:
+        for c in cols:
+            d = 0.5 * math.hypot(r - row, c - col)
+            bearing = math.degrees(math.atan2(-(r - row), c - col))
+            off = abs((bearing - 45 * q + 180) % 360 - 180)
+            if 0.6 <= d <= 2.0 and off <= 29 + 1e-9:
+                out.add((r, c))
+    return out
+
+
+def _step(world, row, col):
+    from objsearch.mapio import cell_to_world
+
+    x, y = cell_to_world(world.map.info, row, col)
+    return Step("west", Viewpoint(0, float(x), float(y), row, col), [], 1)
+
+
+def _look(loop, step, q):
+    assert not loop.looked(step, Segment(q, q * math.pi / 4, 0.0, 0), detected=False)
+
+
+def test_eq10_halves_each_cell_once_per_visit(hall):
+    world, pri, cfg = hall
+    loop = SearchLoop(world, pri, "cup", cfg, rng=0)
+    loop.space("west")  # no objects: 1/24 on each of the 24 cells of the west room
+    a, b = _step(world, 2, 2), _step(world, 2, 6)
+    q0, q1, q4 = sector_cells(2, 2, 0), sector_cells(2, 2, 1), sector_cells(2, 6, 4)
+    overlap = q0 & q1
+    assert len(overlap) > 0 and len(q4 & (q0 | q1)) > 0  # both cases occur on this grid
+    _look(loop, a, 0)
+    _look(loop, a, 1)  # the same visit: the overlap of q0 and q1 is halved once, not twice
+    _look(loop, b, 4)  # another stop: a new visit halves again
+    expected = np.zeros((6, 14))
+    expected[1:5, 1:7] = 1 / 24
+    for cell in q0 | q1:
+        expected[cell] *= 0.5
+    for cell in q4:
+        expected[cell] *= 0.5
+    np.testing.assert_allclose(loop.s.prob["west"].reshape(6, 14), expected, rtol=1e-12, atol=0)
+    # a look that detects the target changes nothing
+    before = loop.s.prob["west"].copy()
+    assert loop.looked(b, Segment(0, 0.0, 0.0, 0), detected=True)
+    np.testing.assert_array_equal(loop.s.prob["west"], before)
+
+
+def test_eq10_visit_survives_a_resume(hall):
+    world, pri, cfg = hall
+    loop = SearchLoop(world, pri, "cup", cfg, rng=0)
+    loop.space("west")
+    a = _step(world, 2, 2)
+    _look(loop, a, 0)
+    back = SearchLoop(world, pri, "cup", cfg, rng=1)
+    back.restore(json.loads(json.dumps(loop.state())))
+    _look(back, a, 1)
+    expected = np.zeros((6, 14))
+    expected[1:5, 1:7] = 1 / 24
+    for cell in sector_cells(2, 2, 0) | sector_cells(2, 2, 1):
+        expected[cell] *= 0.5
+    np.testing.assert_allclose(back.s.prob["west"].reshape(6, 14), expected, rtol=1e-12, atol=0)
+
+
+def test_bayes_update_counts_every_look(hall):
+    world, pri, cfg = hall
+    from dataclasses import replace
+
+    loop = SearchLoop(world, pri, "cup", replace(cfg, update="bayes", miss_rate=0.2), rng=0)
+    loop.space("west")
+    a = _step(world, 2, 2)
+    _look(loop, a, 0)
+    _look(loop, a, 1)
+    n0, n1 = sector_cells(2, 2, 0), sector_cells(2, 2, 1)
+    # by hand: after q0, cells of q0 hold 0.2 p, the rest p, all over Z0; then q1 likewise
+    p = np.zeros((6, 14))
+    p[1:5, 1:7] = 1 / 24
+    for cells in (n0, n1):
+        seen = sum(p[c] for c in cells)
+        for c in cells:
+            p[c] *= 0.2
+        p /= 1 - 0.8 * seen
+    np.testing.assert_allclose(loop.s.prob["west"].reshape(6, 14), p, rtol=1e-12, atol=0)
+
+
+def test_bayes_update_with_a_miss_rate_other_than_a_half():
+    # m = 0.2: 0.4 -> 0.08, Z = 1 - 0.8 * 0.4 = 0.68
+    out = update_bayes(np.array([[0.4, 0.6]]), np.array([0]), 0.2)
+    np.testing.assert_allclose(out, [[0.08 / 0.68, 0.6 / 0.68]], rtol=1e-12)
+
+
+def test_absolute_sigma_that_no_segment_can_pass_is_refused(hall):
+    world, pri, cfg = hall
+    from dataclasses import replace
+
+    # the west room's cells hold 1/24 = 0.0417 each: no mean of them can exceed 0.9 or 1/24
+    top = float(SearchLoop(world, pri, "cup", cfg).space("west").prob.max())
+    assert top == pytest.approx(1 / 24, rel=1e-12)
+    for sigma in (0.9, top):
+        loop = SearchLoop(world, pri, "cup", replace(cfg, sigma=sigma, sigma_mode="absolute"), rng=0)
+        with pytest.raises(InputError, match=r"sigma: .* \(absolute\) is not below the highest cell probability of "
+                                             r"room 'west' \(0.0417\)"):
+            loop.plan(1.0, 1.5)
+    # just below it, every segment that covers cells passes
+    loop = SearchLoop(world, pri, "cup", replace(cfg, sigma=0.04, sigma_mode="absolute"), rng=0)
+    step = loop.plan(1.0, 1.5)
+    assert step is not None and len(step.segments) == sum(s.cells > 0 for s in step.viewpoint.segments)
+    # random ignores eq. (9) when nothing passes, and the rate selection has no sigma
+    assert SearchLoop(world, pri, "cup", replace(cfg, sigma=0.9, sigma_mode="absolute"), "random", rng=0).plan(1.0, 1.5)
+    assert SearchLoop(world, pri, "cup", replace(cfg, sigma=0.9, sigma_mode="absolute", selection="rate"),
+                      rng=0).plan(1.0, 1.5, 0.0)
+    with pytest.raises(InputError, match="sigma_mode: expected one of relative, absolute"):
+        replace(cfg, sigma_mode="loose")
+    with pytest.raises(InputError, match=r"sigma: in relative mode it must lie in \(0, 1\], got 1.5"):
+        replace(cfg, sigma=1.5)
+
+
+@pytest.mark.parametrize("command", ["search", "simulate", "benchmark", "tune-beta", "serve-robot"])
+def test_sigma_mode_is_offered_wherever_sigma_is(command):
+    r = CliRunner().invoke(cli, [command, "--help"])
+    assert r.exit_code == 0 and "--sigma-mode [relative|absolute]" in r.output and "--sigma FLOAT" in r.output
+
+
+def test_simulate_refuses_an_absolute_sigma_in_one_line(tmp_path):
+    pl = tmp_path / "pl.yaml"
+    pl.write_text("placements:\n- {target: cup, x: 6.9, y: 0.85}\n")
+    r = CliRunner().invoke(cli, ["simulate", str(EXAMPLE), "--placements", str(pl), "--sigma-mode", "absolute"])
+    assert r.exit_code == 1 and r.stdout == ""
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "sigma: 0.9 (absolute) is not below the highest cell probability" in lines[0]
+
+
+def test_every_strategy_of_an_episode_starts_from_the_same_pose(hall):
+    world, pri, cfg = hall
+    # seed 3 shuffles random's rooms to east first, so its own first room's entrance would be (6.0, 1.5)
+    assert SearchLoop(world, pri, "cup", cfg, "random", rng=3).s.room_order == ["east", "west"]
+    starts = set()
+    for strategy in ("paper", "random", "nearest", "greedy"):
+        rec = run_episode(world, pri, Placement("cup", 2.0, 1.5), cfg, strategy=strategy, seed=3, start="entrance")
+        starts.add(tuple(rec["path"][0]))
+    assert starts == {(1.0, 1.5)}  # the entrance of eq. (1)'s first room, west (p = 10/12)
+    rec = run_episode(world, pri, Placement("cup", 2.0, 1.5), cfg, strategy="random", seed=3, start="entrance")
+    assert rec["first_room"] == "east"  # random still searches its own order, from the same pose
+
+
+def test_the_priors_facts_docs_method_states():
+    """docs/method.md, Decisions: Priors: NYU's classes hold none of the five targets (iTHOR alone
+    counts them in rooms), while tv and book sum NYU images and iTHOR rooms into one count."""
+    pri = load_priors(PRIORS)
+    nyu = next(s for s in pri.sources if "scene_objects13" in s.name)
+    ithor = next(s for s in pri.sources if "room_objects" in s.name)
+    for target in ("cup", "laptop", "bowl", "remote", "bottle"):
+        assert target not in nyu.classes and target in ithor.classes
+        e = pri.object_room(target, "kitchen")
+        assert e.count_given == ithor.givens["kitchen"] == 20
+    for target in ("tv", "book"):
+        e = pri.object_room(target, "kitchen")
+        assert e.count_given == nyu.givens["kitchen"] + ithor.givens["kitchen"] == 106 + 20
+        n = nyu.pairs.get((target, "kitchen"), 0) + ithor.pairs.get((target, "kitchen"), 0)
+        assert e.probability == pytest.approx((n + 1) / (126 + 2))
