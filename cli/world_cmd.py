@@ -1,4 +1,4 @@
-"""``objsearch world show | plot | check``."""
+"""``objsearch world show | plot | check | generate``."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import json
 
 import click
 
-from .options import fail, handle_errors, json_opt, note, output_opt, overwrite_opt
+from .options import fail, handle_errors, json_opt, note, output_opt, overwrite_opt, seed_opt
 
 
 @click.group("world")
@@ -87,3 +87,42 @@ def check(world_yaml):
     if errors:
         fail(f"{world_yaml}: {len(errors)} problem(s) found")
     click.echo(f"{world_yaml}: valid")
+
+
+@world_group.command("generate")
+@click.option("-o", "--output", required=True, type=click.Path(file_okay=False), help="Folder: one house_NNN/ per house.")
+@click.option("--count", type=click.IntRange(min=1), default=1, show_default=True, help="How many houses.")
+@click.option("--start", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Index of the first house (house i of a seed is the same whatever --count).")
+@click.option("--rooms", default="1-8", show_default=True, help="Rooms per house: N or MIN-MAX (uniform).")
+@click.option("--size", type=float, default=1.0, show_default=True, help="Scale of every room's area (0.5-3).")
+@click.option("--density", type=float, default=1.0, show_default=True,
+              help="Scale of the furniture count (0-3; 1 = 0.3 pieces per m² of floor; 0 = only a bed, a couch, a counter...).")
+@click.option("--targets", default=",".join(__import__("objsearch.housegen", fromlist=["x"]).DEFAULT_TARGETS),
+              show_default=True, help="Comma-separated target classes to place (each on ProcTHOR receptacles).")
+@click.option("--per-target", type=click.IntRange(min=1), default=3, show_default=True, help="Placements per target class.")
+@seed_opt
+@overwrite_opt
+@handle_errors
+def generate(output, count, start, rooms, size, density, targets, per_target, seed, overwrite):
+    """Procedural houses from ProcTHOR's data: map_server PGM/YAML, world.yaml and targets.yaml each.
+
+    Rooms of ProcTHOR's four types split a rectangle, joined by 0.9 m doors; furniture of real
+    sizes along walls and in the open, none overlapping and all reachable by a robot of radius
+    0.18 m; targets on receptacles by receptacles.json (docs/corpus.md). Same seed, same bytes.
+
+    \b
+    Example:
+      objsearch world generate -o houses/ --count 6 --seed 1 --rooms 3-6
+      objsearch world plot houses/house_000/world.yaml -o house.png
+    """
+    from objsearch.housegen import HouseOptions, generate as generate_houses, parse_rooms
+    from objsearch.vocabulary import load_vocabulary
+
+    vocab = load_vocabulary()
+    names = tuple(vocab.map(t) or t.strip() for t in targets.split(",") if t.strip())
+    opts = HouseOptions(rooms=parse_rooms(rooms), size=size, density=density, targets=names, per_target=per_target)
+    paths = generate_houses(output, count, seed, opts, overwrite=overwrite, start=start,
+                            progress=lambda i, h: note(f"{h.name}: {len(h.rooms)} rooms, {len(h.items)} objects, "
+                                                       f"{len(h.placements)} placements"))
+    note(f"wrote {len(paths)} house(s) under {output}/")
