@@ -218,8 +218,8 @@ def _live_plot(world, target, config, path):
 
     def draw(loop, poses, v, seg, detected):
         values = np.zeros(world.map.data.shape)
-        for prob in loop.s.prob.values():
-            values += np.asarray(prob).reshape(values.shape)
+        for room in loop.s.prob:
+            values += loop.full_map(room)
         pm = ProbMap(values, world.map.info, target, None)
         ov = [{"path": [list(p) for p in poses]}, {"best": {"x": v.x, "y": v.y}, "best_segments": [{"yaw": seg.yaw}]}]
         plot_probmap(pm, world, path, overlays=ov, sensor=config.sensor, dpi=90,

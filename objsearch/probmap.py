@@ -60,10 +60,12 @@ def rank_rooms(world: World, priors: Priors, target: str) -> list[RankedRoom]:
     return [ranked[k] for k in order]
 
 
-def object_weights(world: World, priors: Priors, target: str, room_prior: float) -> list[tuple[float, Estimate | None]]:
-    """p(o_τ | o_s) for each mapped object (the room prior where the priors know nothing of c_s)."""
+def object_weights(world: World, priors: Priors, target: str, room_prior: float,
+                   indices=None) -> list[tuple[float, Estimate | None]]:
+    """p(o_τ | o_s) for each mapped object, or those at ``indices`` (the room prior where the
+    priors know nothing of c_s)."""
     out = []
-    for obj in world.objects:
+    for obj in (world.objects if indices is None else [world.objects[i] for i in indices]):
         e = priors.object_object(target, obj.cls)
         out.append((e.probability if e is not None else room_prior, e))
     return out
@@ -104,6 +106,7 @@ def room_probability(
     sigma_m: float = DEFAULT_SIGMA_M,
     room_prior: float | None = None,
     background_scale: float = 1.0,
+    window: tuple[slice, slice] | None = None,
 ) -> tuple[np.ndarray, list[str]]:
     """Eq. (2): p(o_τ | P) over the cells of room ``room_id``, summing to 1 over the room.
 
@@ -120,6 +123,8 @@ def room_probability(
     paper. Object–room priors counted per room (iTHOR) are much larger than per-image object–object
     priors (COCO), which makes empty floor hotter than furniture; λ < 1 restores the contrast. The room's cells
     are R(r) = :meth:`World.searchable`. Returns the map and a list of notices (fallbacks used).
+    With ``window`` (:meth:`World.room_box`) the map covers that window only: the same values,
+    at the cost of the room rather than the map.
 
     Examples
     --------
@@ -127,7 +132,9 @@ def room_probability(
     object's cells get 0.5 · 0.6 = 0.3, the rest 0.1, before normalisation (tests/test_probmap.py).
     """
     notices = []
-    support = world.searchable(room_id)
+    if window is None:
+        window = (slice(0, world.map.data.shape[0]), slice(0, world.map.data.shape[1]))
+    support = world.searchable(room_id, window)
     if not support.any():
         raise InputError(f"{world.path}: rooms: room {room_id!r} has no free cell to search")
     if room_prior is None:
@@ -138,20 +145,25 @@ def room_probability(
     if not (0 < background_scale <= 1):
         raise InputError(f"background_scale: must lie in (0, 1], got {background_scale}")
     background = background_scale * room_prior
+    # only the objects that reach the window: a room's map costs what its objects cost
+    near = world.objects_in(window)
+    weights = object_weights(world, priors, target, background, near)
     # an object whose class the priors do not know says nothing: its cells get the background value
-    for obj, fp, (p_to, est) in zip(world.objects, world.object_footprints, object_weights(world, priors, target, background)):
-        if fp.cells == 0:
+    for k, (p_to, est) in zip(near, weights):
+        obj, fp = world.objects[k], world.object_footprints[k]
+        win, mask = fp.within(window)
+        if not mask.any():
             continue
-        win = fp.window
-        f = fp.mask * obj.confidence
+        f = mask * obj.confidence
         f_sum[win] += f
         weighted[win] += f * p_to
-        if est is None and (support[win] & fp.mask).any():
+        if est is None and (support[win] & mask).any():
             unknown.add(obj.cls)
     if unknown:
         notices.append(f"no object–object prior for {', '.join(sorted(unknown))}: their cells get the background value")
     raw = np.where(f_sum > 0, weighted, background) * support
-    total = raw.sum()
+    # summed over the room's cells only, so that the window it is computed on does not round it
+    total = raw[support].sum()
     if not total > 0:
         notices.append(f"priors give 0 everywhere in room {room_id!r}: using a uniform map")
         raw = support.astype(np.float64)
@@ -182,22 +194,29 @@ def build_probmap(
         raise InputError(f"sigma_m: must be a non-negative number of metres, got {sigma_m!r}")
     ranked = rank_rooms(world, priors, target)
     notices = [f"{r.room_id} ({r.room_type}): no object–room prior, {r.fallback}" for r in ranked if r.fallback]
+    # each room's map is computed over its own box (the blur stays inside the room), so the house
+    # costs the sum of its rooms: linear in cells, not rooms x cells
+    margin = 0
+    values = np.zeros(world.map.data.shape, dtype=np.float64)
     if all_rooms:
-        values = np.zeros(world.map.data.shape, dtype=np.float64)
-        total = sum(r.probability for r in ranked if world.searchable(r.room_id).any())
+        windows = {r.room_id: world.room_box(r.room_id, margin) for r in ranked}
+        empty = {r.room_id for r in ranked if not world.searchable(r.room_id, windows[r.room_id]).any()}
+        total = sum(r.probability for r in ranked if r.room_id not in empty)
         for r in ranked:
-            if not world.searchable(r.room_id).any():
+            if r.room_id in empty:
                 notices.append(f"room {r.room_id!r} has no free cell: left out")
                 continue
-            m, n = room_probability(world, priors, target, r.room_id, sigma_m, r.probability, background_scale)
+            win = windows[r.room_id]
+            m, n = room_probability(world, priors, target, r.room_id, sigma_m, r.probability, background_scale, win)
             notices.extend(n)
-            values += m * (r.probability / total)
+            values[win] += m * (r.probability / total)
         room = None
     else:
         room = room_id if room_id is not None else ranked[0].room_id
         world.room(room)  # raises for an unknown id
         rp = next(r.probability for r in ranked if r.room_id == room)
-        values, n = room_probability(world, priors, target, room, sigma_m, rp, background_scale)
+        win = world.room_box(room, margin)
+        values[win], n = room_probability(world, priors, target, room, sigma_m, rp, background_scale, win)
         notices.extend(n)
     meta = {"sigma_m": sigma_m, "background_scale": background_scale, "priors": priors.path, "smoothing_alpha": priors.alpha}
     return ProbMap(values, world.map.info, target, room, ranked, meta, world.path), notices

@@ -220,6 +220,7 @@ class SearchLoop:
         self.rng = np.random.default_rng(rng)
         self.found = False
         self._spaces = {}
+        self._views = {}
         self._room_p = {}
         if room is not None:
             order = [room]
@@ -236,24 +237,41 @@ class SearchLoop:
     # -- state ---------------------------------------------------------------------------------
 
     def space(self, room_id):
+        """Room ``room_id``'s search space under the current (eq.-(10)-updated) map.
+
+        Everything is cut to the room's window (:func:`~objsearch.viewpoints.space_window`):
+        ``s.prob`` and ``s.explored`` hold window-sized maps and scene indices, so a look costs the
+        same in a house and in a city of houses. The view is rebuilt only when the map changed.
+        """
         from .probmap import room_probability
-        from .viewpoints import search_space
+        from .viewpoints import search_space, space_window
 
         if room_id not in self._spaces:
+            window = space_window(self.world, room_id, self.config.sensor)
             if self.use_priors:
                 prob, _ = room_probability(self.world, self.priors, self.target, room_id, self.config.sigma_m,
-                                           background_scale=self.config.background_scale)
+                                           background_scale=self.config.background_scale, window=window)
             else:
-                m = self.world.searchable(room_id)
+                m = self.world.searchable(room_id, window)
                 prob = m / m.sum()
-            sp = search_space(self.world, prob, room_id, self.config.sensor, self.config.robot_radius_m)
+            sp = search_space(self.world, prob, room_id, self.config.sensor, self.config.robot_radius_m, window)
             if self.chooser != "random" and not self.rate:
                 check_sigma_can_pass(self.config.sigma, self.config.sigma_mode, float(sp.prob.max()), f"room {room_id!r}")
             self._spaces[room_id] = sp
             self.s.prob.setdefault(room_id, sp.prob.ravel().copy())
             self.s.explored.setdefault(room_id, np.zeros(0, dtype=np.int64))
         sp = self._spaces[room_id]
-        return sp.with_prob(self.s.prob[room_id].reshape(sp.prob.shape))
+        prob = self.s.prob[room_id]
+        view = self._views.get(room_id)
+        if view is None or view[0] is not prob:
+            view = (prob, sp.with_prob(prob.reshape(sp.prob.shape)))
+            self._views[room_id] = view
+        return view[1]
+
+    def full_map(self, room_id) -> np.ndarray:
+        """Room ``room_id``'s current probabilities on the whole map's grid (for drawing)."""
+        sp = self.space(room_id)
+        return sp.to_map(self.s.prob[room_id], self.world.map.data.shape)
 
     @property
     def room(self):
@@ -478,8 +496,7 @@ class SearchLoop:
         if detected:
             self.found = True
             return True
-        r, c = sp.scene.unflat(cells)
-        flat = r * sp.prob.shape[1] + c
+        flat = sp.scene.local(cells)
         prob = self.s.prob[step.room].reshape(sp.prob.shape)
         if self.config.update == "halve":
             stop = [step.room, int(step.viewpoint.row), int(step.viewpoint.col)]

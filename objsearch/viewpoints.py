@@ -66,11 +66,14 @@ class SearchSpace:
     opaque: np.ndarray  # (H, W) bool: blocks the camera
     info: object  # MapInfo
     sensor: SensorModel = field(default_factory=SensorModel)
+    #: map cell (row, col) of the arrays' top-left cell: they cover a window of the map (a room's
+    #: bounding box plus the sensor's reach, see :func:`search_space`); viewpoints use map cells
+    origin: tuple[int, int] = (0, 0)
 
     def __post_init__(self):
         st = stencil(self.info.resolution, self.sensor, self.info.origin_yaw)
         self.stencil = st
-        self.scene = Scene.build(self.prob, self.searchable, self.opaque, st.radius)
+        self.scene = Scene.build(self.prob, self.searchable, self.opaque, st.radius, self.origin)
 
     def with_prob(self, prob: np.ndarray) -> "SearchSpace":
         """The same space over another probability map (after an eq.-(10) update); grids are shared."""
@@ -79,25 +82,44 @@ class SearchSpace:
         s = object.__new__(SearchSpace)
         s.__dict__.update(self.__dict__)
         s.prob = prob
-        flat = self.scene.prob.copy()
-        H, W = prob.shape
-        P = self.scene.pad
-        flat.reshape(H + 2 * P, W + 2 * P)[P : P + H, P : P + W] = prob
-        s.scene = dc_replace(self.scene, prob=flat)
+        s.scene = dc_replace(self.scene, prob=Scene.padded(prob, self.scene.pad, 0.0, np.float64))
         return s
+
+    def to_map(self, values: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+        """A (window-sized) array of this space placed on a zero map of ``shape``."""
+        out = np.zeros(shape, dtype=np.asarray(values).dtype)
+        H, W = self.prob.shape
+        r0, c0 = self.origin
+        out[r0 : r0 + H, c0 : c0 + W] = np.asarray(values).reshape(H, W)
+        return out
+
+
+def space_window(world, room_id: str | None, sensor: SensorModel) -> tuple[slice, slice]:
+    """The window a room's search space covers: its bounding box plus the sensor's reach, so that
+    every cell a viewpoint in the room can see, or be blocked by, lies inside it."""
+    R = stencil(world.map.info.resolution, sensor, world.map.info.origin_yaw).radius
+    return world.room_box(room_id, R + 1)
 
 
 def search_space(world, prob: np.ndarray, room_id: str | None, sensor: SensorModel,
-                 robot_radius_m: float = DEFAULT_ROBOT_RADIUS_M) -> SearchSpace:
-    """The search space of ``room_id`` (None: every room) on a world."""
+                 robot_radius_m: float = DEFAULT_ROBOT_RADIUS_M, window: tuple[slice, slice] | None = None) -> SearchSpace:
+    """The search space of ``room_id`` (None: every room) on a world, cut to :func:`space_window`.
+
+    ``prob`` covers the whole map, or ``window`` when that is given (it must be the room's
+    :func:`space_window`).
+    """
     omap = world.map
-    standable = world.room_mask(room_id) & world.passable(robot_radius_m)
-    searchable = world.searchable(room_id)
+    if window is None:
+        window = space_window(world, room_id, sensor)
+        prob = prob[window]
+    standable = world.room_mask(room_id, window) & world.passable(robot_radius_m)[window]
+    searchable = world.searchable(room_id, window)
     if not standable.any():
         where = f"room {room_id!r}" if room_id else "the world"
         raise InputError(f"{world.path}: {where} has no free cell a robot of radius {robot_radius_m} m can stand on")
-    opaque = world.opaque
-    return SearchSpace(prob * searchable, searchable, standable, opaque, omap.info, sensor)
+    opaque = world.opaque[window]
+    return SearchSpace(prob * searchable, searchable, standable, opaque, omap.info, sensor,
+                       (window[0].start, window[1].start))
 
 
 @dataclass
@@ -111,6 +133,39 @@ class Generation:
 def coverage_fraction(space: SearchSpace, covered_flat: np.ndarray) -> float:
     """Eq. (4): C(r) = |∪_V A(V)| / |R(r)|."""
     return len(covered_flat) / float(space.searchable.sum())
+
+
+class _Candidates:
+    """The standable cells not yet ruled out, drawn by rank: the k-th remaining cell in row-major
+    order, as ``np.flatnonzero(grid)[k]`` would give, without scanning the grid for every draw
+    (which made whole-house generation quadratic). Per-block counts locate the block, one block
+    is scanned."""
+
+    BLOCK = 1024
+
+    def __init__(self, standable: np.ndarray):
+        H, W = standable.shape
+        n = H * W
+        self.flat = np.zeros(-(-n // self.BLOCK) * self.BLOCK, dtype=bool)
+        self.flat[:n] = standable.ravel()
+        self.grid = self.flat[:n].reshape(H, W)
+        self.counts = self.flat.reshape(-1, self.BLOCK).sum(axis=1)
+        self.size = int(self.counts.sum())
+
+    def nth(self, k: int) -> int:
+        cum = np.cumsum(self.counts)
+        b = int(np.searchsorted(cum, k, side="right"))
+        before = int(cum[b] - self.counts[b])
+        block = self.flat[b * self.BLOCK : (b + 1) * self.BLOCK]
+        return b * self.BLOCK + int(np.flatnonzero(block)[k - before])
+
+    def remove(self, r0, r1, c0, c1, mask):
+        """Rule out the cells of ``mask`` placed at rows r0:r1, columns c0:c1."""
+        self.grid[r0:r1, c0:c1] &= ~mask
+        W = self.grid.shape[1]
+        b0, b1 = (r0 * W + c0) // self.BLOCK, ((r1 - 1) * W + c1 - 1) // self.BLOCK + 1
+        self.counts[b0:b1] = self.flat[b0 * self.BLOCK : b1 * self.BLOCK].reshape(-1, self.BLOCK).sum(axis=1)
+        self.size = int(self.counts.sum())
 
 
 def generate(space: SearchSpace, rho: float = DEFAULT_COVERAGE, rng=None, already_covered: np.ndarray | None = None,
@@ -127,35 +182,35 @@ def generate(space: SearchSpace, rho: float = DEFAULT_COVERAGE, rng=None, alread
         raise InputError(f"coverage: rho must lie in (0, 1], got {rho}")
     rng = np.random.default_rng(rng)
     st, scene, info = space.stencil, space.scene, space.info
-    cand = space.standable.copy()
     total = float(space.searchable.sum())
     covered = np.zeros(scene.searchable.shape, dtype=bool)
     if already_covered is not None and len(already_covered):
         covered[already_covered] = True
     n_cov = int(covered.sum())
     vps: list[Viewpoint] = []
-    H, W = cand.shape
+    pool = _Candidates(space.standable)
+    H, W = space.standable.shape
+    o_r, o_c = space.origin
     rad = space.sensor.d_min_m / info.resolution
     R = int(math.ceil(rad))
     dd_r, dd_c = np.mgrid[-R : R + 1, -R : R + 1]
     disk = (np.hypot(dd_r, dd_c) < rad - 1e-9)
     while n_cov / total <= rho and len(vps) < max_viewpoints:
-        idx = np.flatnonzero(cand)
-        if idx.size == 0:
+        if pool.size == 0:
             break
-        if first_cell is not None and not vps and cand[first_cell]:
-            r, c = int(first_cell[0]), int(first_cell[1])
+        first = None if first_cell is None or vps else (int(first_cell[0]) - o_r, int(first_cell[1]) - o_c)
+        if first is not None and 0 <= first[0] < H and 0 <= first[1] < W and pool.grid[first]:
+            r, c = first
         else:
-            pick = int(idx[rng.integers(idx.size)])
-            r, c = divmod(pick, W)
-        cells = covered_cells(scene, st, int(scene.flat(r, c)), space.sensor.occlusion)
+            r, c = divmod(pool.nth(int(rng.integers(pool.size))), W)
+        cells = covered_cells(scene, st, int(scene.flat(r + o_r, c + o_c)), space.sensor.occlusion)
         new = cells[~covered[cells]]
         covered[new] = True
         n_cov += len(new)
-        x, y = cell_to_world(info, r, c)
-        vps.append(Viewpoint(len(vps), float(x), float(y), r, c, len(cells)))
+        x, y = cell_to_world(info, r + o_r, c + o_c)
+        vps.append(Viewpoint(len(vps), float(x), float(y), r + o_r, c + o_c, len(cells)))
         r0, r1, c0, c1 = max(r - R, 0), min(r + R + 1, H), max(c - R, 0), min(c + R + 1, W)
-        cand[r0:r1, c0:c1] &= ~disk[r0 - r + R : r1 - r + R, c0 - c + R : c1 - c + R]
+        pool.remove(r0, r1, c0, c1, disk[r0 - r + R : r1 - r + R, c0 - c + R : c1 - c + R])
     cov = n_cov / total
     return Generation(vps, cov, cov > rho, np.flatnonzero(covered))
 
@@ -184,6 +239,7 @@ def score(space: SearchSpace, viewpoints: list[Viewpoint]) -> list[Viewpoint]:
 def dense_viewpoints(space: SearchSpace) -> list[Viewpoint]:
     """Every standable cell as a candidate (for heat maps of viewpoint quality)."""
     rows, cols = np.nonzero(space.standable)
+    rows, cols = rows + space.origin[0], cols + space.origin[1]
     xs, ys = cell_to_world(space.info, rows, cols)
     return [Viewpoint(i, float(x), float(y), int(r), int(c)) for i, (x, y, r, c) in enumerate(zip(xs, ys, rows, cols))]
 
@@ -191,6 +247,7 @@ def dense_viewpoints(space: SearchSpace) -> list[Viewpoint]:
 def score_dense(space: SearchSpace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Arrays for every standable cell: (rows, cols), p(V) and p(θ_q) of shape (N,) and (N, Q)."""
     rows, cols = np.nonzero(space.standable)
+    rows, cols = rows + space.origin[0], cols + space.origin[1]
     origins = space.scene.flat(rows, cols)
     p_sum, n, sp, sn = look(space.scene, space.stencil, origins, space.sensor.occlusion)
     pv = np.where(n > 0, p_sum / np.maximum(n, 1), 0.0)

@@ -119,32 +119,48 @@ def stencil(resolution: float, sensor: SensorModel, map_yaw: float = 0.0) -> Ste
 
 @dataclass
 class Scene:
-    """Everything a viewpoint needs to look at a probability map: padded flat arrays."""
+    """Everything a viewpoint needs to look at a probability map: padded flat arrays.
+
+    The arrays cover a window of the map whose top-left cell is ``origin`` (row, col): a room's
+    bounding box plus the sensor's reach, so that a look costs what the room costs. ``flat`` and
+    ``unflat`` speak map cells; ``local`` gives indices into the window's own (unpadded) arrays.
+    """
 
     prob: np.ndarray  # padded, flat
     searchable: np.ndarray  # padded, flat float 0/1
     opaque: np.ndarray  # padded, flat bool
     width: int  # padded width
     pad: int
-    shape: tuple[int, int]
+    shape: tuple[int, int]  # of the window
+    origin: tuple[int, int] = (0, 0)  # map cell of the window's top-left cell
 
     @classmethod
-    def build(cls, prob: np.ndarray, searchable: np.ndarray, opaque: np.ndarray, pad: int) -> "Scene":
+    def build(cls, prob: np.ndarray, searchable: np.ndarray, opaque: np.ndarray, pad: int,
+              origin: tuple[int, int] = (0, 0)) -> "Scene":
         H, W = prob.shape
         P = pad + 1
-        def padded(a, fill, dtype):
-            out = np.full((H + 2 * P, W + 2 * P), fill, dtype=dtype)
-            out[P : P + H, P : P + W] = a
-            return out.ravel()
-        return cls(padded(prob, 0.0, np.float64), padded(searchable, 0.0, np.float64), padded(opaque, True, bool),
-                   W + 2 * P, P, (H, W))
+        return cls(cls.padded(prob, P, 0.0, np.float64), cls.padded(searchable, P, 0.0, np.float64),
+                   cls.padded(opaque, P, True, bool), W + 2 * P, P, (H, W), (int(origin[0]), int(origin[1])))
+
+    @staticmethod
+    def padded(a, P, fill, dtype) -> np.ndarray:
+        H, W = a.shape
+        out = np.full((H + 2 * P, W + 2 * P), fill, dtype=dtype)
+        out[P : P + H, P : P + W] = a
+        return out.ravel()
 
     def flat(self, rows, cols) -> np.ndarray:
-        return (np.asarray(rows) + self.pad) * self.width + (np.asarray(cols) + self.pad)
+        return ((np.asarray(rows) - self.origin[0] + self.pad) * self.width
+                + (np.asarray(cols) - self.origin[1] + self.pad))
 
     def unflat(self, idx):
         r, c = np.divmod(np.asarray(idx), self.width)
-        return r - self.pad, c - self.pad
+        return r - self.pad + self.origin[0], c - self.pad + self.origin[1]
+
+    def local(self, idx) -> np.ndarray:
+        """Flat indices into the window's (H, W) arrays of padded flat indices ``idx``."""
+        r, c = np.divmod(np.asarray(idx), self.width)
+        return (r - self.pad) * self.shape[1] + (c - self.pad)
 
 
 def visible_mask(scene: Scene, st: Stencil, origins: np.ndarray) -> np.ndarray:

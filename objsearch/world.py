@@ -26,7 +26,7 @@ import numpy as np
 
 from .errors import InputError, ObjsearchError
 from .fileio import read_yaml_mapping
-from .mapio import OccupancyMap, load_map, world_to_fractional_cell
+from .mapio import FREE, OccupancyMap, load_map, world_to_fractional_cell
 
 WORLD_KEYS = {"map", "rooms", "objects", "home", "name", "description", "provenance"}
 ROOM_KEYS = {"id", "type", "polygon", "entrance", "name"}
@@ -77,6 +77,16 @@ class Footprint:
     def cells(self) -> int:
         return int(self.mask.sum())
 
+    def within(self, window: tuple[slice, slice]) -> tuple[tuple[slice, slice], np.ndarray]:
+        """The part of the footprint inside ``window``: (slices into an array over ``window``, mask)."""
+        h, w = self.mask.shape
+        rs, cs = window
+        r0, r1 = max(self.row0, rs.start), min(self.row0 + h, rs.stop)
+        c0, c1 = max(self.col0, cs.start), min(self.col0 + w, cs.stop)
+        r1, c1 = max(r1, r0), max(c1, c0)
+        mask = self.mask[r0 - self.row0 : r1 - self.row0, c0 - self.col0 : c1 - self.col0]
+        return (slice(r0 - rs.start, r1 - rs.start), slice(c0 - cs.start, c1 - cs.start)), mask
+
 
 @dataclass
 class World:
@@ -108,6 +118,21 @@ class World:
         return [rasterise_polygon(self.map.info, o.footprint) for o in self.objects]
 
     @cached_property
+    def _object_boxes(self) -> np.ndarray:
+        """(N, 4) int: first row, first column, end row, end column of each object's footprint window."""
+        fps = self.object_footprints
+        return np.array([[f.row0, f.col0, f.row0 + f.mask.shape[0], f.col0 + f.mask.shape[1]] for f in fps],
+                        dtype=np.int64).reshape(len(fps), 4)
+
+    def objects_in(self, window: tuple[slice, slice]) -> np.ndarray:
+        """Indices (in world order) of the objects whose footprint has a cell in ``window``."""
+        b = self._object_boxes
+        rs, cs = window
+        hit = ((b[:, 0] < rs.stop) & (b[:, 2] > rs.start) & (b[:, 1] < cs.stop) & (b[:, 3] > cs.start)
+               & (b[:, 2] > b[:, 0]) & (b[:, 3] > b[:, 1]))
+        return np.flatnonzero(hit)
+
+    @cached_property
     def room_labels(self) -> np.ndarray:
         """(H, W) int16: index of the room each cell belongs to, -1 outside every room.
 
@@ -128,24 +153,44 @@ class World:
             mask[fp.window] |= fp.mask
         return mask
 
-    def room_mask(self, room_id: str | None) -> np.ndarray:
-        """Cells of room ``room_id`` (all rooms when None)."""
-        if room_id is None:
-            return self.room_labels >= 0
-        return self.room_labels == self.room_index(room_id)
+    def room_box(self, room_id: str | None, margin: int = 0) -> tuple[slice, slice]:
+        """The rows and columns that hold room ``room_id`` (every room when None), grown by
+        ``margin`` cells on each side and clipped to the map: the window a room's work is cut to,
+        so that it costs what the room costs, not what the map does."""
+        fps = self.room_footprints if room_id is None else [self.room_footprints[self.room_index(room_id)]]
+        fps = [f for f in fps if f.cells] or fps
+        H, W = self.map.data.shape
+        r0 = max(min(f.row0 for f in fps) - margin, 0)
+        c0 = max(min(f.col0 for f in fps) - margin, 0)
+        r1 = min(max(f.row0 + f.mask.shape[0] for f in fps) + margin, H)
+        c1 = min(max(f.col0 + f.mask.shape[1] for f in fps) + margin, W)
+        return slice(r0, max(r1, r0)), slice(c0, max(c1, c0))
 
-    def searchable(self, room_id: str | None = None) -> np.ndarray:
+    def room_mask(self, room_id: str | None, window: tuple[slice, slice] | None = None) -> np.ndarray:
+        """Cells of room ``room_id`` (all rooms when None), over ``window`` (the whole map when None)."""
+        labels = self.room_labels if window is None else self.room_labels[window]
+        if room_id is None:
+            return labels >= 0
+        return labels == self.room_index(room_id)
+
+    def _free(self, window):
+        return self.map.free if window is None else self.map.data[window] == FREE
+
+    def searchable(self, room_id: str | None = None, window: tuple[slice, slice] | None = None) -> np.ndarray:
         """R(r): the room's cells where the target can be, i.e. free or under a mapped object.
 
         Walls and unknown space are excluded; object footprints stay in even where the map marks
         them occupied, since targets stand on furniture. (The paper's R(r) is "all pixels of the
         room"; walls can never be seen into, so counting them would make ρ unreachable.)
+        ``window`` (from :meth:`room_box`): the same cells, cut to that window.
         """
-        return self.room_mask(room_id) & (self.map.free | self.object_mask)
+        objects = self.object_mask if window is None else self.object_mask[window]
+        return self.room_mask(room_id, window) & (self._free(window) | objects)
 
-    def standable(self, room_id: str | None = None) -> np.ndarray:
+    def standable(self, room_id: str | None = None, window: tuple[slice, slice] | None = None) -> np.ndarray:
         """F(r), eq. (3): room cells that are free on the map and under no object footprint."""
-        return self.room_mask(room_id) & self.map.free & ~self.object_mask
+        objects = self.object_mask if window is None else self.object_mask[window]
+        return self.room_mask(room_id, window) & self._free(window) & ~objects
 
     #: occupied cells this close to a mapped footprint [m] are that object's outline in the SLAM
     #: map (scan noise, a mesh a few cm off), not a wall
@@ -170,10 +215,18 @@ class World:
         return distance_transform_edt(self.map.free & ~self.object_mask) * self.map.info.resolution
 
     def passable(self, robot_radius_m: float) -> np.ndarray:
-        """Cells the robot's centre can occupy: free, off objects, farther than its radius from both."""
-        if robot_radius_m <= 0:
-            return self.map.free & ~self.object_mask
-        return self.clearance_m > robot_radius_m
+        """Cells the robot's centre can occupy: free, off objects, farther than its radius from both.
+
+        Kept per radius and read-only: a search asks for it at every look, and the shortest-path
+        graph built on it is recognised by identity (:func:`objsearch.utility.geodesic_distance`).
+        """
+        cache = self.__dict__.setdefault("_passable", {})
+        key = float(robot_radius_m)
+        if key not in cache:
+            grid = self.map.free & ~self.object_mask if robot_radius_m <= 0 else self.clearance_m > robot_radius_m
+            grid.flags.writeable = False
+            cache[key] = grid
+        return cache[key]
 
     def room_at(self, x: float, y: float) -> Room | None:
         from .mapio import in_bounds, world_to_cell

@@ -213,7 +213,7 @@ def _rate_loop(hall, masses, robot, yaw=0.0):
     prob = np.zeros(sp.prob.shape)
     for (x, y), p in masses.items():
         r, c = world_to_cell(world.map.info, x, y)
-        prob[r, c] = p
+        prob[r - sp.origin[0], c - sp.origin[1]] = p
     loop.s.prob["west"] = prob.ravel()
     return loop
 
