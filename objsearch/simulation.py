@@ -104,10 +104,16 @@ def descend(field_m: np.ndarray, goal: tuple[int, int], info) -> list[tuple[floa
     """The driven path, recovered by walking down the distance field from the goal to the start."""
     from .mapio import cell_to_world
 
-    r, c = goal
-    cells = [(r, c)]
+    # walk on the field's own window (a DistanceField stores the start's component only)
+    window = getattr(field_m, "window", None)
+    r0, c0 = (window[0].start, window[1].start) if window is not None else (0, 0)
+    field_m = field_m.values if window is not None else field_m
+    r, c = goal[0] - r0, goal[1] - c0
     H, W = field_m.shape
-    for _ in range(H * W):
+    cells = [(r, c)]
+    if not (0 <= r < H and 0 <= c < W):
+        cells = []
+    for _ in range(H * W if cells else 0):
         if field_m[r, c] <= 1e-12:
             break
         best = (field_m[r, c], r, c)
@@ -120,7 +126,7 @@ def descend(field_m: np.ndarray, goal: tuple[int, int], info) -> list[tuple[floa
             break
         r, c = best[1], best[2]
         cells.append((r, c))
-    cells.reverse()
+    cells = [(a + r0, b + c0) for a, b in reversed(cells)] or [tuple(goal)]
     xs, ys = cell_to_world(info, [a for a, _ in cells], [b for _, b in cells])
     return list(zip(np.atleast_1d(xs).tolist(), np.atleast_1d(ys).tolist()))
 

@@ -58,7 +58,7 @@ def euclidean_distances(viewpoints: list[Viewpoint], x: float, y: float) -> np.n
     return np.array([math.hypot(v.x - x, v.y - y) for v in viewpoints])
 
 
-def path_distances(viewpoints: list[Viewpoint], distance_field: np.ndarray) -> np.ndarray:
+def path_distances(viewpoints: list[Viewpoint], distance_field) -> np.ndarray:
     """d(V) as the path length [m] on the grid, read from a geodesic distance field."""
     return np.array([distance_field[v.row, v.col] for v in viewpoints], dtype=float)
 
@@ -87,17 +87,92 @@ def _grid_graph(passable: np.ndarray, resolution: float):
     return ids, cells, g
 
 
+class _GridGraph:
+    """The 8-connected graph of one passable grid, made symmetric once (so Dijkstra runs
+    ``directed=True`` and does not re-symmetrise per call), split into connected components so that
+    a shortest-path field costs the start's component (one house), not the whole map."""
+
+    def __init__(self, passable: np.ndarray, resolution: float):
+        from scipy.sparse.csgraph import connected_components
+
+        self.passable, self.resolution = passable, resolution
+        self.ids, self.cells, g = _grid_graph(passable, resolution)
+        self.graph = (g + g.T).tocsr()
+        _, self.labels = connected_components(self.graph, directed=False)
+        self._parts: dict = {}
+
+    def part(self, node: int):
+        """(node indices, subgraph, window, flat indices in the window) of the component that holds ``node``."""
+        lab = int(self.labels[node])
+        if lab not in self._parts:
+            nodes = np.flatnonzero(self.labels == lab)
+            r, c = np.divmod(self.cells[nodes], self.passable.shape[1])
+            window = (slice(int(r.min()), int(r.max()) + 1), slice(int(c.min()), int(c.max()) + 1))
+            local = (r - window[0].start) * (window[1].stop - window[1].start) + (c - window[1].start)
+            self._parts[lab] = (nodes, self.graph[nodes][:, nodes].tocsr(), window, local)
+        return self._parts[lab]
+
+
+class DistanceField:
+    """A shortest-path field over the whole map that stores only the start's component's bounding
+    box (inf everywhere else): indexing by ``[row, col]`` or ``[rows, cols]`` slices and
+    ``np.asarray`` behave as on the full (H, W) array, at the cost of one house, not the map."""
+
+    def __init__(self, shape: tuple[int, int], window: tuple[slice, slice], values: np.ndarray):
+        self.shape, self.window, self.values = tuple(shape), window, values
+
+    def __getitem__(self, key):
+        r, c = key
+        (r0, r1), (c0, c1) = (self.window[0].start, self.window[0].stop), (self.window[1].start, self.window[1].stop)
+        if not isinstance(r, slice) and not isinstance(c, slice):
+            r, c = int(r), int(c)
+            if r < 0 or c < 0:  # numpy's negative indices count from the end
+                r, c = r % self.shape[0], c % self.shape[1]
+            return self.values[r - r0, c - c0] if r0 <= r < r1 and c0 <= c < c1 else np.float64(np.inf)
+        rs = range(*(r if isinstance(r, slice) else slice(r, r + 1)).indices(self.shape[0]))
+        cs = range(*(c if isinstance(c, slice) else slice(c, c + 1)).indices(self.shape[1]))
+        if rs.step != 1 or cs.step != 1:
+            return np.asarray(self)[key]
+        out = np.full((len(rs), len(cs)), np.inf)
+        a0, a1 = max(rs.start, r0), min(rs.stop, r1)
+        b0, b1 = max(cs.start, c0), min(cs.stop, c1)
+        if a1 > a0 and b1 > b0:
+            out[a0 - rs.start : a1 - rs.start, b0 - cs.start : b1 - cs.start] = self.values[a0 - r0 : a1 - r0, b0 - c0 : b1 - c0]
+        if not isinstance(r, slice):
+            out = out[0]
+        elif not isinstance(c, slice):
+            out = out[:, 0]
+        return out
+
+    def __array__(self, dtype=None, copy=None):
+        out = np.full(self.shape, np.inf)
+        out[self.window] = self.values
+        return out if dtype is None else out.astype(dtype)
+
+
 # the last graph built: a search asks for many distance fields on the same grid, and building the
 # graph costs more than Dijkstra itself
 _GRAPH_CACHE: dict = {}
 
 
-def geodesic_distance(passable: np.ndarray, start: tuple[int, int], resolution: float) -> np.ndarray:
+def _graph_for(passable: np.ndarray, resolution: float) -> _GridGraph:
+    g = _GRAPH_CACHE.get("last")
+    # the world hands out one read-only grid per robot radius: identity is enough, and cheap
+    if g is not None and g.resolution == resolution and (
+            g.passable is passable or (g.passable.shape == passable.shape and np.array_equal(g.passable, passable))):
+        return g
+    g = _GridGraph(passable if not passable.flags.writeable else passable.copy(), resolution)
+    _GRAPH_CACHE["last"] = g
+    return g
+
+
+def geodesic_distance(passable: np.ndarray, start: tuple[int, int], resolution: float) -> DistanceField:
     """Shortest 8-connected path length [m] from ``start`` to every passable cell (inf elsewhere).
 
-    Dijkstra (scipy.sparse.csgraph) over the passable cells only; diagonal steps cost √2 cells.
-    The start cell is always treated as passable (the robot is standing on it). The graph of the
-    last grid seen is kept, so repeated calls on one grid only run Dijkstra.
+    Dijkstra (scipy.sparse.csgraph) over the passable cells of the start's connected component
+    only; diagonal steps cost √2 cells. The start cell is always treated as passable (the robot is
+    standing on it). The graph of the last grid seen is kept, so repeated calls on one grid only
+    run Dijkstra. The field is a :class:`DistanceField` (index it as an (H, W) array).
     """
     from scipy.sparse.csgraph import dijkstra
 
@@ -105,20 +180,17 @@ def geodesic_distance(passable: np.ndarray, start: tuple[int, int], resolution: 
     sr, sc = start
     if not (0 <= sr < H and 0 <= sc < W):
         raise InputError(f"start cell {start} lies outside the map")
-    passable = np.ascontiguousarray(passable, dtype=bool)
+    passable = np.asarray(passable, dtype=bool)
     if not passable[sr, sc]:
         passable = passable.copy()
         passable[sr, sc] = True
-    key = (passable.shape, float(resolution), hash(passable.tobytes()))
-    cached = _GRAPH_CACHE.get("last")
-    if cached is None or cached[0] != key or not np.array_equal(cached[1], passable):
-        cached = (key, passable.copy(), _grid_graph(passable, resolution))
-        _GRAPH_CACHE["last"] = cached
-    ids, cells, g = cached[2]
-    dist = dijkstra(g, directed=False, indices=int(ids[sr, sc]))
-    out = np.full((H, W), np.inf)
-    out.ravel()[cells] = dist
-    return out
+    g = _graph_for(passable, float(resolution))
+    nodes, sub, window, local = g.part(int(g.ids[sr, sc]))
+    start_node = int(np.searchsorted(nodes, g.ids[sr, sc]))
+    dist = dijkstra(sub, directed=True, indices=start_node)
+    values = np.full((window[0].stop - window[0].start, window[1].stop - window[1].start), np.inf)
+    values.ravel()[local] = dist
+    return DistanceField((H, W), window, values)
 
 
 @dataclass(frozen=True)
