@@ -91,7 +91,7 @@ def test_eq10_halves_each_cell_once_per_visit(hall):
         expected[cell] *= 0.5
     for cell in q4:
         expected[cell] *= 0.5
-    np.testing.assert_allclose(loop.s.prob["west"].reshape(6, 14), expected, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(loop.full_map("west"), expected, rtol=1e-12, atol=0)
     # a look that detects the target changes nothing
     before = loop.s.prob["west"].copy()
     assert loop.looked(b, Segment(0, 0.0, 0.0, 0), detected=True)
@@ -111,7 +111,7 @@ def test_eq10_visit_survives_a_resume(hall):
     expected[1:5, 1:7] = 1 / 24
     for cell in sector_cells(2, 2, 0) | sector_cells(2, 2, 1):
         expected[cell] *= 0.5
-    np.testing.assert_allclose(back.s.prob["west"].reshape(6, 14), expected, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(back.full_map("west"), expected, rtol=1e-12, atol=0)
 
 
 def test_bayes_update_counts_every_look(hall):
@@ -132,7 +132,7 @@ def test_bayes_update_counts_every_look(hall):
         for c in cells:
             p[c] *= 0.2
         p /= 1 - 0.8 * seen
-    np.testing.assert_allclose(loop.s.prob["west"].reshape(6, 14), p, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(loop.full_map("west"), p, rtol=1e-12, atol=0)
 
 
 def test_bayes_update_with_a_miss_rate_other_than_a_half():
