@@ -1,0 +1,120 @@
+"""How each cost grows with the map: the example house tiled k × k (0.25 M → 4 M cells).
+
+    nice -n 10 python benchmarks/scaling.py [--k 1,2,3,4] [--repeat 3]
+
+For each size it measures, in CPU seconds of this process (the median of ``--repeat`` runs):
+loading the world; ``probmap --all-rooms`` (whole-house eq. 2); one room's probmap; whole-house
+viewpoint generation (eq. 3-4 over every room at once); generation in one room; and the same room
+episodes (6 placements x 2 seeds of the room protocol, tile (0, 0)) per look. It prints each time,
+its ratio to the 1 x 1 house measured in the same run, and the exponent b of time ~ cells^b fitted
+over the sizes: b = 1 is linear, b = 0 flat (the work is the room's, whatever the map). The
+episodes are checked to be the same on every size. The machine's load average is printed before
+and after: other processes on the cores inflate wall time, less so CPU time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _tiles import ROOT, tile_world  # noqa: E402
+
+
+def cpu(fn, repeat):
+    """(median CPU seconds, last result) of ``fn()`` over ``repeat`` runs."""
+    times, out = [], None
+    for _ in range(repeat):
+        t = time.process_time()
+        out = fn()
+        times.append(time.process_time() - t)
+    return float(np.median(times)), out
+
+
+def measure(world_yaml, repeat):
+    from objsearch.priors import load_priors
+    from objsearch.probmap import build_probmap
+    from objsearch.profile import load_profile
+    from objsearch.simulation import load_placements, run_episode
+    from objsearch.utility import geodesic_distance
+    from objsearch.viewpoints import generate, search_space
+    from objsearch.world import load_world
+
+    house = ROOT / "examples/small_house"
+    priors = load_priors(ROOT / "priors/default.json")
+    config, robot, _ = load_profile(house / "profile.yaml")
+    placements = load_placements(house / "targets.yaml")[:6]
+
+    def load():
+        w = load_world(world_yaml)
+        # what every search needs once per world: rasters, clearance, the camera's occluders
+        w.room_labels, w.object_mask, w.opaque, w.passable(config.robot_radius_m)
+        return w
+
+    row = {}
+    row["load world"], world = cpu(load, repeat)
+    row["cells"] = world.map.data.size
+    row["probmap --all-rooms"], house_pm = cpu(lambda: build_probmap(world, priors, "cup", all_rooms=True)[0], repeat)
+    row["probmap, one room"], _ = cpu(lambda: build_probmap(world, priors, "cup", room_id="kitchen")[0], repeat)
+    row["generate, whole house"], gen = cpu(
+        lambda: generate(search_space(world, house_pm.values, None, config.sensor, config.robot_radius_m), rng=0), repeat)
+    room_pm, _ = build_probmap(world, priors, "cup", room_id="kitchen")
+    row["generate, one room"], _ = cpu(
+        lambda: generate(search_space(world, room_pm.values, "kitchen", config.sensor, config.robot_radius_m), rng=0), repeat)
+    passable = world.passable(config.robot_radius_m)
+    geodesic_distance(passable, tuple(int(v) for v in np.argwhere(passable)[0]), world.map.info.resolution)  # graph once
+
+    def episodes():
+        return [run_episode(world, priors, pl, config, strategy="paper", seed=s, robot=robot, in_room=True)
+                for pl in placements for s in range(2)]
+
+    t, recs = cpu(episodes, repeat)
+    looks = sum(r["segments"] for r in recs)
+    row["room episode, per look"] = t / looks
+    row["_episodes"] = [(r["distance_m"], r["segments"], r["found"]) for r in recs]
+    row["_viewpoints"] = len(gen.viewpoints)
+    return row
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--k", default="1,2,3,4", help="tile counts per side (default 1,2,3,4)")
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args(argv)
+    ks = [int(v) for v in args.k.split(",")]
+    print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
+    rows = {}
+    from objsearch.world import load_world
+
+    load_world(ROOT / "examples/small_house/world.yaml").opaque  # imports and caches out of the timings
+    with tempfile.TemporaryDirectory() as d:
+        for k in ks:
+            path = ROOT / "examples/small_house/world.yaml" if k == 1 else tile_world(k, Path(d) / f"tiled{k}")
+            rows[k] = measure(path, args.repeat)
+            print(f"  {k} x {k}: {rows[k]['cells']:,} cells, {rows[k]['_viewpoints']} viewpoints for the whole house",
+                  file=sys.stderr, flush=True)
+    ref = rows[ks[0]]
+    same = all(r["_episodes"] == ref["_episodes"] for r in rows.values())
+    names = [n for n in ref if n not in ("cells",) and not n.startswith("_")]
+    heads = [f"{k}x{k} ({rows[k]['cells'] / 1e6:.2f} M)" for k in ks]
+    print(f"{'':26s}" + "".join(f"{h:>22s}" for h in heads) + "   exponent")
+    cells = np.log([rows[k]["cells"] for k in ks])
+    for n in names:
+        vals = [rows[k][n] for k in ks]
+        b = np.polyfit(cells, np.log(vals), 1)[0] if len(ks) > 1 else float("nan")
+        unit, scale = ("ms", 1e3) if max(vals) < 1 else ("s", 1.0)
+        cols = "".join(("%.1f %s (%.2fx)" % (v * scale, unit, v / vals[0])).rjust(22) for v in vals)
+        print(f"{n:26s}{cols}   {b:5.2f}")
+    print(f"same room episodes on every size: {'yes' if same else 'NO'}")
+    print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    return 0 if same else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
