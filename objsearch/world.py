@@ -314,25 +314,50 @@ def box_polygon(x: float, y: float, yaw: float, length: float, width: float):
     return tuple((x + c * a - s * b, y + s * a + c * b) for a, b in corners)
 
 
-def _segments_cross(p1, p2, p3, p4) -> bool:
-    def orient(a, b, c):
-        v = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
-        return 0 if abs(v) < 1e-12 else (1 if v > 0 else -1)
-
-    o1, o2, o3, o4 = orient(p1, p2, p3), orient(p1, p2, p4), orient(p3, p4, p1), orient(p3, p4, p2)
-    return o1 * o2 < 0 and o3 * o4 < 0
+def _orient(ax, ay, bx, by, cx, cy):
+    v = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    return np.where(np.abs(v) < 1e-12, 0, np.sign(v))
 
 
 def self_intersects(polygon) -> bool:
-    """True when two non-adjacent edges of the closed polygon cross."""
-    n = len(polygon)
-    edges = [(polygon[i], polygon[(i + 1) % n]) for i in range(n)]
-    for i in range(n):
-        for j in range(i + 2, n):
-            if i == 0 and j == n - 1:
-                continue
-            if _segments_cross(*edges[i], *edges[j]):
-                return True
+    """True when two non-adjacent edges of the closed polygon cross (touching does not count).
+
+    A sweep along x: edges sorted by their left end, each tested only against the edges whose
+    x-range overlaps its own, in vectorised chunks; n log n plus the overlapping pairs (the all-pairs
+    test took minutes on a 20,000-vertex outline).
+    """
+    p = np.asarray(polygon, dtype=float)
+    n = len(p)
+    if n < 4:
+        return False
+    q = np.roll(p, -1, axis=0)
+    xlo, xhi = np.minimum(p[:, 0], q[:, 0]), np.maximum(p[:, 0], q[:, 0])
+    ylo, yhi = np.minimum(p[:, 1], q[:, 1]), np.maximum(p[:, 1], q[:, 1])
+    order = np.argsort(xlo, kind="stable")
+    xs = xlo[order]
+    hi = np.searchsorted(xs, xhi[order], side="right")  # sorted positions k+1 .. hi-1 overlap edge k in x
+    counts = np.maximum(hi - np.arange(n) - 1, 0)
+    budget = 1 << 21
+    k0 = 0
+    while k0 < n:
+        csum = np.cumsum(counts[k0:])
+        k1 = k0 + max(1, int(np.searchsorted(csum, budget, side="right")))
+        c = counts[k0:k1]
+        total = int(c.sum())
+        if total:
+            ks = np.repeat(np.arange(k0, k1), c)
+            offs = np.arange(total) - np.repeat(np.cumsum(c) - c, c)
+            i, j = order[ks], order[ks + 1 + offs]
+            keep = (ylo[i] <= yhi[j]) & (ylo[j] <= yhi[i]) & (j != (i + 1) % n) & (i != (j + 1) % n)
+            i, j = i[keep], j[keep]
+            if i.size:
+                o1 = _orient(*p[i].T, *q[i].T, *p[j].T)
+                o2 = _orient(*p[i].T, *q[i].T, *q[j].T)
+                o3 = _orient(*p[j].T, *q[j].T, *p[i].T)
+                o4 = _orient(*p[j].T, *q[j].T, *q[i].T)
+                if ((o1 * o2 < 0) & (o3 * o4 < 0)).any():
+                    return True
+        k0 = k1
     return False
 
 
@@ -359,6 +384,10 @@ class _Problems:
 
     def warn(self, fieldname, msg):
         self.warnings.append(f"{self.path}: {fieldname}: {msg}")
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def _point(value, probs, fieldname):
@@ -401,7 +430,9 @@ def _inside_map(info, polygon, probs, fieldname):
 
 def _entries(doc, key, probs, allowed, required=False):
     """(index, field name, mapping) for each entry of the list ``doc[key]``; problems are recorded."""
-    raw = doc.get(key) or []
+    raw = doc.get(key)
+    if raw is None:
+        raw = []
     if not isinstance(raw, list) or (required and not raw):
         probs.error(key, "expected a non-empty list" if required else "expected a list")
         return
@@ -417,9 +448,14 @@ def _entries(doc, key, probs, allowed, required=False):
 
 def _parse(path: Path, probs: _Problems):
     doc = read_yaml_mapping(path, "world file")
+    if "image" in doc and "resolution" in doc and "map" not in doc:
+        # the most common mix-up: the map_server YAML given where the world that names it is wanted
+        probs.error("map", "this is a map_server map YAML (image, resolution, origin), not a world file: give the "
+                           "world YAML that names it (docs/formats.md, Worlds)")
+        return None
     for k in sorted(set(doc) - WORLD_KEYS):
         probs.warn(k, "unknown key, ignored")
-    if "map" not in doc or not isinstance(doc["map"], str):
+    if "map" not in doc or not isinstance(doc["map"], str) or not doc["map"].strip():
         probs.error("map", "missing (expected the path of a map_server YAML)")
         return None
     map_path = Path(doc["map"])
@@ -444,7 +480,7 @@ def _parse(path: Path, probs: _Problems):
             probs.error(f"{f}.id", f"duplicate room id {rid!r}")
         seen.add(rid)
         rtype = rr.get("type")
-        if not isinstance(rtype, str) or not rtype:
+        if not isinstance(rtype, str) or not rtype.strip():
             probs.error(f"{f}.type", "missing (e.g. kitchen, bedroom)")
             continue
         poly = _polygon(rr.get("polygon"), probs, f"{f}.polygon")
@@ -459,12 +495,16 @@ def _parse(path: Path, probs: _Problems):
     objects: list[MappedObject] = []
     seen = set()
     for i, f, ro in _entries(doc, "objects", probs, OBJECT_KEYS):
-        oid = str(ro.get("id", f"object_{i}"))
+        oid = ro.get("id", f"object_{i}")
+        if not isinstance(oid, (str, int)) or isinstance(oid, bool) or str(oid).strip() == "":
+            probs.error(f"{f}.id", f"expected a name, got {oid!r}")
+            continue
+        oid = str(oid)
         if oid in seen:
             probs.error(f"{f}.id", f"duplicate object id {oid!r}")
         seen.add(oid)
         cls = ro.get("class")
-        if not isinstance(cls, str) or not cls:
+        if not isinstance(cls, str) or not cls.strip():
             probs.error(f"{f}.class", "missing")
             continue
         conf = ro.get("confidence", 1.0)
@@ -477,11 +517,12 @@ def _parse(path: Path, probs: _Problems):
         if "box" in ro:
             b = ro["box"]
             keys = ("x", "y", "length", "width")
-            if not isinstance(b, dict) or not all(
-                isinstance(b.get(k), (int, float)) and math.isfinite(b.get(k)) for k in keys
-            ):
-                probs.error(f"{f}.box", "expected {x, y, yaw, length, width} in metres and radians")
+            if not isinstance(b, dict) or not all(_is_number(b.get(k)) for k in keys) \
+                    or not _is_number(b.get("yaw", 0.0)):
+                probs.error(f"{f}.box", "expected {x, y, yaw, length, width}: finite numbers in metres and radians")
                 continue
+            for k in sorted(set(b) - {"x", "y", "yaw", "length", "width"}):
+                probs.warn(f"{f}.box.{k}", "unknown key, ignored")
             if b["length"] <= 0 or b["width"] <= 0:
                 probs.error(f"{f}.box", "length and width must be positive")
                 continue
@@ -496,10 +537,10 @@ def _parse(path: Path, probs: _Problems):
     home = None
     if doc.get("home") is not None:
         h = doc["home"]
-        if isinstance(h, dict) and all(isinstance(h.get(k), (int, float)) for k in ("x", "y")):
+        if isinstance(h, dict) and all(_is_number(h.get(k)) for k in ("x", "y")) and _is_number(h.get("yaw", 0.0)):
             home = Pose(float(h["x"]), float(h["y"]), float(h.get("yaw", 0.0)))
         else:
-            probs.error("home", "expected {x, y, yaw}")
+            probs.error("home", f"expected {{x, y, yaw}}: finite numbers in metres and radians, got {h!r}"[:200])
     return World(omap, rooms, objects, home, path)
 
 
@@ -530,6 +571,17 @@ def _semantic_checks(world: World, probs: _Problems) -> None:
             r = world.room_at(*room.entrance)
             if r is None or r.id != room.id:
                 probs.error(f"rooms[{k}].entrance", f"entrance {room.entrance} is not inside room {room.id!r}")
+    if world.home is not None:
+        from .mapio import in_bounds, world_to_cell
+
+        r, c = world_to_cell(world.map.info, world.home.x, world.home.y)
+        if not in_bounds(world.map.info, r, c):
+            x0, y0, x1, y1 = world.map.info.bounds
+            probs.error("home", f"({world.home.x:g}, {world.home.y:g}) lies outside the map "
+                                f"[{x0:g}, {x1:g}] x [{y0:g}, {y1:g}]")
+        elif not world.map.free[r, c] or world.object_mask[r, c]:
+            probs.error("home", f"({world.home.x:g}, {world.home.y:g}) is not a free cell (a wall, unknown space or "
+                                "under a mapped object): the robot cannot start there")
     for i, (o, fp) in enumerate(zip(world.objects, world.object_footprints)):
         if fp.cells == 0:
             probs.error(f"objects[{i}].footprint", f"object {o.id!r} covers no cell of the map")
