@@ -29,6 +29,10 @@ OCCUPIED = 100
 UNKNOWN = -1
 
 MODES = ("trinary", "scale", "raw")
+
+#: the largest map read (docs/formats.md, Limits): 250 m x 250 m at 5 cm. Checked from the image
+#: header, before the pixels are decoded: a 12,000 x 12,000 PGM needed over 1 GiB as float64.
+MAX_MAP_CELLS = 25_000_000
 YAML_KEYS = {"image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh", "mode"}
 
 
@@ -171,6 +175,31 @@ class OccupancyMap:
 _PNM_TOKEN = re.compile(rb"\s*(?:#[^\n]*\n\s*)*(\S+)")
 
 
+def check_map_size(path, width: int, height: int) -> None:
+    """Refuse an image whose header announces more than :data:`MAX_MAP_CELLS` cells."""
+    if width <= 0 or height <= 0:
+        raise InputError(f"{path}: image header has invalid size {width} x {height}")
+    if width * height > MAX_MAP_CELLS:
+        raise InputError(f"{path}: {width} x {height} cells is above the limit of {MAX_MAP_CELLS:,} cells "
+                         "(docs/formats.md, Limits)")
+
+
+def image_header_size(path) -> tuple[int, int] | None:
+    """(width, height) from a PNG or BMP header without decoding it; None for other formats."""
+    import struct
+
+    with open(path, "rb") as fh:
+        head = fh.read(32)
+    if head[:8] == b"\x89PNG\r\n\x1a\n":
+        if len(head) < 24 or head[12:16] != b"IHDR":
+            raise InputError(f"{path}: truncated PNG header")
+        return struct.unpack(">II", head[16:24])
+    if head[:2] == b"BM" and len(head) >= 26:
+        w, h = struct.unpack("<ii", head[18:26])
+        return w, abs(h)  # a negative height marks a top-down BMP
+    return None
+
+
 def read_pgm(path: str | os.PathLike) -> np.ndarray:
     """Read a PGM (P2 ASCII or P5 binary, maxval up to 65535) as a float array scaled to 0..255.
 
@@ -196,6 +225,7 @@ def read_pgm(path: str | os.PathLike) -> np.ndarray:
         raise InputError(f"{path}: malformed PGM header") from None
     if width <= 0 or height <= 0 or not 0 < maxval < 65536:
         raise InputError(f"{path}: PGM header has invalid size {width}x{height} or maxval {maxval}")
+    check_map_size(path, width, height)
     n = width * height
     if magic == b"P5":
         pos += 1  # exactly one whitespace byte separates the header from the raster
@@ -208,10 +238,9 @@ def read_pgm(path: str | os.PathLike) -> np.ndarray:
         body = re.sub(rb"#[^\n]*", b"", raw[pos:]).split()
         if len(body) < n:
             raise InputError(f"{path}: truncated PGM: {len(body)} pixels, expected {n}")
-        try:
-            values = np.array([int(t) for t in body[:n]], dtype=np.float64)
-        except ValueError:
-            raise InputError(f"{path}: PGM pixel data is not numeric") from None
+        if not all(t.isdigit() for t in body[:n]):
+            raise InputError(f"{path}: PGM pixel data must be non-negative integers")
+        values = np.array([int(t) for t in body[:n]], dtype=np.float64)
     if values.max(initial=0) > maxval:
         raise InputError(f"{path}: PGM pixel value above maxval {maxval}")
     img = values.reshape(height, width)
@@ -225,11 +254,20 @@ def read_image_channels(path: str | os.PathLike) -> tuple[np.ndarray, bool]:
     path = Path(path)
     if path.suffix.lower() in (".pgm", ".pnm"):
         return read_pgm(path)[:, :, None], False
+    size = image_header_size(path)
+    if size is not None:
+        check_map_size(path, *size)
+    # other formats OpenCV reads: its own pixel limit, set to ours before its first decode
+    os.environ.setdefault("OPENCV_IO_MAX_IMAGE_PIXELS", str(MAX_MAP_CELLS))
     import cv2
 
-    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    try:
+        img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    except cv2.error:
+        img = None
     if img is None:
         raise InputError(f"{path}: cannot decode image (supported: PGM, PNG, BMP)")
+    check_map_size(path, img.shape[1], img.shape[0])
     img = np.asarray(img)
     if img.dtype == np.uint16:
         img = np.rint(img.astype(np.float64) * (255.0 / 65535.0))

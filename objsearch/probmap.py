@@ -264,6 +264,33 @@ def save_probmap(pm: ProbMap, yaml_path: str | os.PathLike, overwrite: bool = Tr
     return npy_path
 
 
+def _load_npy(yaml_path, npy, shape):
+    """The .npy array, its header checked first: shape equal to the YAML's, a real dtype, within
+    the map size limit (a header claiming 50,000 x 50,000 is refused before 20 GB are asked for)."""
+    from numpy.lib import format as npformat
+
+    from .mapio import MAX_MAP_CELLS
+
+    try:
+        with open(npy, "rb") as fh:
+            version = npformat.read_magic(fh)
+            read = npformat.read_array_header_1_0 if version == (1, 0) else npformat.read_array_header_2_0
+            hdr_shape, _, dtype = read(fh)
+    except (ValueError, OSError, SyntaxError, EOFError):
+        raise InputError(f"{yaml_path}: image: {npy} is not a .npy array") from None
+    if len(hdr_shape) != 2 or tuple(hdr_shape) != tuple(shape):
+        raise InputError(f"{yaml_path}: image: array of shape {tuple(hdr_shape)} does not match height/width {tuple(shape)}")
+    if hdr_shape[0] * hdr_shape[1] > MAX_MAP_CELLS:
+        raise InputError(f"{yaml_path}: image: {hdr_shape[1]} x {hdr_shape[0]} cells is above the limit of "
+                         f"{MAX_MAP_CELLS:,} cells (docs/formats.md, Limits)")
+    if dtype.kind not in "fiu":
+        raise InputError(f"{yaml_path}: image: {npy} holds {dtype}, expected float64 probabilities")
+    try:
+        return np.load(npy, allow_pickle=False)
+    except (ValueError, OSError, EOFError):
+        raise InputError(f"{yaml_path}: image: {npy} is not a readable .npy array (truncated?)") from None
+
+
 def load_probmap(yaml_path: str | os.PathLike) -> ProbMap:
     yaml_path = Path(yaml_path)
     doc = read_yaml_mapping(yaml_path, "probability map")
@@ -275,10 +302,7 @@ def load_probmap(yaml_path: str | os.PathLike) -> ProbMap:
         npy = yaml_path.parent / npy
     if not npy.is_file():
         raise MissingFileError(f"{yaml_path}: image: file {npy} not found")
-    try:
-        values = np.load(npy, allow_pickle=False)
-    except (ValueError, OSError):
-        raise InputError(f"{yaml_path}: image: {npy} is not a .npy array") from None
+    values = _load_npy(yaml_path, npy, (doc.get("height"), doc.get("width")))
     if values.ndim != 2 or values.shape != (doc.get("height"), doc.get("width")):
         raise InputError(f"{yaml_path}: image: array of shape {values.shape} does not match width/height")
     if not np.isfinite(values).all() or (values < 0).any():
