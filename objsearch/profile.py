@@ -29,26 +29,82 @@ SENSOR_KEYS = {f.name for f in fields(SensorModel)}
 ROBOT_KEYS = {"radius_m"} | {f.name for f in fields(RobotModel)}
 SEARCH_KEYS = {f.name for f in fields(SearchConfig)} - {"sensor", "robot_radius_m"}
 
+#: The accepted range of every numeric profile key, shared by the command-line options that set
+#: it (docs/formats.md, "Search profiles"): (kind, low, high, low included, high included).
+#: The bounds keep each value physical and every array it sizes allocatable (d_max_m and sigma_m
+#: size kernels: 1e9 m asked for terabytes).
+RANGES: dict[str, tuple[str, float, float, bool, bool]] = {
+    "sensor.d_min_m": ("float", 0.0, 30.0, True, False),
+    "sensor.d_max_m": ("float", 0.0, 30.0, False, True),
+    "sensor.fov_deg": ("float", 0.0, 360.0, False, True),
+    "sensor.segments": ("int", 1, 360, True, True),
+    "robot.radius_m": ("float", 0.0, 5.0, True, True),
+    "robot.speed_mps": ("float", 0.0, 10.0, False, True),
+    "robot.turn_radps": ("float", 0.0, 20.0, False, True),
+    "robot.detect_s": ("float", 0.0, 3600.0, True, True),
+    "robot.p_detect": ("float", 0.0, 1.0, True, True),
+    "robot.p_false": ("float", 0.0, 1.0, True, True),
+    "search.beta": ("float", 0.0, 1000.0, True, True),
+    "search.sigma": ("float", 0.0, 1.0, True, True),
+    "search.rho": ("float", 0.0, 1.0, False, True),
+    "search.miss_rate": ("float", 0.0, 1.0, True, False),
+    "search.sigma_m": ("float", 0.0, 5.0, True, True),
+    "search.background_scale": ("float", 0.0, 1.0, False, True),
+    "search.max_looks": ("int", 1, 100_000, True, True),
+}
+FLAGS = {"sensor.occlusion", "search.look_from_here"}
 
-def _check(section: dict, allowed: set, path, name):
+
+def range_text(key: str) -> str:
+    """``[0, 30)``-style text of a key's range, with "integer" for integer keys."""
+    kind, lo, hi, lo_in, hi_in = RANGES[key]
+    text = f"{'[' if lo_in else '('}{lo:g}, {hi:g}{']' if hi_in else ')'}"
+    return ("an integer in " if kind == "int" else "a number in ") + text
+
+
+def check_value(key: str, value, where: str):
+    """``value`` as the type of profile key ``key`` if it lies in its range, else InputError naming ``where``."""
+    if key in FLAGS:
+        if not isinstance(value, bool):
+            raise InputError(f"{where}: expected true or false, got {value!r}")
+        return value
+    kind, lo, hi, lo_in, hi_in = RANGES[key]
+    ok_type = (isinstance(value, int) if kind == "int" else isinstance(value, (int, float))) and not isinstance(value, bool)
+    if kind == "int" and isinstance(value, float) and value.is_integer():
+        ok_type, value = True, int(value)
+    if not ok_type or not math.isfinite(value) or not ((lo <= value) if lo_in else (lo < value)) \
+            or not ((value <= hi) if hi_in else (value < hi)):
+        raise InputError(f"{where}: expected {range_text(key)}, got {value!r}")
+    return int(value) if kind == "int" else float(value)
+
+
+def _check(section, allowed: set, path, name):
     if not isinstance(section, dict):
-        raise InputError(f"{path}: {name}: expected a mapping")
+        raise InputError(f"{path}: {name}: expected a mapping, got {section!r}")
     for k in section:
         if k not in allowed:
-            raise InputError(f"{path}: {name}.{k}: unknown key (known: {', '.join(sorted(allowed))})")
+            raise InputError(f"{path}: {name}.{k}: unknown key (known: {', '.join(sorted(map(str, allowed)))})")
+    out = {}
     for k, v in section.items():
-        if isinstance(v, float) and not math.isfinite(v):
-            raise InputError(f"{path}: {name}.{k}: must be finite")
+        key = f"{name}.{k}"
+        if key in RANGES or key in FLAGS:
+            v = check_value(key, v, f"{path}: {key}")
+        elif not isinstance(v, str):
+            raise InputError(f"{path}: {key}: expected a name, got {v!r}")
+        out[k] = v
+    return out
 
 
 def profile_from_dict(doc: dict, path="profile") -> tuple[SearchConfig, RobotModel, dict]:
     for k in doc:
         if k not in ("sensor", "robot", "search", "meta"):
             raise InputError(f"{path}: {k}: unknown section (expected sensor, robot, search, meta)")
-    s, r, q = doc.get("sensor", {}) or {}, doc.get("robot", {}) or {}, doc.get("search", {}) or {}
-    _check(s, SENSOR_KEYS, path, "sensor")
-    _check(r, ROBOT_KEYS, path, "robot")
-    _check(q, SEARCH_KEYS, path, "search")
+    s, r, q = (doc.get(k) if doc.get(k) is not None else {} for k in ("sensor", "robot", "search"))
+    s = _check(s, SENSOR_KEYS, path, "sensor")
+    r = _check(r, ROBOT_KEYS, path, "robot")
+    q = _check(q, SEARCH_KEYS, path, "search")
+    if "sigma_mode" in q and q["sigma_mode"] not in ("relative", "absolute"):
+        raise InputError(f"{path}: search.sigma_mode: expected relative or absolute, got {q['sigma_mode']!r}")
     if "distance" in q and q["distance"] not in DISTANCES:
         raise InputError(f"{path}: search.distance: expected one of {', '.join(DISTANCES)}")
     if "update" in q and q["update"] not in UPDATES:
@@ -63,7 +119,10 @@ def profile_from_dict(doc: dict, path="profile") -> tuple[SearchConfig, RobotMod
         config = SearchConfig(sensor=sensor, robot_radius_m=float(r.get("radius_m", 0.18)), **q)
     except (TypeError, ValueError) as exc:
         raise InputError(f"{path}: {exc}") from None
-    return config, robot, doc.get("meta", {}) or {}
+    meta = doc.get("meta") if doc.get("meta") is not None else {}
+    if not isinstance(meta, dict):
+        raise InputError(f"{path}: meta: expected a mapping, got {meta!r}")
+    return config, robot, meta
 
 
 def load_profile(path: str | os.PathLike | None = None) -> tuple[SearchConfig, RobotModel, dict]:
@@ -94,7 +153,14 @@ def save_profile(config, robot, path, meta=None, overwrite=True) -> None:
 
 
 def override(config: SearchConfig, robot: RobotModel, **opts) -> tuple[SearchConfig, RobotModel]:
-    """Apply command-line values (None = not given) over a profile."""
+    """Apply command-line values (None = not given) over a profile; each is checked against :data:`RANGES`."""
+    for k, v in opts.items():
+        if v is None:
+            continue
+        section = "sensor" if k in SENSOR_KEYS else "robot" if k in ROBOT_KEYS or k == "robot_radius_m" else "search"
+        key = f"{section}.{'radius_m' if k == 'robot_radius_m' else k}"
+        if key in RANGES or key in FLAGS:
+            opts[k] = check_value(key, v, f"--{k.replace('_', '-')}")
     sensor_opts = {k: opts.pop(k) for k in list(opts) if k in SENSOR_KEYS}
     sensor_opts = {k: v for k, v in sensor_opts.items() if v is not None}
     robot_opts = {k: opts.pop(k) for k in list(opts) if k in ROBOT_KEYS - {"radius_m"}}

@@ -306,11 +306,11 @@ def test_selection_is_validated(tmp_path):
     with pytest.raises(InputError, match="search.rooms: expected one of in_order, joint"):
         load_profile(tmp_path / "q.yaml")
     (tmp_path / "r.yaml").write_text("robot: {speed_mps: 0}\n")
-    with pytest.raises(InputError, match="r.yaml: robot.speed_mps: must be finite and > 0, got 0"):
+    with pytest.raises(InputError, match=r"r.yaml: robot.speed_mps: expected a number in \(0, 10\], got 0"):
         load_profile(tmp_path / "r.yaml")
     r = CliRunner().invoke(cli, ["simulate", str(EXAMPLE), "--placements", str(EXAMPLE.parent / "targets.yaml"),
                                  "--detect-s", "-1"])
-    assert r.exit_code == 1 and r.stderr.strip() == "objsearch: error: robot.detect_s: must be finite and >= 0, got -1.0"
+    assert r.exit_code == 2 and "--detect-s" in r.stderr and "expected a number in [0, 3600], got -1.0" in r.stderr
 
 
 def test_simulate_paper_protocol_with_rate(tmp_path):
