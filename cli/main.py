@@ -6,12 +6,16 @@ import click
 
 from objsearch import __version__
 
+from .options import GlobalFlagsGroup
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+
+@click.group(cls=GlobalFlagsGroup, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
 @click.version_option(__version__, "--version", prog_name="objsearch")
-@click.option("-q", "--quiet", is_flag=True, help="No notices or progress on stderr.")
+@click.option("-q", "--quiet", is_flag=True, help="No notices or progress on stderr (anywhere on the line).")
+@click.option("-v", "--verbose", is_flag=True, help="More detail on stderr, and the traceback of an internal error.")
+@click.option("--debug", is_flag=True, help="The traceback of an internal error (for a bug report).")
 @click.pass_context
-def cli(ctx, quiet):
+def cli(ctx, quiet, verbose, debug):
     """Find an object that is not on the map: co-occurrence priors, probability heat maps,
     viewpoints and segments scored by eq. (1)-(10) of Hernandez et al., IROS 2020.
 
@@ -25,9 +29,18 @@ def cli(ctx, quiet):
         | objsearch viewpoints score cup.yaml - \\
         | objsearch viewpoints select - --from -1.9,-0.8 \\
         | objsearch goals - --format yaml
+
+    Exit codes: 0 done, 1 bad input or failed run, 2 usage error, 70 internal error, 130
+    interrupted (docs/cli.md). Shell completion: eval "$(_OBJSEARCH_COMPLETE=bash_source objsearch)".
     """
+    import logging
+    import sys
+
     ctx.ensure_object(dict)
-    ctx.obj["quiet"] = quiet
+    ctx.obj.update(quiet=quiet, verbose=verbose, debug=debug)
+    # stderr only: stdout carries data
+    logging.basicConfig(level=logging.ERROR if quiet else logging.DEBUG if verbose else logging.WARNING,
+                        format="objsearch: %(message)s", stream=sys.stderr)
 
 
 from .map_cmd import map_group  # noqa: E402

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import json
 
 import click
 
-from .options import handle_errors, json_opt, note, output_opt, overwrite_opt
+from .options import echo_json, handle_errors, json_opt, note, output_opt, overwrite_opt, refuse_outputs
 
 
 @click.group("map")
@@ -33,7 +32,7 @@ def show(map_yaml, as_json):
         note(f"warning: {w}")
     s = m.summary()
     if as_json:
-        click.echo(json.dumps(s, indent=2))
+        echo_json(s)
         return
     b = s["bounds_m"]
     c = s["cells"]
@@ -68,7 +67,15 @@ def grid(map_yaml, output, overwrite):
     from objsearch.fileio import atomic_path
     from objsearch.mapio import load_map
 
+    import sys
+
+    refuse_outputs([output], [map_yaml], overwrite, stream_ok=True)
     m = load_map(map_yaml)
+    refuse_outputs([output], [map_yaml, m.image_path], overwrite, stream_ok=True)
+    if output == "-":  # one stream: the .npy bytes on stdout
+        np.save(sys.stdout.buffer, m.ros_grid())
+        sys.stdout.buffer.flush()
+        return
     with atomic_path(output, overwrite=overwrite) as tmp:
         with open(tmp, "wb") as fh:
             np.save(fh, m.ros_grid())

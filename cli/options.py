@@ -8,7 +8,14 @@ option             used by
 ``--seed``         viewpoints generate, search, simulate
 sensor options     viewpoints generate/score/select, search
 ``--priors``       probmap, search
+``-q/-v/--debug``  every command, anywhere on the line (:class:`GlobalFlagsGroup`)
 =================  ==========================================================================
+
+Exit codes (docs/cli.md): 0 success; 1 bad input or a failed run (one line on stderr naming the
+file and field); 2 a usage error (unknown option, value out of its range: click's "Usage:" banner);
+70 an internal error (a bug: rerun with --debug for the traceback); 130 interrupted (Ctrl-C);
+141 stdout closed by its reader (``| head``); 143 terminated (SIGTERM). ``serve-robot`` adds its own
+(docs/robot.md).
 """
 
 from __future__ import annotations
@@ -20,16 +27,71 @@ import sys
 import click
 
 
-def fail(message: str, code: int = 1):
+#: exit codes, documented in docs/cli.md
+EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_PIPE = 0, 1, 2, 70, 130, 141
+
+#: flags of the group that may also be given after the subcommand (``objsearch search ... -q``)
+GLOBAL_FLAGS = {"-q": "quiet", "--quiet": "quiet", "-v": "verbose", "--verbose": "verbose", "--debug": "debug"}
+
+
+class GlobalFlagsGroup(click.Group):
+    """A group whose -q/-v/--debug may stand anywhere before ``--``: they are moved to the front.
+
+    No command has an option named like them, and none takes a value that starts with '-q' or '-v'
+    (a negative number such as ``--from -1,2`` is no flag)."""
+
+    def parse_args(self, ctx, args):
+        if ctx.parent is None:
+            front, rest = [], []
+            for i, a in enumerate(args):
+                if a == "--":
+                    rest.extend(args[i:])
+                    break
+                (front if a in GLOBAL_FLAGS else rest).append(a)
+            args = front + rest
+        return super().parse_args(ctx, args)
+
+
+def _root_obj() -> dict:
+    ctx = click.get_current_context(silent=True)
+    if ctx is None:
+        return {}
+    return ctx.find_root().obj or {}
+
+
+def fail(message: str, code: int = EXIT_FAIL):
     """Print one line on stderr and exit (no traceback)."""
     click.echo(f"objsearch: error: {message}", err=True)
     sys.exit(code)
 
 
 def note(message: str) -> None:
-    """A notice on stderr: stdout carries data only."""
-    if not click.get_current_context().find_root().obj.get("quiet"):
+    """A notice on stderr: stdout carries data only; -q silences it."""
+    if not _root_obj().get("quiet"):
         click.echo(message, err=True)
+
+
+def detail(message: str) -> None:
+    """A notice printed only with -v."""
+    obj = _root_obj()
+    if obj.get("verbose") and not obj.get("quiet"):
+        click.echo(message, err=True)
+
+
+def progress(iterable=None, total=None, desc=None, unit="it"):
+    """A tqdm progress bar on stderr with an ETA; silent when stderr is no terminal or with -q."""
+    from tqdm import tqdm
+
+    disable = _root_obj().get("quiet") or not sys.stderr.isatty()
+    return tqdm(iterable, total=total, desc=desc, unit=unit, file=sys.stderr, disable=disable, dynamic_ncols=True,
+                leave=False)
+
+
+def echo_json(doc) -> None:
+    """``--json`` output: one compact line, as JSON Lines records elsewhere."""
+    from objsearch.fileio import dumps_record
+
+    click.echo(dumps_record(doc))
 
 
 def handle_errors(f):
@@ -41,6 +103,8 @@ def handle_errors(f):
 
         try:
             return f(*args, **kwargs)
+        except (click.ClickException, click.exceptions.Exit, click.Abort, SystemExit):
+            raise
         except ObjsearchError as exc:
             fail(str(exc))
         except BrokenPipeError:
@@ -54,9 +118,30 @@ def handle_errors(f):
             name = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
             fail(f"{name}{exc.strerror or exc}")
         except KeyboardInterrupt:
-            fail("interrupted", 130)
+            fail("interrupted", EXIT_INTERRUPTED)
+        except MemoryError:
+            fail("out of memory (see the size limits in docs/formats.md)")
+        except RecursionError:
+            fail("input nested too deeply")
+        except Exception as exc:  # a bug: one line, and the traceback with --debug
+            if _root_obj().get("debug") or _root_obj().get("verbose"):
+                raise
+            fail(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback; please report it)",
+                 EXIT_INTERNAL)
 
     return wrapper
+
+
+def refuse_outputs(outputs, inputs=(), overwrite=False, stream_ok=False) -> None:
+    """Check every output before any work: none exists without --overwrite, none is an input, and
+    ``-`` (stdout) only where the command writes one stream."""
+    from objsearch.errors import OutputExistsError
+    from objsearch.fileio import check_outputs
+
+    outputs = [o for o in outputs if o is not None]
+    if not stream_ok and any(str(o) == "-" or str(o).startswith("-/") for o in outputs):
+        raise OutputExistsError("-o -: this command writes files, not one stream to stdout: give a file or folder name")
+    check_outputs([o for o in outputs if str(o) != "-"], inputs, overwrite)
 
 
 output_opt = click.option("-o", "--output", type=click.Path(dir_okay=False), required=True, help="Output file.")
@@ -67,6 +152,29 @@ priors_opt = click.option(
     "--priors", type=click.Path(dir_okay=False), default=None,
     help="Priors file from `objsearch priors build` [default: the shipped priors/default.json].",
 )
+
+
+def profile_range(key: str):
+    """A click callback that checks a value against the profile key's range (objsearch.profile.RANGES)."""
+
+    def callback(ctx, param, value):
+        from objsearch.errors import InputError
+        from objsearch.profile import check_value
+
+        if value is None:
+            return None
+        try:
+            return check_value(key, value, "value")
+        except InputError as exc:
+            raise click.BadParameter(str(exc).removeprefix("value: ")) from None
+
+    return callback
+
+
+def range_help(key: str) -> str:
+    from objsearch.profile import range_text
+
+    return range_text(key).removeprefix("a number in ").removeprefix("an integer in ")
 
 
 def _positive(ctx, param, value):
@@ -90,11 +198,16 @@ def _fraction(ctx, param, value):
 def sensor_options(f):
     """--d-min-m, --d-max-m, --fov-deg, --segments, --robot-radius-m, --occlusion/--no-occlusion."""
     opts = [
-        click.option("--d-min-m", type=float, default=None, callback=_non_negative, help="Minimum perception distance [m] (default 0.8)."),
-        click.option("--d-max-m", type=float, default=None, callback=_positive, help="Maximum perception distance [m] (default 3.5)."),
-        click.option("--fov-deg", type=float, default=None, callback=_positive, help="Horizontal field of view [deg] (default 58)."),
-        click.option("--segments", type=click.IntRange(min=1), default=None, help="Camera segments per viewpoint (default 8)."),
-        click.option("--robot-radius-m", type=float, default=None, callback=_non_negative, help="Robot radius [m] (default 0.18)."),
+        click.option("--d-min-m", type=float, default=None, callback=profile_range("sensor.d_min_m"),
+                     help="Minimum perception distance [m], in [0, 30) (default 0.8)."),
+        click.option("--d-max-m", type=float, default=None, callback=profile_range("sensor.d_max_m"),
+                     help="Maximum perception distance [m], in (0, 30] (default 3.5)."),
+        click.option("--fov-deg", type=float, default=None, callback=profile_range("sensor.fov_deg"),
+                     help="Horizontal field of view [deg], in (0, 360] (default 58)."),
+        click.option("--segments", type=int, default=None, callback=profile_range("sensor.segments"),
+                     help="Camera segments per viewpoint, 1..360 (default 8)."),
+        click.option("--robot-radius-m", type=float, default=None, callback=profile_range("robot.radius_m"),
+                     help="Robot radius [m], in [0, 5] (default 0.18)."),
         click.option("--occlusion/--no-occlusion", default=None, help="Count a cell as covered only in line of sight (default off: the paper)."),
     ]
     for o in reversed(opts):

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from .options import handle_errors, note, overwrite_opt
+from .options import handle_errors, note, overwrite_opt, refuse_outputs
 
 
 @click.command("plot")
@@ -33,8 +33,10 @@ def plot(maps, output, overlays, world_yaml, log, dpi, overwrite):
     from objsearch.probmap import load_probmap
     from objsearch.world import load_world
 
-    records = [r for o in overlays for r in read_jsonl(o, "overlay")]
     out = Path(output)
+    dests = [out / (Path(m).stem + ".png") for m in maps]
+    refuse_outputs(dests, list(maps) + [o for o in overlays if o != "-"] + [world_yaml], overwrite)
+    records = [r for o in overlays for r in read_jsonl(o, "overlay")]
     out.mkdir(parents=True, exist_ok=True)
     worlds = {}
     for i, m in enumerate(maps, 1):
@@ -46,6 +48,6 @@ def plot(maps, output, overlays, world_yaml, log, dpi, overwrite):
             if key not in worlds:
                 worlds[key] = load_world(wpath)
             world = worlds[key]
-        dest = out / (Path(m).stem + ".png")
+        dest = dests[i - 1]
         plot_probmap(pm, world, dest, overlays=records, dpi=dpi, overwrite=overwrite, log=log)
         note(f"[{i}/{len(maps)}] wrote {dest}")

@@ -100,7 +100,9 @@ def show(priors_file, target, top, as_json):
     ranked = p.ranked(target)
     if as_json:
         out = {k.replace("-", "_"): [vars(e) for e in v] for k, v in ranked.items()}
-        click.echo(json.dumps({"target": target, **out}, indent=2))
+        from .options import echo_json
+
+        echo_json({"target": target, **out})
         return
     for kind, title in (("object-room", "room type"), ("object-object", "given object")):
         rows = ranked[kind][:top]

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from .options import handle_errors, note, overwrite_opt, priors_opt
+from .options import handle_errors, note, overwrite_opt, priors_opt, profile_range, refuse_outputs
 
 
 @click.command("probmap")
@@ -16,8 +16,9 @@ from .options import handle_errors, note, overwrite_opt, priors_opt
 @click.option("--targets", "targets_list", default=None, help="Comma-separated targets, or 'all' (every class the priors know).")
 @click.option("--room", default=None, help="Room id to search [default: r* of eq. (1)].")
 @click.option("--all-rooms", is_flag=True, help="One map over the whole house, rooms weighted by p(target | room).")
-@click.option("--sigma-m", type=float, default=0.3, show_default=True, help="Gaussian spread around objects [m].")
-@click.option("--background-scale", type=float, default=1.0, show_default=True,
+@click.option("--sigma-m", type=float, default=0.3, show_default=True, callback=profile_range("search.sigma_m"),
+              help="Gaussian spread around objects [m], in [0, 5].")
+@click.option("--background-scale", type=float, default=1.0, show_default=True, callback=profile_range("search.background_scale"),
               help="lambda: eq. (2)'s room prior off objects times lambda (1 = the paper; the example profile uses 0.02).")
 @click.option("-o", "--output", required=True, type=click.Path(),
               help="Output YAML (one target) or folder (several: TARGET.yaml each).")
@@ -40,13 +41,10 @@ def probmap(world_yaml, priors, targets, targets_list, room, all_rooms, sigma_m,
 
     if room and all_rooms:
         raise click.UsageError("--room and --all-rooms exclude each other")
-    if sigma_m < 0:
-        raise click.BadParameter(f"must be non-negative, got {sigma_m}", param_hint="--sigma-m")
-    if not 0 < background_scale <= 1:
-        raise click.BadParameter(f"must lie in (0, 1], got {background_scale}", param_hint="--background-scale")
     names = [t for spec in list(targets) + ([targets_list] if targets_list else []) for t in spec.split(",") if t.strip()]
     if not names:
         raise click.UsageError("give --target NAME (or --targets a,b / all)")
+    refuse_outputs([output], [world_yaml, priors], overwrite=True)
     p = load_priors(priors)
     world = load_world(world_yaml)
     if any(n.strip().lower() == "all" for n in names):
@@ -57,6 +55,11 @@ def probmap(world_yaml, priors, targets, targets_list, room, all_rooms, sigma_m,
     if room is not None:
         world.room(room)
     single = len(names) == 1 and str(output).endswith((".yaml", ".yml"))
+    dests = [Path(output)] if single else [Path(output) / f"{t.replace(' ', '_')}.yaml" for t in names]
+    if not single and Path(output).is_file():
+        raise click.UsageError(f"{output}: is a file; several maps need a folder (or one --target and -o NAME.yaml)")
+    refuse_outputs([d for dest in dests for d in (dest, dest.with_suffix(".npy"))],
+                   [world_yaml, priors, world.map.yaml_path, world.map.image_path], overwrite)
     if not single:
         Path(output).mkdir(parents=True, exist_ok=True)
     for i, target in enumerate(names, 1):
@@ -68,6 +71,6 @@ def probmap(world_yaml, priors, targets, targets_list, room, all_rooms, sigma_m,
             ranking = ", ".join(f"{r.room_id} {r.probability:.3f}" for r in pm.ranked_rooms)
             note(f"p({target} | room): {ranking}")
             note(f"room: {pm.room or 'all rooms'}")
-        dest = Path(output) if single else Path(output) / f"{target.replace(' ', '_')}.yaml"
+        dest = dests[i - 1]
         save_probmap(pm, dest, overwrite=overwrite)
         note(f"[{i}/{len(names)}] wrote {dest}")

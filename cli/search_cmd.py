@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from .options import handle_errors, note, overwrite_opt, parse_xy, priors_opt, seed_opt, sensor_options
+from .options import handle_errors, note, overwrite_opt, parse_xy, priors_opt, profile_range, seed_opt, sensor_options
 
 STRATEGY_HELP = ("paper, greedy, shubina, nearest, random; add switches: paper+occlusion, paper+path, paper+bayes, "
                  "paper+here, paper+rate, paper+joint (rate with rooms: joint).")
@@ -32,12 +32,15 @@ profile_opt = click.option("--profile", type=click.Path(dir_okay=False), default
 def search_options(f):
     for o in reversed([
         profile_opt,
-        click.option("--beta", type=float, default=None, help="beta of eq. (7) [profile: 1.0]."),
-        click.option("--sigma", type=float, default=None, help="Best-segment threshold of eq. (9) [profile: 0.9, relative]."),
+        click.option("--beta", type=float, default=None, callback=profile_range("search.beta"),
+                     help="beta of eq. (7), in [0, 1000] [profile: 1.0]."),
+        click.option("--sigma", type=float, default=None, callback=profile_range("search.sigma"),
+                     help="Best-segment threshold of eq. (9), in [0, 1] [profile: 0.9, relative]."),
         click.option("--sigma-mode", type=click.Choice(["relative", "absolute"]), default=None,
                      help="relative: p(segment) >= sigma * best segment's p; absolute: p(segment) > sigma (the paper) "
                           "[profile: relative]."),
-        click.option("--coverage", "rho", type=float, default=None, help="rho: a room is covered when C(r) > rho [profile: 0.85]."),
+        click.option("--coverage", "rho", type=float, default=None, callback=profile_range("search.rho"),
+                     help="rho: a room is covered when C(r) > rho, in (0, 1] [profile: 0.85]."),
         click.option("--distance", type=click.Choice(["euclidean", "path"]), default=None, help="d(V) of eq. (7) [profile: euclidean]."),
         click.option("--update", type=click.Choice(["halve", "bayes"]), default=None,
                      help="halve: eq. (10); bayes: Bayes' rule with the miss rate [profile: halve]."),
@@ -47,11 +50,13 @@ def search_options(f):
         click.option("--rooms", type=click.Choice(["in_order", "joint"]), default=None,
                      help="in_order: one room at a time in eq. (1)'s order; joint: with --selection rate, every room "
                           "not yet covered competes at each look [profile: in_order]."),
-        click.option("--background-scale", type=float, default=None,
-                     help="lambda: eq. (2)'s room prior off objects is multiplied by it [profile: 1, the paper]."),
-        click.option("--p-detect", type=float, default=None, help="Simulated detector: probability to detect a visible target [0.9]."),
-        click.option("--detect-s", type=float, default=None,
-                     help="Seconds per look (detector run), for the simulator's clock and the rate selection [profile: 20]."),
+        click.option("--background-scale", type=float, default=None, callback=profile_range("search.background_scale"),
+                     help="lambda: eq. (2)'s room prior off objects is multiplied by it, in (0, 1] [profile: 1, the paper]."),
+        click.option("--p-detect", type=float, default=None, callback=profile_range("robot.p_detect"),
+                     help="Simulated detector: probability to detect a visible target, in [0, 1] [0.9]."),
+        click.option("--detect-s", type=float, default=None, callback=profile_range("robot.detect_s"),
+                     help="Seconds per look (detector run), in [0, 3600], for the simulator's clock and the rate "
+                          "selection [profile: 20]."),
         click.option("--start", default="entrance", show_default=True, callback=_start,
                      help="entrance (of eq. (1)'s first room, the same for every strategy), home, or X,Y[,YAW]."),
     ]):
@@ -116,14 +121,21 @@ def search(world_yaml, priors, target, placements, index, strategy, output, star
     from objsearch.world import load_world
     from .viewpoints_cmd import goal_list
 
+    from .options import refuse_outputs
+
+    profile = kwargs.get("profile")
     config, robot = config_from(_pop_search(kwargs))
     base, config = parse_strategy(strategy, config)
     out = Path(output)
-    out.mkdir(parents=True, exist_ok=True)
     target = normalise(target)
+    stem = target.replace(' ', '_')
+    refuse_outputs([out / f for f in (f"{stem}.yaml", f"{stem}.npy", "goals.yaml", "heatmap.png", "episode.png",
+                                      "episode.json")] if str(output) != "-" else ["-"],
+                   [world_yaml, priors, placements, profile], overwrite)
     p = load_priors(priors)
     world = load_world(world_yaml)
     p.check_target(target)
+    out.mkdir(parents=True, exist_ok=True)
 
     pm, notices = build_probmap(world, p, target, sigma_m=config.sigma_m, background_scale=config.background_scale)
     for n in dict.fromkeys(notices):

@@ -17,13 +17,15 @@ def _space(probmap_yaml, world_yaml, kwargs):
     from objsearch.viewpoints import search_space
     from objsearch.world import load_world
 
+    from objsearch.errors import InputError
+
     pm = load_probmap(probmap_yaml)
     wpath = world_yaml or pm.world_path
     if wpath is None:
-        raise click.UsageError(f"{probmap_yaml} names no world: give --world")
+        raise InputError(f"{probmap_yaml}: objsearch.world: names no world: give --world")
     world = load_world(wpath)
     if (world.map.info.width, world.map.info.height) != (pm.info.width, pm.info.height):
-        raise click.UsageError(f"{probmap_yaml}: its grid does not match the map of {wpath}")
+        raise InputError(f"{probmap_yaml}: width/height: its grid does not match the map of {wpath}")
     sensor, radius = sensor_from(kwargs)
     return pm, world, search_space(world, pm.values, pm.room, sensor, radius), radius
 
@@ -104,16 +106,18 @@ def score_cmd(probmap_yaml, viewpoints, world_yaml, dense, **kwargs):
         vps = dense_viewpoints(space)
         note(f"scoring {len(vps)} free cells")
     else:
+        from objsearch.errors import InputError
+        from objsearch.fileio import number_field
+
         recs = read_jsonl(viewpoints, "viewpoints")
         vps = []
         for i, r in enumerate(recs, 1):
-            try:
-                x, y, vid = float(r["x"]), float(r["y"]), int(r.get("id", i - 1))
-            except (KeyError, TypeError, ValueError):
-                raise click.UsageError(f"{viewpoints}: line {i}: expected a viewpoint record with x and y") from None
+            where = f"{'<stdin>' if viewpoints == '-' else viewpoints}: record {i}"
+            x, y = number_field(r, "x", where), number_field(r, "y", where)
+            vid = number_field(r, "id", where, -2**31, 2**31, True, i - 1)
             row, col = world_to_cell(world.map.info, x, y)
             if not in_bounds(world.map.info, row, col):
-                raise click.UsageError(f"{viewpoints}: line {i}: viewpoint ({x:g}, {y:g}) lies outside the map")
+                raise InputError(f"{where}: viewpoint ({x:g}, {y:g}) lies outside the map")
             vps.append(Viewpoint(vid, x, y, int(row), int(col)))
     src = str(Path(probmap_yaml))
     _emit({**v.record(), "probmap": src} for v in score(space, vps))
@@ -165,16 +169,19 @@ def select_cmd(scored, start, profile, selection, beta, sigma, sigma_mode, dista
                                                          config.robot_radius_m)
     if beta < 0 or not math.isfinite(beta):
         raise click.BadParameter(f"must be non-negative, got {beta}", param_hint="--beta")
+    from objsearch.errors import InputError
+
     recs = read_jsonl(scored, "scored viewpoints")
-    if not recs:
-        raise click.UsageError(f"{scored}: no viewpoints")
-    vps = [viewpoint_from_record(r, f"{scored}: line {i}") for i, r in enumerate(recs, 1)]
+    name = "<stdin>" if scored == "-" else scored
+    vps = [viewpoint_from_record(r, f"{name}: record {i}") for i, r in enumerate(recs, 1)]
     pm_path = probmap_yaml or recs[0].get("probmap")
     if pm_path is None:
-        raise click.UsageError("the records name no probability map: give --probmap")
+        raise InputError(f"{name}: record 1: probmap: the records name no probability map: give --probmap")
+    if not isinstance(pm_path, str) or not pm_path:
+        raise InputError(f"{name}: record 1: probmap: expected the path of a probability map, got {pm_path!r}"[:200])
     pm = load_probmap(pm_path)
     if pm.world_path is None:
-        raise click.UsageError(f"{pm_path} names no world")
+        raise InputError(f"{pm_path}: objsearch.world: names no world")
     world = load_world(pm.world_path)
     d = distances_from(world, vps, start[0], start[1], distance, robot_radius_m)
     if config.selection == "rate":
@@ -232,14 +239,25 @@ def _select_rate(vps, d, start, robot, pm, distance) -> dict:
     }
 
 
-def goal_list(selection: dict, frame: str) -> list[dict]:
-    """One pose per best segment, in visiting order: (x, y, yaw, frame_id) and a quaternion."""
-    b = selection["best"]
+def goal_list(selection: dict, frame: str, where: str = "selection") -> list[dict]:
+    """One pose per best segment, in visiting order: (x, y, yaw, frame_id) and a quaternion.
+
+    Every field used is checked first (finite numbers, a list of segments): a NaN never becomes
+    ``"x": null`` in a goal."""
+    from objsearch.errors import InputError
+    from objsearch.fileio import list_field, number_field
+
+    b = selection.get("best")
+    if not isinstance(b, dict):
+        raise InputError(f"{where}: best: expected a viewpoint object, got {b!r}"[:200])
+    x, y = number_field(b, "x", f"{where}: best"), number_field(b, "y", f"{where}: best")
+    vid = number_field(b, "id", f"{where}: best", -2**31, 2**31, True)
     out = []
-    for i, s in enumerate(selection.get("best_segments", [])):
-        yaw = float(s["yaw"])
-        out.append({"seq": i, "x": b["x"], "y": b["y"], "yaw": yaw, "frame_id": frame,
-                    "qz": math.sin(yaw / 2), "qw": math.cos(yaw / 2), "viewpoint": b["id"], "segment": s["q"]})
+    for i, s in enumerate(list_field(selection, "best_segments", where, default=[])):
+        w = f"{where}: best_segments[{i}]"
+        yaw, q = number_field(s, "yaw", w), number_field(s, "q", w, 0, 359, True)
+        out.append({"seq": i, "x": x, "y": y, "yaw": yaw, "frame_id": frame,
+                    "qz": math.sin(yaw / 2), "qw": math.cos(yaw / 2), "viewpoint": vid, "segment": q})
     return out
 
 
@@ -261,10 +279,13 @@ def goals(selected, fmt, frame):
 
     from objsearch.fileio import dumps_record, read_jsonl
 
+    from objsearch.errors import InputError
+
     recs = read_jsonl(selected, "selection")
-    if not recs or "best" not in recs[-1]:
-        raise click.UsageError(f"{selected}: expected the output of `objsearch viewpoints select`")
-    poses = goal_list(recs[-1], frame)
+    name = "<stdin>" if selected == "-" else selected
+    if "best" not in recs[-1]:
+        raise InputError(f"{name}: record {len(recs)}: best: missing (expected the output of `objsearch viewpoints select`)")
+    poses = goal_list(recs[-1], frame, f"{name}: record {len(recs)}")
     out = sys.stdout
     if fmt == "json":
         for p in poses:

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import json
 
 import click
 
-from .options import fail, handle_errors, json_opt, note, output_opt, overwrite_opt, seed_opt
+from .options import echo_json, fail, handle_errors, json_opt, note, output_opt, overwrite_opt, refuse_outputs, seed_opt
 
 
 @click.group("world")
@@ -32,7 +31,7 @@ def show(world_yaml, as_json):
         note(f"warning: {msg}")
     s = w.summary()
     if as_json:
-        click.echo(json.dumps(s, indent=2))
+        echo_json(s)
         return
     m = s["map"]
     click.echo(f"world: {s['world']}  map: {m['yaml']} ({m['width']}x{m['height']} @ {m['resolution']:g} m)")
@@ -62,7 +61,9 @@ def plot(world_yaml, output, overwrite, dpi):
     from objsearch.plotting import plot_world
     from objsearch.world import load_world
 
+    refuse_outputs([output], [world_yaml], overwrite)
     w = load_world(world_yaml)
+    refuse_outputs([output], [world_yaml, w.map.yaml_path, w.map.image_path], overwrite)
     plot_world(w, output, dpi=dpi, overwrite=overwrite)
     note(f"wrote {output}")
 

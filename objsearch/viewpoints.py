@@ -48,12 +48,20 @@ class Viewpoint:
 
 
 def viewpoint_from_record(rec: dict, where: str) -> Viewpoint:
-    try:
-        segs = tuple(Segment(int(s["q"]), float(s["yaw"]), float(s["p"]), int(s.get("cells", 0))) for s in rec.get("segments", []))
-        return Viewpoint(int(rec["id"]), float(rec["x"]), float(rec["y"]), int(rec["row"]), int(rec["col"]),
-                         int(rec.get("cells", 0)), None if rec.get("p") is None else float(rec["p"]), segs)
-    except (KeyError, TypeError, ValueError):
-        raise InputError(f"{where}: expected a viewpoint record with id, x, y, row, col") from None
+    """A viewpoint from its JSON record; every field is checked (types, finiteness, ranges)."""
+    from .fileio import list_field, number_field
+
+    big = 2**31
+    segs = []
+    for k, s in enumerate(list_field(rec, "segments", where, default=[])):
+        w = f"{where}: segments[{k}]"
+        segs.append(Segment(number_field(s, "q", w, 0, 359, integer=True), number_field(s, "yaw", w),
+                            number_field(s, "p", w, 0.0, 1.0), number_field(s, "cells", w, 0, big, True, 0)))
+    p = number_field(rec, "p", where, 0.0, 1.0, default=None)
+    return Viewpoint(number_field(rec, "id", where, -big, big, True), number_field(rec, "x", where),
+                     number_field(rec, "y", where), number_field(rec, "row", where, 0, big, True),
+                     number_field(rec, "col", where, 0, big, True), number_field(rec, "cells", where, 0, big, True, 0),
+                     p, tuple(segs))
 
 
 @dataclass
