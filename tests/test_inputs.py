@@ -1,0 +1,421 @@
+"""Bad input, item by item (issue 17): one line naming the file and the field, exit 1, nothing written."""
+
+from __future__ import annotations
+
+import json
+import math
+import struct
+import time
+
+import numpy as np
+import pytest
+import yaml
+from click.testing import CliRunner
+
+from objsearch.errors import InputError
+from objsearch.fileio import load_yaml, loads_json, read_jsonl, read_yaml_mapping
+from objsearch.world import check_world, load_world, self_intersects
+
+from objsearch_cli.main import cli
+
+from .conftest import EXAMPLE, box, write_ascii_map, write_world
+
+ROOM_ART = """
+    ########
+    #......#
+    #......#
+    #......#
+    #......#
+    ########
+"""
+
+
+@pytest.fixture
+def run():
+    def _run(*args, input=None):
+        return CliRunner().invoke(cli, [str(a) for a in args], input=input, catch_exceptions=False)
+    return _run
+
+
+def one_line_error(r, *words, code=1):
+    """Exit ``code``, exactly one line on stderr containing every word, no traceback."""
+    assert r.exit_code == code, (r.exit_code, r.output)
+    assert "Traceback" not in r.output
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 or code == 2, r.stderr
+    for w in words:
+        assert str(w) in r.stderr, (w, r.stderr)
+
+
+# -- YAML ---------------------------------------------------------------------------------------
+
+
+def test_yaml_duplicate_key_is_refused(tmp_path):
+    p = tmp_path / "d.yaml"
+    p.write_text("a: 1\nb: 2\na: 3\n")
+    with pytest.raises(InputError, match=r"d.yaml: not valid YAML \(line 3\): duplicate key 'a'"):
+        read_yaml_mapping(p)
+    # nested mappings too; merge keys are not duplicates
+    with pytest.raises(InputError, match="duplicate key 'x'"):
+        load_yaml("top: {x: 1, x: 2}")
+    assert load_yaml("base: &b {x: 1}\nd: {<<: *b, y: 2}") == {"base": {"x": 1}, "d": {"x": 1, "y": 2}}
+
+
+def test_yaml_alias_bomb_is_refused_quickly():
+    lines = ['a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
+    for i in range(1, 9):
+        prev, cur = chr(ord("a") + i - 1), chr(ord("a") + i)
+        lines.append(f"{cur}: &{cur} [{', '.join(['*' + prev] * 9)}]")
+    t0 = time.process_time()
+    with pytest.raises(InputError, match="alias") as e:
+        load_yaml("\n".join(lines), "bomb.yaml")
+    assert time.process_time() - t0 < 10  # not a timing assertion on speed: a hang guard
+    assert len(str(e.value)) < 200  # the message does not print the expansion
+    # a few aliases are fine
+    assert load_yaml("a: &x [1, 2]\nb: *x") == {"a": [1, 2], "b": [1, 2]}
+
+
+def test_yaml_alias_cycle_and_deep_nesting():
+    with pytest.raises(InputError, match="refers to itself"):
+        load_yaml("a: &a [*a]")
+    with pytest.raises(InputError, match="nested more than|nesting depth"):
+        load_yaml("[" * 100_000 + "]" * 100_000, "deep.yaml")  # libyaml's composer segfaults on this
+    assert load_yaml('a: "' + "[" * 500 + '"') == {"a": "[" * 500}  # brackets in strings are no nesting
+
+
+def test_yaml_non_utf8_and_size_limit(tmp_path):
+    p = tmp_path / "w.yaml"
+    p.write_bytes(b"map: m.yaml\nrooms: \xff\xfe\n")
+    with pytest.raises(InputError, match=r"w.yaml: line 2: not UTF-8"):
+        read_yaml_mapping(p)
+    big = tmp_path / "big.yaml"
+    with open(big, "wb") as fh:
+        fh.truncate(50 * 2**20)
+    with pytest.raises(InputError, match="MiB limit"):
+        read_yaml_mapping(big, "world file")
+
+
+# -- JSON / JSON Lines ---------------------------------------------------------------------------
+
+
+def test_json_nesting_constants_and_bytes(tmp_path):
+    with pytest.raises(InputError, match="nested too deeply"):
+        loads_json("[" * 100_000 + "]" * 100_000, "x.json")
+    for bad in ('{"q": Infinity}', '{"q": NaN}', '{"q": 1e400}'):
+        with pytest.raises(InputError, match="not valid JSON"):
+            loads_json(bad, "x.json")
+    p = tmp_path / "v.jsonl"
+    p.write_bytes(b'{"x": 1, "y": 2}\n{"x": "\xff"}\n')
+    with pytest.raises(InputError, match=r"v.jsonl: line 2: not UTF-8"):
+        read_jsonl(p)
+    p.write_text("")
+    with pytest.raises(InputError, match="v.jsonl: no viewpoints"):
+        read_jsonl(p, "viewpoints")
+    assert read_jsonl(p, required=False) == []
+
+
+# -- worlds ----------------------------------------------------------------------------------------
+
+
+def _world(tmp_path, **extra):
+    m = write_ascii_map(tmp_path, ROOM_ART, resolution=1.0)
+    doc = {"map": m.name, "rooms": [{"id": "k", "type": "kitchen", "polygon": box(1, 1, 7, 5)}],
+           "objects": [{"id": "t", "class": "table", "footprint": box(2, 2, 3, 3)}]}
+    doc.update(extra)
+    p = tmp_path / "world.yaml"
+    p.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return p
+
+
+@pytest.mark.parametrize("home, word", [
+    ({"x": float("nan"), "y": 1}, "home"), ({"x": 1.5, "y": float("inf")}, "home"),
+    ({"x": 1.5, "y": 1.5, "yaw": "north"}, "home"), ({"x": 1.5, "y": 1.5, "yaw": [1]}, "home"),
+    (True, "home"), ({"x": 50, "y": 1.5}, "outside the map"), ({"x": 0.5, "y": 0.5}, "not a free cell"),
+    ({"x": 2.5, "y": 2.5}, "not a free cell"),
+])
+def test_world_home_is_validated(tmp_path, home, word):
+    errors, _ = check_world(_world(tmp_path, home=home))
+    assert errors and "home" in errors[0] and word in errors[0], errors
+
+
+@pytest.mark.parametrize("obj, field", [
+    ({"id": "b", "class": "tv", "box": {"x": 3, "y": 3, "yaw": float("nan"), "length": 1, "width": 1}}, "box"),
+    ({"id": "b", "class": "tv", "box": {"x": 3, "y": 3, "yaw": "a", "length": 1, "width": 1}}, "box"),
+    ({"id": "b", "class": "tv", "box": {"x": 3, "y": 3, "yaw": [0], "length": 1, "width": 1}}, "box"),
+    ({"id": "b", "class": "tv", "box": {"x": True, "y": 3, "length": 1, "width": 1}}, "box"),
+    ({"id": "b", "class": "   "}, "class"),
+    ({"id": ["b"], "class": "tv", "footprint": box(3, 3, 4, 4)}, "id"),
+])
+def test_world_objects_are_validated(tmp_path, obj, field):
+    errors, _ = check_world(_world(tmp_path, objects=[obj]))
+    assert errors and f"objects[0].{field}" in errors[0], errors
+
+
+def test_world_types_and_lists(tmp_path):
+    errors, _ = check_world(_world(tmp_path, rooms=[{"id": "k", "type": "   ", "polygon": box(1, 1, 7, 5)}]))
+    assert errors and "rooms[0].type" in errors[0]
+    errors, _ = check_world(_world(tmp_path, objects=""))
+    assert errors and "objects: expected a list" in errors[0]
+    errors, _ = check_world(_world(tmp_path, objects=None))
+    assert errors == []
+
+
+def test_map_yaml_given_as_world(tmp_path, run):
+    errors, warnings = check_world(EXAMPLE.parent / "map.yaml")
+    assert len(errors) == 1 and "map_server map YAML" in errors[0] and warnings == []
+    r = run("search", EXAMPLE.parent / "map.yaml", "--target", "cup", "-o", tmp_path / "out")
+    one_line_error(r, "map.yaml", "not a world file")
+    assert not (tmp_path / "out").exists()
+
+
+def test_self_intersection_sweep_matches_all_pairs_and_is_fast():
+    def all_pairs(poly):
+        def orient(a, b, c):
+            v = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+            return 0 if abs(v) < 1e-12 else (1 if v > 0 else -1)
+        n = len(poly)
+        e = [(poly[i], poly[(i + 1) % n]) for i in range(n)]
+        for i in range(n):
+            for j in range(i + 2, n):
+                if i == 0 and j == n - 1:
+                    continue
+                (a, b), (c, d) = e[i], e[j]
+                if orient(a, b, c) * orient(a, b, d) < 0 and orient(c, d, a) * orient(c, d, b) < 0:
+                    return True
+        return False
+
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        pts = [tuple(v) for v in rng.integers(0, 5, size=(int(rng.integers(3, 10)), 2)).astype(float)]
+        assert self_intersects(pts) == all_pairs(pts), pts
+    th = np.linspace(0, 2 * math.pi, 20_000, endpoint=False)
+    circle = np.column_stack([np.cos(th), np.sin(th)])
+    assert not self_intersects(circle)
+    bowtie = circle.copy()
+    bowtie[[10, 10_010]] = bowtie[[10_010, 10]]
+    assert self_intersects(bowtie)
+
+
+# -- images and arrays -------------------------------------------------------------------------------
+
+
+def _map_yaml(tmp_path, image):
+    y = tmp_path / "m.yaml"
+    y.write_text(f"image: {image}\nresolution: 0.05\norigin: [0, 0, 0]\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    return y
+
+
+def test_image_headers_checked_before_decoding(tmp_path, run):
+    import zlib
+
+    png = tmp_path / "huge.png"
+    ihdr = struct.pack(">IIBBBBB", 100_000, 100_000, 8, 0, 0, 0, 0)
+    chunk = struct.pack(">I", len(ihdr)) + b"IHDR" + ihdr + struct.pack(">I", zlib.crc32(b"IHDR" + ihdr))
+    png.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk)
+    r = run("map", "show", _map_yaml(tmp_path, png.name))
+    one_line_error(r, "huge.png", "100000 x 100000", "limit")
+    pgm = tmp_path / "big.pgm"
+    pgm.write_bytes(b"P5\n12000 12000\n255\n")  # the header is enough: no pixels are read
+    r = run("map", "show", _map_yaml(tmp_path, pgm.name))
+    one_line_error(r, "big.pgm", "12000 x 12000", "limit")
+    neg = tmp_path / "neg.pgm"
+    neg.write_text("P2\n2 1\n255\n-5 10\n")
+    r = run("map", "show", _map_yaml(tmp_path, neg.name))
+    one_line_error(r, "neg.pgm", "non-negative")
+
+
+def test_npy_header_checked_before_loading(tmp_path, run):
+    pm = tmp_path / "cup.yaml"
+    assert run("probmap", EXAMPLE, "--target", "cup", "-o", pm).exit_code == 0
+    doc = yaml.safe_load(pm.read_text())
+    npy = tmp_path / doc["image"]
+    from numpy.lib import format as npformat
+    with open(npy, "wb") as fh:
+        npformat.write_array_header_1_0(fh, {"descr": "<f8", "fortran_order": False, "shape": (50_000, 50_000)})
+    doc["width"] = doc["height"] = 50_000
+    pm.write_text(yaml.safe_dump(doc))
+    r = run("viewpoints", "generate", pm)
+    one_line_error(r, "cup.yaml", "limit")
+
+
+# -- writers -------------------------------------------------------------------------------------
+
+
+def test_overwrite_is_checked_for_every_output_before_any_work(run, tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "heatmap.png").write_text("old")
+    r = run("search", EXAMPLE, "--target", "cup", "-o", out)
+    one_line_error(r, "heatmap.png", "exists")
+    assert sorted(p.name for p in out.iterdir()) == ["heatmap.png"]  # nothing new written
+    pm = tmp_path / "cup.yaml"
+    assert run("probmap", EXAMPLE, "--target", "cup", "-o", pm).exit_code == 0
+    pm2 = tmp_path / "tv.yaml"
+    assert run("probmap", EXAMPLE, "--target", "tv", "-o", pm2).exit_code == 0
+    fig = tmp_path / "fig"
+    fig.mkdir()
+    (fig / "tv.png").write_text("old")
+    r = run("plot", pm, pm2, "-o", fig)
+    one_line_error(r, "tv.png", "exists")
+    assert sorted(p.name for p in fig.iterdir()) == ["tv.png"]
+
+
+def test_output_equal_to_an_input_is_refused(run, tmp_path):
+    import shutil
+
+    for f in ("map.yaml", "map.pgm", "world.yaml"):
+        shutil.copy(EXAMPLE.parent / f, tmp_path / f)
+    before = (tmp_path / "map.pgm").read_bytes()
+    r = run("map", "grid", tmp_path / "map.yaml", "-o", tmp_path / "map.pgm", "--overwrite")
+    one_line_error(r, "map.pgm", "input")
+    r = run("world", "plot", tmp_path / "world.yaml", "-o", tmp_path / "map.pgm", "--overwrite")
+    one_line_error(r, "map.pgm", "input")
+    r = run("probmap", tmp_path / "world.yaml", "--target", "cup", "-o", tmp_path / "world.yaml", "--overwrite")
+    one_line_error(r, "world.yaml", "input")
+    assert (tmp_path / "map.pgm").read_bytes() == before
+    assert yaml.safe_load((tmp_path / "world.yaml").read_text())["map"] == "map.yaml"
+
+
+def test_dash_output_is_stdout_or_refused(run, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    r = run("map", "grid", EXAMPLE.parent / "map.yaml", "-o", "-")
+    assert r.exit_code == 0
+    import io
+    g = np.load(io.BytesIO(r.stdout_bytes))
+    assert g.shape == (500, 500) and g.dtype == np.int8
+    r = run("search", EXAMPLE, "--target", "cup", "-o", "-")
+    one_line_error(r, "-o -")
+    r = run("probmap", EXAMPLE, "--target", "cup", "-o", "-")
+    one_line_error(r, "-o -")
+    assert list(tmp_path.iterdir()) == []
+
+
+# -- streams: viewpoints, selections, goals --------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def scored_pipeline(tmp_path_factory):
+    d = tmp_path_factory.mktemp("pipe")
+    r = CliRunner()
+    pm = d / "cup.yaml"
+    assert r.invoke(cli, ["probmap", str(EXAMPLE), "--target", "cup", "-o", str(pm)]).exit_code == 0
+    gen = r.invoke(cli, ["viewpoints", "generate", str(pm), "--seed", "1"])
+    scored = r.invoke(cli, ["viewpoints", "score", str(pm), "-"], input=gen.stdout)
+    sel = r.invoke(cli, ["viewpoints", "select", "-", "--from", "5.2,-3.5"], input=scored.stdout)
+    assert sel.exit_code == 0
+    return pm, scored.stdout, json.loads(sel.stdout)
+
+
+@pytest.mark.parametrize("mutate, field", [
+    (lambda s: s["best_segments"][0].update(yaw="north"), "best_segments[0]: yaw"),
+    (lambda s: s.update(best=[1]), "best"),
+    (lambda s: s.update(best_segments=5), "best_segments"),
+    (lambda s: s["best"].pop("y"), "best: y: missing"),
+    (lambda s: s["best"].update(x=None), "best: x: missing"),
+])
+def test_goals_validates_the_selection(run, scored_pipeline, mutate, field):
+    sel = json.loads(json.dumps(scored_pipeline[2]))
+    mutate(sel)
+    r = run("goals", "-", "--format", "json", input=json.dumps(sel) + "\n")
+    one_line_error(r, "<stdin>: record 1", field)
+    assert r.stdout == ""
+
+
+def test_goals_never_writes_nan(run, scored_pipeline):
+    text = json.dumps(scored_pipeline[2]).replace('"x": ' + json.dumps(scored_pipeline[2]["best"]["x"]), '"x": NaN', 1)
+    r = run("goals", "-", input=text + "\n")
+    one_line_error(r, "<stdin>", "NaN")
+    assert r.stdout == ""
+
+
+@pytest.mark.parametrize("mutate, field", [
+    (lambda v: v["segments"][0].update(yaw=float("inf")), "Infinity"),
+    (lambda v: v["segments"][0].update(p=-0.1), "segments[0]: p"),
+    (lambda v: v.update(p=-1), "p: expected a value in [0, 1]"),
+    (lambda v: v.update(id=1e30), "id"),
+    (lambda v: v.update(id="abc"), "id"),
+    (lambda v: v.update(probmap=0), "probmap"),
+    (lambda v: v["segments"][0].update(q=float("inf")), "Infinity"),
+])
+def test_select_validates_scored_records(run, scored_pipeline, mutate, field):
+    recs = [json.loads(line) for line in scored_pipeline[1].splitlines()]
+    mutate(recs[0])
+    r = run("viewpoints", "select", "-", "--from", "5.2,-3.5", input="\n".join(json.dumps(x) for x in recs) + "\n")
+    one_line_error(r, "<stdin>", field)
+    assert r.stdout == ""
+
+
+def test_empty_stream_is_an_error_not_silence(run, scored_pipeline):
+    pm = scored_pipeline[0]
+    r = run("viewpoints", "score", pm, "-", input="")
+    one_line_error(r, "<stdin>", "no viewpoints")
+    r = run("goals", "-", input="\n\n")
+    one_line_error(r, "<stdin>", "no selection")
+
+
+# -- profiles and options ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("text, field", [
+    ("search: {rho: ''}", "search.rho"), ("search: {rho: null}", "search.rho"), ("search: {sigma: x}", "search.sigma"),
+    ("search: {beta: [1, 2]}", "search.beta"), ("search: {sigma_m: 1e308}", "search.sigma_m"),
+    ("search: {max_looks: 0}", "search.max_looks"), ("robot: {radius_m: -1}", "robot.radius_m"),
+    ("robot: {speed_mps: 1e30}", "robot.speed_mps"), ("sensor: {segments: 2.5}", "sensor.segments"),
+    ("sensor: {occlusion: 1}", "sensor.occlusion"), ("search: {distance: 3}", "search.distance"),
+    ("search: {sigma_mode: both}", "search.sigma_mode"), ("sensor: [1]", "sensor"), ("meta: 5", "meta"),
+])
+def test_profile_ranges(tmp_path, text, field):
+    from objsearch.profile import load_profile
+
+    p = tmp_path / "p.yaml"
+    p.write_text(text + "\n")
+    with pytest.raises(InputError, match=f"p.yaml: {field}"):
+        load_profile(p)
+
+
+def test_profile_ranges_are_documented():
+    from objsearch.profile import RANGES, range_text
+
+    doc = (EXAMPLE.parent.parent.parent / "docs" / "formats.md").read_text()
+    for key in RANGES:
+        assert f"| `{key}` | {range_text(key).split(' in ')[1]}" in doc, key
+
+
+@pytest.mark.parametrize("args", [
+    ["--robot-radius-m", "nan"], ["--robot-radius-m", "-1"], ["--d-max-m", "1e9"], ["--segments", "100000000"],
+    ["--beta", "-1"], ["--coverage", "0"], ["--p-detect", "2"],
+])
+def test_search_option_ranges(run, tmp_path, args):
+    r = run("search", EXAMPLE, "--target", "cup", "-o", tmp_path / "o", *args)
+    assert r.exit_code == 2 and args[0] in r.stderr and "Traceback" not in r.output
+    assert not (tmp_path / "o").exists()
+
+
+def test_probmap_sigma_range(run, tmp_path):
+    r = run("probmap", EXAMPLE, "--target", "cup", "--sigma-m", "1e9", "-o", tmp_path / "c.yaml")
+    assert r.exit_code == 2 and "--sigma-m" in r.stderr and "[0, 5]" in r.stderr
+
+
+def test_quiet_anywhere_and_compact_json(run, tmp_path):
+    r = run("map", "show", EXAMPLE.parent / "map.yaml", "--json")
+    assert r.exit_code == 0 and r.stdout.count("\n") == 1 and json.loads(r.stdout)["width"] == 500
+    loud = run("probmap", EXAMPLE, "--target", "cup", "-o", tmp_path / "a.yaml")
+    assert loud.stderr
+    for args in (["-q", "probmap", EXAMPLE, "--target", "cup", "-o", tmp_path / "b.yaml"],
+                 ["probmap", EXAMPLE, "--target", "cup", "-q", "-o", tmp_path / "c.yaml"],
+                 ["probmap", EXAMPLE, "--target", "cup", "-o", tmp_path / "d.yaml", "--quiet"]):
+        r = run(*args)
+        assert r.exit_code == 0 and r.stderr == "", args
+
+
+def test_internal_errors_are_one_line_and_traceback_with_debug(run, monkeypatch):
+    import objsearch.mapio
+
+    def boom(*a, **k):
+        raise ZeroDivisionError("x")
+
+    monkeypatch.setattr(objsearch.mapio, "load_map", boom)
+    r = run("map", "show", EXAMPLE.parent / "map.yaml")
+    one_line_error(r, "internal error", "ZeroDivisionError", "--debug", code=70)
+    with pytest.raises(ZeroDivisionError):
+        run("map", "show", EXAMPLE.parent / "map.yaml", "--debug")
