@@ -287,8 +287,16 @@ def _trace(world, priors, rec, config, robot, folder, in_room=False):
 
 
 @click.command("benchmark")
-@click.argument("worlds", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.argument("worlds", nargs=-1, type=click.Path(dir_okay=False))
 @priors_opt
+@click.option("--corpus", "corpus_path", type=click.Path(dir_okay=False), default=None,
+              help="Corpus manifest (e.g. corpora/default.yaml): run its --split instead of WORLDS.")
+@click.option("--split", type=click.Choice(["test", "tune"]), default="test", show_default=True,
+              help="Which split of --corpus to report.")
+@click.option("--houses", type=click.IntRange(min=1), default=None,
+              help="Only the first N generated houses of each group of the split (a subset; world files stay).")
+@click.option("--allow-tuned", is_flag=True,
+              help="Report worlds the profile was tuned on (meta.tuned_on); the report's header then says so.")
 @click.option("--placements", "placement_files", multiple=True, type=click.Path(dir_okay=False),
               help="Placements per world, in the order of WORLDS [default: targets.yaml beside each world].")
 @click.option("--strategy", "strategies", multiple=True, help=STRATEGY_HELP + " Repeatable [default: paper, random].")
@@ -303,9 +311,8 @@ def _trace(world, priors, rec, config, robot, folder, in_room=False):
 @search_options
 @overwrite_opt
 @handle_errors
-def benchmark_cmd(worlds, priors, placement_files, strategies, seeds, starts, jobs, output, report, title, protocol, overwrite,
-                  start,
-                  **kwargs):
+def benchmark_cmd(worlds, priors, corpus_path, split, houses, allow_tuned, placement_files, strategies, seeds, starts, jobs,
+                  output, report, title, protocol, overwrite, start, **kwargs):
     """Many searches (worlds x placements x strategies x seeds x starts) in parallel, and summary
     tables laid out like the paper's Tables I and III, with distance and time distributions.
 
@@ -322,19 +329,18 @@ def benchmark_cmd(worlds, priors, placement_files, strategies, seeds, starts, jo
     from objsearch.simulation import load_placements
     from objsearch.world import load_world
 
+    from objsearch.corpus import holdout_check
+    from objsearch.profile import load_profile
+
+    profile_path = kwargs.get("profile")
+    profile_meta = load_profile(profile_path)[2]
     config, robot = config_from(_pop_search(kwargs))
     p = load_priors(priors)
-    if placement_files and len(placement_files) != len(worlds):
-        raise click.UsageError("give one --placements per world, or none")
-    ws, pls = {}, {}
-    for i, wp in enumerate(worlds):
-        w = load_world(wp)
-        key = Path(wp).parent.name + "/" + Path(wp).stem
-        ws[key] = w
-        pf = Path(placement_files[i]) if placement_files else Path(wp).parent / "targets.yaml"
-        pls[key] = load_placements(pf)
+    ws, pls, split_note = world_set(worlds, placement_files, corpus_path, split, houses)
+    for key in pls:
         for pl in pls[key]:
             p.check_target(pl.target)
+    holdout_note = holdout_check(profile_meta, ws, allow_tuned, profile_path or "the paper profile")
     strategies = list(strategies) or ["paper", "random"]
     start_list = [s.strip() for s in starts.split(",") if s.strip()] if protocol == "house" else ["entrance"]
     for s in start_list:
@@ -359,7 +365,8 @@ def benchmark_cmd(worlds, priors, placement_files, strategies, seeds, starts, jo
         summ.to_csv(fh, index=False, float_format="%.4f")
     benchmark.plot_distributions(records, out / "distributions.png", overwrite=overwrite)
     cmd = " ".join(["objsearch"] + sys.argv[1:])
-    md = render_report(records, summ, cmd, elapsed, jobs, config, robot, out / "distributions.png", report, protocol, title)
+    md = render_report(records, summ, cmd, elapsed, jobs, config, robot, out / "distributions.png", report, protocol, title,
+                       notes=[n for n in (split_note, holdout_note) if n], corpus=bool(corpus_path))
     with atomic_text(out / "summary.md", overwrite=overwrite) as fh:
         fh.write(md)
     if report:
@@ -369,7 +376,41 @@ def benchmark_cmd(worlds, priors, placement_files, strategies, seeds, starts, jo
     note(f"{len(records)} episodes in {elapsed:.0f} s; wrote {out}/episodes.jsonl, summary.csv, summary.md, distributions.png")
 
 
-def render_report(records, summ, cmd, elapsed, jobs, config, robot, plot_path, report_path, protocol="house", title=None):
+def world_set(worlds, placement_files, corpus_path, split, houses):
+    """({key: World}, {key: placements}, a line for the report) from WORLDS or a corpus's split."""
+    from objsearch.simulation import load_placements
+    from objsearch.world import load_world
+
+    if corpus_path:
+        from objsearch.corpus import load_corpus, load_worlds
+
+        if worlds or placement_files:
+            raise click.UsageError("give WORLDS or --corpus, not both")
+        corpus = load_corpus(corpus_path)
+        specs = corpus.worlds(split, houses)
+        n_gen = sum(s.generated for s in specs)
+        note(f"corpus {corpus.name}, split {split}: {len(specs)} worlds ({n_gen} generated)")
+        ws, pls = load_worlds(specs)
+        line = (f"Corpus `{corpus_path}`, split **{split}**: {len(specs)} worlds ({n_gen} generated houses"
+                + (f", the first {houses} of each group" if houses else "") + f", {len(specs) - n_gen} world files).")
+        if split == "tune":
+            line += " **This is the tuning split: not held out.**"
+        return ws, pls, line
+    if not worlds:
+        raise click.UsageError("give WORLDS or --corpus FILE")
+    if placement_files and len(placement_files) != len(worlds):
+        raise click.UsageError("give one --placements per world, or none")
+    ws, pls = {}, {}
+    for i, wp in enumerate(worlds):
+        key = Path(wp).parent.name + "/" + Path(wp).stem
+        ws[key] = load_world(wp)
+        pf = Path(placement_files[i]) if placement_files else Path(wp).parent / "targets.yaml"
+        pls[key] = load_placements(pf)
+    return ws, pls, None
+
+
+def render_report(records, summ, cmd, elapsed, jobs, config, robot, plot_path, report_path, protocol="house", title=None,
+                  notes=(), corpus=False):
     import os
 
     from objsearch import benchmark
@@ -378,9 +419,10 @@ def render_report(records, summ, cmd, elapsed, jobs, config, robot, plot_path, r
     title = title or ("the paper's protocol: each search confined to the target's room, from its entrance"
                       if protocol == "room" else "whole-house searches, rooms in the order of eq. (1)")
     lines = [
-        f"# Results: simulated searches on the example house ({title})",
+        f"# Results: simulated searches on {'a corpus of houses' if corpus else 'the example house'} ({title})",
         "",
         f"Regenerate with:\n\n```bash\n{cmd}\n```\n",
+        *[n + "\n" for n in notes],
         f"{len(records)} episodes in {elapsed:.0f} s with {jobs} processes. Settings: beta {config.beta}, sigma {config.sigma} "
         f"({config.sigma_mode}), rho {config.rho}, distance {config.distance}, update {config.update}, "
         f"selection {config.selection}, background scale {config.background_scale}, occlusion {config.sensor.occlusion}; "

@@ -17,6 +17,10 @@ from .search_cmd import _pop_search, config_from, search_options
 @priors_opt
 @click.option("--placements", "placement_files", multiple=True, type=click.Path(dir_okay=False),
               help="Placements per world [default: targets.yaml beside each world].")
+@click.option("--corpus", "corpus_path", type=click.Path(dir_okay=False), default=None,
+              help="Tune on a corpus manifest's `tune` split (never `test`) instead of WORLDS.")
+@click.option("--houses", type=click.IntRange(min=1), default=None,
+              help="With --corpus: only the first N generated houses of each group of `tune`.")
 @click.option("--betas", default="0:4:0.25", show_default=True, help="Grid of beta: START:STOP:STEP or a list.")
 @click.option("--seeds", type=click.IntRange(min=1), default=1, show_default=True, help="Seeds per placement and beta for the fit.")
 @click.option("--holdout-seeds", type=click.IntRange(min=0), default=3, show_default=True,
@@ -31,7 +35,7 @@ from .search_cmd import _pop_search, config_from, search_options
 @search_options
 @overwrite_opt
 @handle_errors
-def tune_beta(worlds, priors, placement_files, betas, seeds, holdout_seeds, measurements, strategy, jobs, output, plot_path,
+def tune_beta(worlds, priors, corpus_path, houses, placement_files, betas, seeds, holdout_seeds, measurements, strategy, jobs, output, plot_path,
               report, overwrite, start, **kwargs):
     """Tune beta of U = p(V) (1 + beta / d(V)) with scipy's least_squares(method='lm').
 
@@ -68,22 +72,17 @@ def tune_beta(worlds, priors, placement_files, betas, seeds, holdout_seeds, meas
         rows = df
         source = str(measurements)
     else:
-        if not worlds:
-            raise click.UsageError("give WORLD files to simulate, or --measurements FILE.csv")
+        if not worlds and not corpus_path:
+            raise click.UsageError("give WORLD files or --corpus to simulate, or --measurements FILE.csv")
         if config.selection == "rate":
             raise InputError("search.selection: rate has no beta to tune (it weighs probability by the robot's "
                              "time, not by eq. (7)); tune with selection: utility")
         from objsearch.priors import load_priors
-        from objsearch.simulation import load_placements
-        from objsearch.world import load_world
 
         p = load_priors(priors)
-        ws, pls = {}, {}
-        for i, wp in enumerate(worlds):
-            key = Path(wp).parent.name + "/" + Path(wp).stem
-            ws[key] = load_world(wp)
-            pf = Path(placement_files[i]) if placement_files else Path(wp).parent / "targets.yaml"
-            pls[key] = load_placements(pf)
+        from .search_cmd import world_set
+
+        ws, pls, _ = world_set(worlds, placement_files, corpus_path, "tune", houses)  # tuning reads only `tune`
         grid = parse_grid(betas)
         n_points = len(grid) * sum(len(v) for v in pls.values()) * seeds
         if n_points < 100:
@@ -126,6 +125,9 @@ def tune_beta(worlds, priors, placement_files, betas, seeds, holdout_seeds, meas
     meta = {"tuned_by": "objsearch tune-beta", "command": " ".join(["objsearch"] + sys.argv[1:]), "data": source,
             "fit": {k: (round(v, 6) if isinstance(v, float) else v) for k, v in fit.summary().items()},
             "beta_used": round(float(chosen), 4)}
+    if not measurements:  # what benchmark checks before it reports a world as held out
+        meta["tuned_on"] = {"corpus": str(corpus_path) if corpus_path else None, "split": "tune" if corpus_path else None,
+                            "worlds": list(ws)}
     if evaluation:
         meta["held_out"] = [{k: (round(v, 4) if isinstance(v, float) else v) for k, v in e.items()} for e in evaluation]
     save_profile(replace(config, beta=round(float(chosen), 4)), robot, output, meta=meta, overwrite=overwrite)

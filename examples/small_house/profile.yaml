@@ -32,6 +32,11 @@ meta:
     --betas 0:4:0.25 --seeds 1 --holdout-seeds 3 --jobs 2 -o examples/small_house/profile.yaml
     --plot docs/figures/beta_fit.png --report docs/tuning.md --overwrite
   data: 306 simulated episodes (small_house/world)
+  tuned_on:
+    corpus: null
+    split: null
+    worlds:
+    - small_house/world
   fit:
     beta_star: 2.218794
     beta_std: 0.154924
