@@ -147,9 +147,7 @@ class Priors:
                 return e
         m = self._marginal["object-room"].get(target)
         if m is None:
-            raise InputError(
-                f"{self.path or 'priors'}: target {target!r} is in no object–room source ({self.nearest(target)})"
-            )
+            raise InputError(self._no_room_source(target))
         return Estimate(target, room_type, m[0], m[1], self._p(m[0], m[1]), fallback="room type in no source: marginal over all rooms")
 
     def object_object(self, target: str, given: str) -> Estimate | None:
@@ -158,16 +156,25 @@ class Priors:
             return None
         return self.estimate("object-object", target, given)
 
-    def nearest(self, name: str, n: int = 5) -> str:
+    def _no_room_source(self, target: str) -> str:
+        others = sorted(s.name for s in self.sources if target in s.classes)
+        close = self.nearest(target, kind="object-room")
+        return (f"{self.path or 'priors'}: target {target!r} is known to the object–object source(s) "
+                f"{', '.join(others)} but to no object–room source, so p({target} | room) of eq. (1) has no data "
+                f"(nearest object–room targets: {close.removeprefix('nearest known: ')})")
+
+    def nearest(self, name: str, n: int = 5, kind: str | None = None) -> str:
         import difflib
 
-        known = sorted(self.targets())
+        known = sorted(self.targets(kind) - {name})
         close = difflib.get_close_matches(name, known, n=n, cutoff=0.5)
         return "nearest known: " + ", ".join(close) if close else f"{len(known)} known targets, see `objsearch priors show`"
 
     def check_target(self, target: str) -> None:
         if target not in self.targets():
             raise InputError(f"unknown target class {target!r} in {self.path or 'priors'} ({self.nearest(target)})")
+        if target not in self.targets("object-room") and target not in self._marginal["object-room"]:
+            raise InputError(self._no_room_source(target))
 
     def rows(self, kind: str) -> list[Estimate]:
         """Every (target, given) pair the sources observe, sorted, for ``priors table``."""

@@ -419,3 +419,27 @@ def test_internal_errors_are_one_line_and_traceback_with_debug(run, monkeypatch)
     one_line_error(r, "internal error", "ZeroDivisionError", "--debug", code=70)
     with pytest.raises(ZeroDivisionError):
         run("map", "show", EXAMPLE.parent / "map.yaml", "--debug")
+
+
+# -- the command line, as a new user tries it ------------------------------------------------------------
+
+
+def test_target_typos_and_sources(run, tmp_path):
+    r = run("simulate", EXAMPLE, "--placements", EXAMPLE.parent / "targets.yaml", "--targets", "cupp")
+    one_line_error(r, "'cupp'", "nearest known: cup")
+    assert r.stdout == ""
+    r = run("simulate", EXAMPLE, "--placements", EXAMPLE.parent / "targets.yaml", "--targets", "bed")
+    one_line_error(r, "targets.yaml", "none of target(s) bed")
+    r = run("search", EXAMPLE, "--target", "giraffe", "-o", tmp_path / "o")
+    one_line_error(r, "'giraffe'", "object–object source", "no object–room source")
+    assert "nearest object–room targets" in r.stderr and "giraffe," not in r.stderr.split("targets:")[1]
+
+
+def test_benchmark_refuses_start_and_same_file_report(run, tmp_path):
+    r = run("benchmark", EXAMPLE, "--start", "home", "-o", tmp_path / "b")
+    assert r.exit_code == 2 and "--starts" in r.stderr
+    r = run("benchmark", EXAMPLE, "-o", tmp_path / "b", "--report", EXAMPLE)
+    one_line_error(r, "world.yaml", "input")
+    assert not (tmp_path / "b").exists()
+    r = run("benchmark", "--help")
+    assert "--report docs/results.md" not in r.stdout and "benchmarks/results.sh" in r.stdout
