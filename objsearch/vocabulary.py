@@ -84,6 +84,28 @@ def _mapping(doc, key, path) -> dict[str, str]:
     return {normalise(a): normalise(b) for a, b in v.items()}
 
 
+def resolve_aliases(aliases: dict[str, str], path) -> dict[str, str]:
+    """Each alias mapped straight to the end of its chain, in linear time (a chain of 20,000 names
+    took minutes when every name walked it); a cycle is an error naming it."""
+    final: dict[str, str] = {}
+    for start in aliases:
+        if start in final:
+            continue
+        chain, on_chain, n = [], set(), start
+        while n in aliases and n not in final and aliases[n] != n:
+            if n in on_chain:
+                cyc = chain[chain.index(n):] + [n]
+                shown = cyc if len(cyc) <= 6 else cyc[:3] + ["..."] + cyc[-2:]
+                raise InputError(f"{path}: aliases: cycle {' -> '.join(shown)}")
+            on_chain.add(n)
+            chain.append(n)
+            n = aliases[n]
+        end = final.get(n, n)
+        for c in chain:
+            final[c] = end
+    return final
+
+
 def load_vocabulary(path: str | Path | None = None) -> Vocabulary:
     """Load a vocabulary YAML; ``None`` loads the one shipped in priors/vocabulary.yaml."""
     if path is None:
@@ -93,15 +115,7 @@ def load_vocabulary(path: str | Path | None = None) -> Vocabulary:
     doc = read_yaml_mapping(path, "vocabulary")
     for k in set(doc) - {"canonical", "aliases", "ignore", "proxies", "description"}:
         raise InputError(f"{path}: {k}: unknown key (expected canonical, aliases, ignore, proxies)")
-    aliases = _mapping(doc, "aliases", path)
-    for start in aliases:
-        seen = [start]
-        n = start
-        while n in aliases:
-            n = aliases[n]
-            if n in seen:
-                raise InputError(f"{path}: aliases: cycle {' -> '.join(seen + [n])}")
-            seen.append(n)
+    aliases = resolve_aliases(_mapping(doc, "aliases", path), path)
     vocab = Vocabulary(
         canonical=set(_names(doc, "canonical", path)),
         aliases={a: b for a, b in aliases.items() if a != b},

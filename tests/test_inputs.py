@@ -443,3 +443,17 @@ def test_benchmark_refuses_start_and_same_file_report(run, tmp_path):
     assert not (tmp_path / "b").exists()
     r = run("benchmark", "--help")
     assert "--report docs/results.md" not in r.stdout and "benchmarks/results.sh" in r.stdout
+
+
+def test_vocabulary_alias_chain_is_linear_and_cycles_are_named(tmp_path):
+    from objsearch.vocabulary import load_vocabulary
+
+    p = tmp_path / "v.yaml"
+    aliases = {f"n{i}": f"n{i + 1}" for i in range(20_000)}
+    p.write_text(yaml.safe_dump({"canonical": ["n20000"], "aliases": aliases}))
+    v = load_vocabulary(p)
+    assert v.map("n0") == v.map("n12345") == "n20000" and not v.unknown
+    aliases["n20000"] = "n7"
+    p.write_text(yaml.safe_dump({"aliases": aliases}))
+    with pytest.raises(InputError, match=r"aliases: cycle n7 -> n8 -> n9 -> \.\.\. -> n20000 -> n7"):
+        load_vocabulary(p)
