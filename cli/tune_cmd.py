@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from .options import handle_errors, note, overwrite_opt, priors_opt
+from .options import handle_errors, note, overwrite_opt, priors_opt, progress, refuse_outputs
 from .search_cmd import _pop_search, config_from, search_options
 
 
@@ -32,11 +32,17 @@ from .search_cmd import _pop_search, config_from, search_options
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="Profile YAML to write (the input profile with beta*).")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, help="PNG of the data and the fitted curve.")
 @click.option("--report", type=click.Path(dir_okay=False), default=None, help="Markdown report (fit and held-out evaluation).")
+@click.option("--episodes", "episodes_path", type=click.Path(dir_okay=False), default=None,
+              help="JSON Lines of every simulated episode, appended as each one ends [default: OUTPUT.episodes.jsonl].")
+@click.option("--resume", is_flag=True, help="Continue from --episodes after an interruption: only missing episodes run; "
+                                             "the result equals an uninterrupted run's.")
+@click.option("--force", is_flag=True, help="Write beta* even when the fit explains almost nothing (R^2 < 0.2, no minimum, "
+                                            "outside the grid) or loses on the held-out seeds.")
 @search_options
 @overwrite_opt
 @handle_errors
-def tune_beta(worlds, priors, corpus_path, houses, placement_files, betas, seeds, holdout_seeds, measurements, strategy, jobs, output, plot_path,
-              report, overwrite, start, **kwargs):
+def tune_beta(worlds, priors, corpus_path, houses, placement_files, betas, seeds, holdout_seeds, measurements, strategy, jobs,
+              output, plot_path, report, episodes_path, resume, force, overwrite, start, **kwargs):
     """Tune beta of U = p(V) (1 + beta / d(V)) with scipy's least_squares(method='lm').
 
     Runs simulated searches over a grid of beta x placements x seeds (at least 100 points), fits
@@ -58,18 +64,18 @@ def tune_beta(worlds, priors, corpus_path, houses, placement_files, betas, seeds
     from objsearch.profile import save_profile
     from objsearch.tuning import fit_beta, parse_grid, plot_fit
 
+    profile = kwargs.get("profile")
+    inputs = list(worlds) + list(placement_files) + [priors, profile, measurements, corpus_path]
+    refuse_outputs([output, plot_path, report], inputs, overwrite)
+    episodes = None
+    if not measurements:
+        episodes = Path(episodes_path) if episodes_path else Path(output).with_suffix(".episodes.jsonl")
+        refuse_outputs([episodes], inputs + [output, plot_path, report], overwrite or resume)
     config, robot = config_from(_pop_search(kwargs))
     rows = None
     evaluation = None
     if measurements:
-        try:
-            df = pd.read_csv(measurements)
-        except Exception as exc:  # pandas raises many types for a malformed CSV
-            raise InputError(f"{measurements}: not a readable CSV ({type(exc).__name__})") from None
-        missing = [c for c in ("beta", "target", "distance_m") if c not in df.columns]
-        if missing:
-            raise InputError(f"{measurements}: missing column(s) {', '.join(missing)}")
-        rows = df
+        rows = read_measurements(measurements)
         source = str(measurements)
     else:
         if not worlds and not corpus_path:
@@ -84,26 +90,35 @@ def tune_beta(worlds, priors, corpus_path, houses, placement_files, betas, seeds
 
         ws, pls, _ = world_set(worlds, placement_files, corpus_path, "tune", houses)  # tuning reads only `tune`
         grid = parse_grid(betas)
-        n_points = len(grid) * sum(len(v) for v in pls.values()) * seeds
+        per_seed = sum(len(v) for v in pls.values())
+        n_points = len(grid) * per_seed * seeds
         if n_points < 100:
             note(f"warning: {n_points} data points; the method asks for about 100 (raise --seeds or the grid)")
+        stream = EpisodeStream(episodes, resume, per_seed)
 
         def collect(beta_values, seed_range, what):
             recs = []
-            for k, b in enumerate(beta_values, 1):
-                cfg = replace(config, beta=float(b))
-                out = benchmark.run(ws, pls, p, cfg, robot, [strategy], seed_range, [start], jobs)
-                for r in out:
-                    r["beta"] = float(b)
-                recs.extend(out)
-                note(f"[{what} {k}/{len(beta_values)}] beta {b:g}: mean distance {np.mean([r['distance_m'] for r in out]):.2f} m")
-            return pd.DataFrame(recs)
+            todo = [(float(b), seed) for b in beta_values for seed in seed_range]
+            with progress(total=len(todo) * per_seed, desc=f"tune-beta {what}", unit="episode") as bar:
+                bar.update(sum(len(stream.done(b, seed)) for b, seed in todo))
+                for b, seed in todo:
+                    out = stream.done(b, seed)
+                    if not out:
+                        cfg = replace(config, beta=b)
+                        out = benchmark.run(ws, pls, p, cfg, robot, [strategy], [seed], [start], jobs,
+                                            progress=lambda i, n, r: (stream.add(r, b, what), bar.update(1)))
+                    recs.extend(out)
+            # one order whatever was resumed: the fit sees the same rows as an uninterrupted run
+            df = pd.DataFrame(recs)
+            return df.sort_values(["beta", "seed", "world", "target", "x", "y"], kind="mergesort", ignore_index=True)
 
         rows = collect(grid, range(seeds), "fit")
+        stream.close()
         source = f"{len(rows)} simulated episodes ({', '.join(ws)})"
     group_cols = [c for c in ("world", "target", "x", "y", "placement") if c in rows.columns]
     groups = rows[group_cols].astype(str).agg("|".join, axis=1).to_numpy() if group_cols else None
     fit = fit_beta(rows["beta"].to_numpy(float), rows["distance_m"].to_numpy(float), groups)
+    fit_warnings_shown = list(fit.warnings)
     for w in fit.warnings:
         note(f"warning: {w}")
     note(f"beta* = {fit.beta_star:.3f} +/- {fit.beta_std:.3f} (n = {fit.n}, R^2 = {fit.r2:.3f}, F-test p = {fit.f_pvalue:.2g})")
@@ -112,24 +127,39 @@ def tune_beta(worlds, priors, corpus_path, houses, placement_files, betas, seeds
     if not measurements and holdout_seeds:
         candidates = {"beta*": round(fit.beta_star, 3), "beta = 0 (greedy)": 0.0, "beta = 1 (Shubina & Tsotsos)": 1.0,
                       "grid's best": grid_best}
+        stream.reopen()
         held = collect(sorted(set(candidates.values())), range(seeds, seeds + holdout_seeds), "held-out")
+        stream.close()
         evaluation = []
         for name, b in candidates.items():
             m, ci = benchmark.mean_ci(held[held.beta == b]["distance_m"])
             f = held[held.beta == b]["found"].mean()
             evaluation.append({"beta": name, "value": b, "mean_distance_m": m, "ci95_m": ci, "found": f,
                                "n": int((held.beta == b).sum())})
+    if evaluation:
+        by = {e["beta"]: e["mean_distance_m"] for e in evaluation}
+        rivals = {k: v for k, v in by.items() if k in ("beta = 1 (Shubina & Tsotsos)", "grid's best")}
+        if rivals and by["beta*"] > min(rivals.values()):
+            fit.warnings.append("on the held-out seeds beta* travelled farther (%.2f m) than %s" % (
+                by["beta*"], " and ".join(f"{k} ({v:.2f} m)" for k, v in rivals.items() if v < by["beta*"])))
+    for w in fit.warnings[len(fit_warnings_shown):]:
+        note(f"warning: {w}")
+    if fit.warnings and not force:
+        from objsearch.errors import InputError
+
+        raise InputError(f"{source}: beta* = {fit.beta_star:.3f} is not a reliable choice ({len(fit.warnings)} warning(s) "
+                         f"above); nothing written: look at the data (--plot), or write it anyway with --force")
     chosen = fit.beta_star if (fit.inside and not any("no minimum" in w for w in fit.warnings)) else grid_best
     if chosen != fit.beta_star:
         note(f"warning: the fit is not usable; the profile gets the grid's best beta {grid_best:g} instead")
     meta = {"tuned_by": "objsearch tune-beta", "command": " ".join(["objsearch"] + sys.argv[1:]), "data": source,
-            "fit": {k: (round(v, 6) if isinstance(v, float) else v) for k, v in fit.summary().items()},
-            "beta_used": round(float(chosen), 4)}
+            "fit": {k: _sig(v) for k, v in fit.summary().items()},
+            "beta_used": round(float(chosen), 4), "forced": bool(force and fit.warnings)}
     if not measurements:  # what benchmark checks before it reports a world as held out
         meta["tuned_on"] = {"corpus": str(corpus_path) if corpus_path else None, "split": "tune" if corpus_path else None,
                             "worlds": list(ws)}
     if evaluation:
-        meta["held_out"] = [{k: (round(v, 4) if isinstance(v, float) else v) for k, v in e.items()} for e in evaluation]
+        meta["held_out"] = [{k: _sig(v, 5) for k, v in e.items()} for e in evaluation]
     save_profile(replace(config, beta=round(float(chosen), 4)), robot, output, meta=meta, overwrite=overwrite)
     if plot_path:
         plot_fit(rows["beta"].to_numpy(float), rows["distance_m"].to_numpy(float), fit, plot_path, overwrite=overwrite,
@@ -138,6 +168,109 @@ def tune_beta(worlds, priors, corpus_path, houses, placement_files, betas, seeds
         with atomic_text(report, overwrite=overwrite) as fh:
             fh.write(render(fit, means, evaluation, meta, plot_path, report))
     click.echo(f"beta* = {fit.beta_star:.4f} +/- {fit.beta_std:.4f}; wrote {output}")
+
+
+def _sig(v, digits=6):
+    """Floats to ``digits`` significant digits (a p-value of 3e-9 stays 3e-9, not 0.0)."""
+    return float(f"{v:.{digits}g}") if isinstance(v, float) else v
+
+
+def read_measurements(path):
+    """The --measurements CSV, every row checked: beta in the profile's range, distance_m finite and
+    >= 0, target a name. Errors name the row (as a spreadsheet numbers it: header = row 1)."""
+    import math
+
+    import pandas as pd
+
+    from objsearch.errors import InputError
+    from objsearch.profile import check_value
+
+    try:
+        df = pd.read_csv(path, dtype=str, keep_default_na=False)
+    except Exception as exc:  # pandas raises many types for a malformed CSV
+        raise InputError(f"{path}: not a readable CSV ({type(exc).__name__})") from None
+    missing = [c for c in ("beta", "target", "distance_m") if c not in df.columns]
+    if missing:
+        raise InputError(f"{path}: missing column(s) {', '.join(missing)}")
+    if df.empty:
+        raise InputError(f"{path}: no rows")
+    betas, dists = [], []
+    for i, (b, t, d) in enumerate(zip(df["beta"], df["target"], df["distance_m"]), 2):
+        try:
+            bv, dv = float(b), float(d)
+        except ValueError:
+            raise InputError(f"{path}: row {i}: beta/distance_m: expected numbers, got {b!r}, {d!r}") from None
+        betas.append(check_value("search.beta", bv, f"{path}: row {i}: beta"))
+        if not math.isfinite(dv) or dv < 0:
+            raise InputError(f"{path}: row {i}: distance_m: expected a finite distance >= 0 [m], got {d!r}")
+        dists.append(dv)
+        if not str(t).strip():
+            raise InputError(f"{path}: row {i}: target: empty")
+    df["beta"], df["distance_m"] = betas, dists
+    return df
+
+
+class EpisodeStream:
+    """tune-beta's episodes as JSON Lines, appended and flushed as each ends, so an interrupted run
+    loses nothing; ``--resume`` reuses every complete (beta, seed) set. The file is a log, not a
+    result: a line cut by a kill is dropped on resume."""
+
+    KEY = ("beta", "seed", "world", "target", "x", "y", "strategy")
+
+    def __init__(self, path, resume, per_seed):
+        import json
+
+        from objsearch.errors import InputError
+
+        self.path, self.per_seed = Path(path), per_seed
+        self._done: dict[tuple, dict] = {}
+        if resume and self.path.exists():
+            lines = self.path.read_text(encoding="utf-8", errors="replace").splitlines()
+            for i, line in enumerate(lines, 1):
+                try:
+                    rec = json.loads(line)
+                    key = (float(rec["beta"]), int(rec["seed"]))
+                except (ValueError, KeyError, TypeError):
+                    if i == len(lines):
+                        continue  # the last line, cut by the interruption
+                    raise InputError(f"{self.path}: line {i}: not an episode record (give another --episodes)") from None
+                self._done[tuple(rec.get(k) for k in self.KEY)] = rec
+            note(f"resuming from {self.path}: {len(self._done)} episodes")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._fh = open(self.path, "a" if resume else "w", encoding="utf-8")
+        if resume and self._done:
+            # rewrite without the cut line and duplicates, so the file stays valid JSON Lines
+            self._fh.close()
+            from objsearch.fileio import atomic_text, dumps_record
+
+            with atomic_text(self.path) as fh:
+                for rec in self._done.values():
+                    fh.write(dumps_record(rec) + "\n")
+            self._fh = open(self.path, "a", encoding="utf-8")
+
+    def done(self, beta, seed) -> list[dict]:
+        """The stored episodes of one (beta, seed) when all of them are there, else []."""
+        recs = [r for k, r in self._done.items() if k[0] == beta and k[1] == seed]
+        return recs if len(recs) >= self.per_seed else []
+
+    def add(self, rec, beta, phase):
+        from objsearch.fileio import dumps_record
+
+        rec["beta"] = beta
+        rec["phase"] = phase
+        key = tuple(rec.get(k) for k in self.KEY)
+        if key in self._done:  # rerun of a (beta, seed) set cut short: its first episodes are stored already
+            return
+        self._done[key] = rec
+        self._fh.write(dumps_record(rec) + "\n")
+        self._fh.flush()
+
+    def reopen(self):
+        if self._fh.closed:
+            self._fh = open(self.path, "a", encoding="utf-8")
+
+    def close(self):
+        self._fh.close()
 
 
 def render(fit, means, evaluation, meta, plot_path, report_path):

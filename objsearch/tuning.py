@@ -102,14 +102,20 @@ def fit_beta(beta, distance, groups=None) -> Fit:
     within = d - group_mean[gi]
     means = np.array([within[beta == v].mean() for v in levels])
     c0 = levels[int(np.argmin(means))]
-    q = np.polyfit(beta, within, 2)
+    try:
+        q = np.polyfit(beta, within, 2)
+    except (np.linalg.LinAlgError, ValueError):
+        q = [0.0]
     b0 = q[0] if q[0] > 0 else max(np.ptp(means), 1e-6) / max(np.ptp(levels) ** 2, 1e-6)
 
     def resid(p):
         return model(p, beta, gi) - d
 
     x0 = np.concatenate([[b0, c0], group_mean - b0 * np.mean((beta - c0) ** 2)])
-    sol = least_squares(resid, x0=x0, method="lm")
+    try:
+        sol = least_squares(resid, x0=x0, method="lm")
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise InputError(f"measurements: the fit failed ({exc}); check the beta and distance_m columns") from None
     b, c = sol.x[:2]
     n, k = len(d), len(sol.x)
     rss = float(np.sum(sol.fun ** 2))
@@ -135,21 +141,41 @@ def fit_beta(beta, distance, groups=None) -> Fit:
         fit.warnings.append(f"beta* = {c:.3g} lies outside the sampled range [{levels.min():g}, {levels.max():g}]: widen --betas")
     if p > 0.05:
         fit.warnings.append(f"the curve does not explain the data better than a constant (F-test p = {p:.2f})")
+    if fit.r2 < MIN_R2:
+        fit.warnings.append(f"the curve explains only {fit.r2:.1%} of the distance's variance within placements "
+                            f"(R^2 < {MIN_R2:g}): beta changes the distance little, beta* is not a reliable choice")
     return fit
+
+
+#: below this share of explained variance a fit "explains almost nothing" and tune-beta writes its
+#: beta* only with --force (R^2 = 0.098 gave a beta* that lost to beta = 1 on held-out seeds)
+MIN_R2 = 0.2
 
 
 def parse_grid(spec: str) -> list[float]:
     """``0:4:0.25`` → [0, 0.25, ..., 4]; ``0,0.5,1`` → a list."""
+    from .profile import check_value
+
     try:
         if ":" in spec:
             lo, hi, step = (float(v) for v in spec.split(":"))
-            if step <= 0 or hi < lo:
+            if not all(math.isfinite(v) for v in (lo, hi, step)) or step <= 0 or hi < lo:
                 raise ValueError
-            n = int(math.floor((hi - lo) / step + 1e-9)) + 1
-            return [round(lo + i * step, 10) for i in range(n)]
-        return [float(v) for v in spec.split(",") if v.strip()]
-    except ValueError:
+            n = math.floor((hi - lo) / step + 1e-9) + 1
+            values = None if n > MAX_GRID else [round(lo + i * step, 10) for i in range(n)]
+        else:
+            values = [float(v) for v in spec.split(",") if v.strip()]
+    except (ValueError, OverflowError):
         raise InputError(f"--betas: expected START:STOP:STEP or a comma-separated list, got {spec!r}") from None
+    if values is None:
+        raise InputError(f"--betas: {spec!r} has {n:.3g} values; at most {MAX_GRID} (raise STEP)")
+    if not values or len(values) > MAX_GRID:
+        raise InputError(f"--betas: expected 1 to {MAX_GRID} values, got {len(values)}")
+    return [check_value("search.beta", v, "--betas") for v in values]
+
+
+#: each grid value costs a whole set of simulated searches
+MAX_GRID = 200
 
 
 def plot_fit(beta, d, fit: Fit, path, overwrite=True, groups=None):

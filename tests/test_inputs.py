@@ -457,3 +457,71 @@ def test_vocabulary_alias_chain_is_linear_and_cycles_are_named(tmp_path):
     p.write_text(yaml.safe_dump({"aliases": aliases}))
     with pytest.raises(InputError, match=r"aliases: cycle n7 -> n8 -> n9 -> \.\.\. -> n20000 -> n7"):
         load_vocabulary(p)
+
+
+# -- tune-beta -------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("spec, word", [("0:inf:1", "START:STOP:STEP"), ("0:1:1e-300", "at most 200"),
+                                        ("-8.5,0,1", "[0, 1000]"), ("0,1,1e9", "[0, 1000]"), ("a,b", "START")])
+def test_tune_beta_grid_is_validated(run, tmp_path, spec, word):
+    r = run("tune-beta", EXAMPLE, "--betas", spec, "-o", tmp_path / "p.yaml")
+    one_line_error(r, "--betas", word)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("rows, word", [
+    (["x,cup,3"], "row 2: beta/distance_m"), (["1,,3"], "row 2: target: empty"), (["1e9,cup,3"], "row 2: beta"),
+    (["-8.5,cup,3"], "row 2: beta"), (["1,cup,-3"], "row 2: distance_m"), (["1,cup,nan"], "row 2: distance_m"),
+])
+def test_tune_beta_measurements_are_validated(run, tmp_path, rows, word):
+    m = tmp_path / "m.csv"
+    m.write_text("\n".join(["beta,target,distance_m"] + rows + ["0,cup,4", "2,cup,5", "3,cup,6"]) + "\n")
+    r = run("tune-beta", "--measurements", m, "-o", tmp_path / "p.yaml")
+    one_line_error(r, "m.csv", word)
+    assert not (tmp_path / "p.yaml").exists()
+
+
+def test_tune_beta_weak_fit_needs_force_and_keeps_small_p(run, tmp_path):
+    rng = np.random.default_rng(1)
+    m = tmp_path / "m.csv"
+    rows = ["beta,target,distance_m"] + [f"{b},cup,{20 + 0.02 * (b - 1.5) ** 2 + rng.normal(0, 3):.4f}"
+                                         for b in np.arange(0, 3.01, 0.5) for _ in range(8)]
+    m.write_text("\n".join(rows) + "\n")
+    r = run("tune-beta", "--measurements", m, "-o", tmp_path / "p.yaml")
+    assert r.exit_code == 1 and "R^2 < 0.2" in r.stderr and not (tmp_path / "p.yaml").exists()
+    r = run("tune-beta", "--measurements", m, "-o", tmp_path / "p.yaml", "--force")
+    assert r.exit_code == 0
+    meta = yaml.safe_load((tmp_path / "p.yaml").read_text())["meta"]
+    assert meta["forced"] is True and any("R^2" in w for w in meta["fit"]["warnings"])
+    # a strong fit: p far below 1e-6 must not be written as 0.0
+    rows = ["beta,target,distance_m"] + [f"{b},cup,{20 + 3 * (b - 1.5) ** 2 + rng.normal(0, 0.1):.4f}"
+                                         for b in np.arange(0, 3.01, 0.5) for _ in range(8)]
+    m.write_text("\n".join(rows) + "\n")
+    r = run("tune-beta", "--measurements", m, "-o", tmp_path / "q.yaml")
+    assert r.exit_code == 0, r.stderr
+    p = yaml.safe_load((tmp_path / "q.yaml").read_text())["meta"]["fit"]["f_test_p"]
+    assert 0 < p < 1e-6
+
+
+@pytest.mark.slow
+def test_tune_beta_streams_episodes_and_resume_equals_uninterrupted(run, tmp_path):
+    pl = tmp_path / "pl.yaml"
+    pl.write_text("placements:\n- {target: cup, x: 6.90, y: 0.85}\n- {target: remote, x: 1.70, y: -1.50}\n")
+    args = ["tune-beta", EXAMPLE, "--placements", pl, "--betas", "0,1,2", "--seeds", "1", "--holdout-seeds", "0",
+            "--jobs", "1", "--force"]
+    r = run(*args, "-o", tmp_path / "a.yaml")
+    assert r.exit_code == 0, r.stderr
+    full = (tmp_path / "a.episodes.jsonl").read_text().splitlines()
+    assert len(full) == 6 and all(json.loads(x)["beta"] in (0, 1, 2) for x in full)
+    # interrupted after three episodes and a half-written fourth line
+    cut = tmp_path / "b.episodes.jsonl"
+    cut.write_text("\n".join(full[:3]) + "\n" + full[3][:20])
+    r = run(*args, "-o", tmp_path / "b.yaml", "--episodes", cut)
+    one_line_error(r, "b.episodes.jsonl", "exists")  # not resumed by accident
+    r = run(*args, "-o", tmp_path / "b.yaml", "--episodes", cut, "--resume")
+    assert r.exit_code == 0, r.stderr and "resuming" in r.stderr
+    a = yaml.safe_load((tmp_path / "a.yaml").read_text())
+    b = yaml.safe_load((tmp_path / "b.yaml").read_text())
+    assert a["search"] == b["search"] and a["meta"]["fit"] == b["meta"]["fit"]
+    assert sorted(cut.read_text().splitlines()) == sorted(full)
