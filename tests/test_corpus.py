@@ -53,7 +53,7 @@ def test_tune_reads_tune_and_benchmark_refuses_tuned_worlds_unless_the_header_sa
     run = CliRunner().invoke
     prof = tmp_path / "tuned.yaml"
     r = run(cli, ["tune-beta", "--corpus", str(m), "--betas", "0,1,2", "--seeds", "1", "--holdout-seeds", "0",
-                  "--jobs", "1", "-o", str(prof)])
+                  "--jobs", "1", "-o", str(prof), "--force"])  # 12 episodes fit nothing: --force writes it anyway
     assert r.exit_code == 0, r.output
     meta = yaml.safe_load(prof.read_text())["meta"]
     assert meta["tuned_on"] == {"corpus": str(m), "split": "tune", "worlds": ["s1/house_000"]}
