@@ -86,6 +86,12 @@ class Stencil:
     annulus: np.ndarray
     distance_m: np.ndarray  # of the annulus offsets
     sectors: np.ndarray
+    # the line-of-sight tree cut to what the annulus needs (its cells and their ancestors), ring
+    # order: indices into dr/dc, each one's parent within the cut, ring starts, where the annulus lies
+    los_cells: np.ndarray = None
+    los_parent: np.ndarray = None
+    los_ring_starts: np.ndarray = None
+    los_annulus: np.ndarray = None
 
 
 @lru_cache(maxsize=16)
@@ -114,7 +120,19 @@ def stencil(resolution: float, sensor: SensorModel, map_yaw: float = 0.0) -> Ste
     yaws = sensor.segment_yaws()
     diff = np.abs(wrap_angle(bearing[:, None] - yaws[None, :]))
     sectors = (diff <= half + eps).astype(np.float64)
-    return Stencil(R, dr, dc, parent, ring_starts, annulus, dist[annulus], sectors)
+    need = np.zeros(len(dr), dtype=bool)
+    need[annulus] = True
+    for k in range(R, 0, -1):  # parents lie one ring in: mark them ring by ring, outside in
+        a, b = ring_starts[k], ring_starts[k + 1]
+        need[parent[a + np.flatnonzero(need[a:b])]] = True
+    need[0] = True
+    cells = np.flatnonzero(need)
+    remap = np.full(len(dr), -1, dtype=np.int64)
+    remap[cells] = np.arange(len(cells))
+    los_parent = remap[parent[cells]]
+    los_starts = np.searchsorted(ring[cells], np.arange(R + 2))
+    return Stencil(R, dr, dc, parent, ring_starts, annulus, dist[annulus], sectors,
+                   cells, los_parent, los_starts, remap[annulus])
 
 
 @dataclass
@@ -164,7 +182,8 @@ class Scene:
 
 
 def visible_mask(scene: Scene, st: Stencil, origins: np.ndarray) -> np.ndarray:
-    """(B, len(st.dr)) bool: whether each stencil cell is in line of sight of each origin.
+    """(B, len(st.dr)) bool: whether each stencil cell is in line of sight of each origin (the
+    plain form of :func:`visible_annulus`, which the searches use; tests compare the two).
 
     Computed ring by ring: the path to a cell is clear when its parent's path is clear and the
     parent is not opaque; one vectorised step per ring, for all B viewpoints at once.
@@ -183,11 +202,57 @@ def visible_mask(scene: Scene, st: Stencil, origins: np.ndarray) -> np.ndarray:
     return vis
 
 
-def look(scene: Scene, st: Stencil, origins: np.ndarray, occlusion: bool, chunk: int = 256):
+_ALL = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
+
+
+def visible_annulus(scene: Scene, st: Stencil, origins: np.ndarray) -> np.ndarray:
+    """(B, len(st.annulus)) bool: the annulus cells in line of sight of each origin.
+
+    The same rule as :func:`visible_mask`, computed with the viewpoints as bits: 64 origins share
+    one uint64 word per stencil cell, so each ring's step is one gather and one AND over words
+    rather than over bytes of every origin, and only the cells the annulus needs (it and its
+    ancestors, :attr:`Stencil.los_cells`) are visited.
+    """
+    origins = np.asarray(origins, dtype=np.int64)
+    off = (st.dr * scene.width + st.dc)[st.los_cells]
+    if len(origins) < 8:  # a few viewpoints (one look's segment): bytes beat packing 64 bits
+        through = ~scene.opaque[off[:, None] + origins[None, :]]
+        clear = np.empty_like(through)
+        vis = np.empty_like(through)
+        clear[0] = vis[0] = True
+        for k in range(1, st.radius + 1):
+            a, b = st.los_ring_starts[k], st.los_ring_starts[k + 1]
+            v = clear[st.los_parent[a:b]]
+            vis[a:b] = v
+            clear[a:b] = v & through[a:b]
+        return vis[st.los_annulus].T
+    out = np.empty((len(origins), len(st.annulus)), dtype=bool)
+    clear = np.empty(len(off), dtype=np.uint64)
+    vis = np.empty(len(off), dtype=np.uint64)
+    for s in range(0, len(origins), 64):
+        o = origins[s : s + 64]
+        B = len(o)
+        opaque = np.zeros((len(off), 64), dtype=bool)
+        opaque[:, :B] = scene.opaque[off[:, None] + o[None, :]]
+        through = ~np.packbits(opaque, axis=1, bitorder="little").view("<u8").ravel()
+        clear[0] = vis[0] = _ALL
+        for k in range(1, st.radius + 1):
+            a, b = st.los_ring_starts[k], st.los_ring_starts[k + 1]
+            v = clear[st.los_parent[a:b]]
+            vis[a:b] = v
+            clear[a:b] = v & through[a:b]
+        bits = np.unpackbits(vis[st.los_annulus].view(np.uint8).reshape(-1, 8), axis=1, count=B, bitorder="little")
+        out[s : s + B] = bits.T
+    return out
+
+
+def look(scene: Scene, st: Stencil, origins: np.ndarray, occlusion: bool, chunk: int = 64):
     """Sums over A(V) and over each S(θ_q) for viewpoints at padded flat indices ``origins``.
 
     Returns ``(p_sum, n_cells, seg_p_sum, seg_n_cells)`` of shapes (B,), (B,), (B, Q), (B, Q):
-    the sum of p(o_τ | P) and the number of searchable cells covered.
+    the sum of p(o_τ | P) and the number of searchable cells covered. ``chunk`` viewpoints are
+    gathered at a time: 64 keeps the temporaries (64 × |annulus| doubles, ~7 MB at d_max 3.5 m)
+    near the cache; 256 was 1.65× slower without occlusion and 1.86× with (docs/performance.md).
     """
     origins = np.asarray(origins, dtype=np.int64)
     B, Q = len(origins), st.sectors.shape[1]
@@ -199,8 +264,9 @@ def look(scene: Scene, st: Stencil, origins: np.ndarray, occlusion: bool, chunk:
         cells = o[:, None] + off_a[None, :]
         w = scene.searchable[cells]
         if occlusion:
-            w = w * visible_mask(scene, st, o)[:, st.annulus]
-        p = scene.prob[cells] * w
+            np.multiply(w, visible_annulus(scene, st, o), out=w)
+        p = scene.prob[cells]
+        p *= w
         p_sum[s : s + chunk] = p.sum(axis=1)
         n_sum[s : s + chunk] = w.sum(axis=1)
         sp[s : s + chunk] = p @ st.sectors
@@ -214,7 +280,7 @@ def covered_cells(scene: Scene, st: Stencil, origin: int, occlusion: bool) -> np
     cells = origin + off_a
     keep = scene.searchable[cells] > 0
     if occlusion:
-        keep &= visible_mask(scene, st, np.array([origin]))[0, st.annulus]
+        keep &= visible_annulus(scene, st, np.array([origin]))[0]
     return cells[keep]
 
 
@@ -224,7 +290,7 @@ def segment_cells(scene: Scene, st: Stencil, origin: int, q: int, occlusion: boo
     cells = origin + off_a
     keep = (scene.searchable[cells] > 0) & (st.sectors[:, q] > 0)
     if occlusion:
-        keep &= visible_mask(scene, st, np.array([origin]))[0, st.annulus]
+        keep &= visible_annulus(scene, st, np.array([origin]))[0]
     return cells[keep]
 
 
