@@ -99,12 +99,16 @@ def score_cmd(probmap_yaml, viewpoints, world_yaml, dense, **kwargs):
     """
     from objsearch.fileio import read_jsonl
     from objsearch.mapio import in_bounds, world_to_cell
-    from objsearch.viewpoints import Viewpoint, dense_viewpoints, score
+    from objsearch.viewpoints import Viewpoint, score, score_dense_viewpoints
 
     pm, world, space, _ = _space(probmap_yaml, world_yaml, kwargs)
+    src = str(Path(probmap_yaml))
     if dense:
-        vps = dense_viewpoints(space)
-        note(f"scoring {len(vps)} free cells")
+        # without occlusion by FFT correlation (equal to the per-viewpoint sums to ~1e-12)
+        scored = score_dense_viewpoints(space)
+        note(f"scored {len(scored)} free cells")
+        _emit({**v.record(), "probmap": src} for v in scored)
+        return
     else:
         from objsearch.errors import InputError
         from objsearch.fileio import number_field
@@ -119,7 +123,6 @@ def score_cmd(probmap_yaml, viewpoints, world_yaml, dense, **kwargs):
             if not in_bounds(world.map.info, row, col):
                 raise InputError(f"{where}: viewpoint ({x:g}, {y:g}) lies outside the map")
             vps.append(Viewpoint(vid, x, y, int(row), int(col)))
-    src = str(Path(probmap_yaml))
     _emit({**v.record(), "probmap": src} for v in score(space, vps))
 
 

@@ -233,7 +233,11 @@ def score(space: SearchSpace, viewpoints: list[Viewpoint]) -> list[Viewpoint]:
     scene, st = space.scene, space.stencil
     origins = scene.flat([v.row for v in viewpoints], [v.col for v in viewpoints])
     p_sum, n, sp, sn = look(scene, st, origins, space.sensor.occlusion)
-    yaws = space.sensor.segment_yaws()
+    return _scored(viewpoints, space.sensor, p_sum, n, sp, sn)
+
+
+def _scored(viewpoints, sensor, p_sum, n, sp, sn) -> list[Viewpoint]:
+    yaws = sensor.segment_yaws()
     out = []
     with np.errstate(invalid="ignore", divide="ignore"):
         pv = np.where(n > 0, p_sum / np.maximum(n, 1), 0.0)
@@ -252,12 +256,74 @@ def dense_viewpoints(space: SearchSpace) -> list[Viewpoint]:
     return [Viewpoint(i, float(x), float(y), int(r), int(c)) for i, (x, y, r, c) in enumerate(zip(xs, ys, rows, cols))]
 
 
-def score_dense(space: SearchSpace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Arrays for every standable cell: (rows, cols), p(V) and p(θ_q) of shape (N,) and (N, Q)."""
-    rows, cols = np.nonzero(space.standable)
-    rows, cols = rows + space.origin[0], cols + space.origin[1]
-    origins = space.scene.flat(rows, cols)
-    p_sum, n, sp, sn = look(space.scene, space.stencil, origins, space.sensor.occlusion)
+DENSE_METHODS = ("auto", "fft", "stencil")
+
+
+def score_dense(space: SearchSpace, method: str = "auto") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Arrays for every standable cell: (rows, cols), p(V) and p(θ_q) of shape (N,) and (N, Q).
+
+    Without occlusion the sums of eq. (5)-(6) over every cell are correlations of the map with
+    fixed kernels (the annulus and each segment), so ``auto`` computes them by FFT
+    (:func:`dense_sums_fft`: equal to the per-viewpoint stencil to ~1e-12, tests/test_fast_paths.py);
+    with occlusion the covered set differs per viewpoint and the stencil path runs. ``stencil``
+    forces the per-viewpoint path.
+    """
+    rows, cols, p_sum, n, sp, sn = _dense_sums(space, method)
     pv = np.where(n > 0, p_sum / np.maximum(n, 1), 0.0)
     ps = np.where(sn > 0, sp / np.maximum(sn, 1), 0.0)
     return np.column_stack([rows, cols]), pv, ps
+
+
+def score_dense_viewpoints(space: SearchSpace, method: str = "auto") -> list[Viewpoint]:
+    """:func:`score` of :func:`dense_viewpoints`, by :func:`score_dense`'s paths."""
+    _, _, p_sum, n, sp, sn = _dense_sums(space, method)
+    return _scored(dense_viewpoints(space), space.sensor, p_sum, n, sp, sn)
+
+
+def _dense_sums(space: SearchSpace, method: str):
+    """(map rows, map cols, p_sum, n, seg_p_sum, seg_n) for every standable cell."""
+    if method not in DENSE_METHODS:
+        raise InputError(f"dense method: expected one of {', '.join(DENSE_METHODS)}, got {method!r}")
+    if method == "fft" and space.sensor.occlusion:
+        raise InputError("dense method fft: line of sight is not a correlation; use the stencil path")
+    rows, cols = np.nonzero(space.standable)
+    if method == "fft" or (method == "auto" and not space.sensor.occlusion):
+        sums = dense_sums_fft(space, rows, cols)
+    else:
+        origins = space.scene.flat(rows + space.origin[0], cols + space.origin[1])
+        sums = look(space.scene, space.stencil, origins, space.sensor.occlusion)
+    return (rows + space.origin[0], cols + space.origin[1], *sums)
+
+
+def dense_sums_fft(space: SearchSpace, rows: np.ndarray, cols: np.ndarray):
+    """:func:`~objsearch.visibility.look`'s sums (no occlusion) at window cells (rows, cols), by FFT.
+
+    Σ_{P ∈ A(V)} p(P) is the correlation of p · R(r) with the annulus' indicator, Σ over S(θ_q)
+    that with segment q's: 1 + Q kernels, 2 images (p and R(r)), one transform of each image and
+    kernel and one inverse per product. Counts are rounded to integers and sums below zero (round
+    off where nothing is covered) clipped to 0.
+    """
+    from scipy import fft
+
+    st = space.stencil
+    R = st.radius
+    searchable = space.searchable.astype(np.float64)
+    images = (space.prob * searchable, searchable)
+    H, W = searchable.shape
+    shape = (fft.next_fast_len(H + 2 * R, real=True), fft.next_fast_len(W + 2 * R, real=True))
+    # correlation: out[V] = Σ_off K[off] · X[V + off] = (X * flip(K))[V]; the flip places offset
+    # (dr, dc) at (R - dr, R - dc), and the full convolution's cell V sits at V + R
+    kr, kc = R - st.dr[st.annulus], R - st.dc[st.annulus]
+    weights = np.column_stack([np.ones(len(st.annulus)), st.sectors])  # (|A|, 1 + Q)
+    f_images = [fft.rfft2(img, s=shape, workers=1) for img in images]
+    p = np.empty((weights.shape[1], len(rows)))
+    n = np.empty_like(p)
+    for k in range(weights.shape[1]):  # one kernel at a time: memory stays a few map-sized arrays
+        kernel = np.zeros((2 * R + 1, 2 * R + 1))
+        kernel[kr, kc] = weights[:, k]
+        fk = fft.rfft2(kernel, s=shape, workers=1)
+        for dest, fi in zip((p, n), f_images):
+            dest[k] = fft.irfft2(fk * fi, s=shape, workers=1)[rows + R, cols + R]
+    p = np.maximum(p, 0.0)
+    n = np.rint(n)
+    return p[0], n[0], p[1:].T, n[1:].T

@@ -1,0 +1,125 @@
+"""Fast paths against the plain ones they replace (issue #18): bit-packed line of sight against the
+ring-by-ring mask, chunk sizes, the FFT dense scores against the per-viewpoint stencil, the
+candidate pool against np.flatnonzero, windowed rooms against the whole map."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from objsearch.mapio import MapInfo
+from objsearch.viewpoints import SearchSpace, _Candidates, score_dense, score_dense_viewpoints, score, dense_viewpoints
+from objsearch.visibility import SensorModel, look, visible_annulus, visible_mask
+
+
+def random_space(seed, n=60, res=0.1, occlusion=True, yaw=0.0, sensor=None):
+    rng = np.random.default_rng(seed)
+    opaque = rng.random((n, n)) < 0.08
+    opaque[20:22, 5:40] = True  # a wall
+    searchable = ~opaque & (rng.random((n, n)) < 0.9)
+    prob = rng.random((n, n)) ** 3 * searchable
+    info = MapInfo(n, n, res, 0.0, 0.0, yaw)
+    sensor = sensor or SensorModel(0.3, 1.6, 58.0, 8, occlusion)
+    return SearchSpace(prob / prob.sum(), searchable, searchable.copy(), opaque, info, sensor)
+
+
+@pytest.mark.parametrize("count", [1, 5, 64, 70, 130])
+def test_packed_line_of_sight_equals_the_ring_by_ring_mask(count):
+    sp = random_space(count)
+    rows, cols = np.nonzero(sp.standable)
+    pick = np.random.default_rng(0).choice(len(rows), count, replace=False)
+    o = sp.scene.flat(rows[pick], cols[pick])
+    want = visible_mask(sp.scene, sp.stencil, o)[:, sp.stencil.annulus]
+    got = visible_annulus(sp.scene, sp.stencil, o)
+    assert want.any() and not want.all()  # walls block some of it: the test can fail
+    np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("occlusion", [False, True])
+def test_look_is_the_same_whatever_the_chunk(occlusion):
+    sp = random_space(3, occlusion=occlusion)
+    rows, cols = np.nonzero(sp.standable)
+    o = sp.scene.flat(rows, cols)
+    ref = look(sp.scene, sp.stencil, o, occlusion, chunk=len(o))
+    for chunk in (1, 7, 64, 256):
+        p_sum, n, seg_p, seg_n = look(sp.scene, sp.stencil, o, occlusion, chunk=chunk)
+        # row sums and counts do not depend on the chunk; the segment sums are a BLAS product,
+        # whose order of additions OpenBLAS picks by matrix size (small-matrix kernels): equal to
+        # round-off only (on the example house's stencil chunks 64 and 256 give the same bits)
+        np.testing.assert_array_equal(p_sum, ref[0])
+        np.testing.assert_array_equal(n, ref[1])
+        np.testing.assert_allclose(seg_p, ref[2], rtol=1e-13, atol=0)
+        np.testing.assert_array_equal(seg_n, ref[3])
+
+
+@pytest.mark.parametrize("yaw", [0.0, 0.4])
+def test_fft_dense_scores_equal_the_stencil(yaw):
+    sp = random_space(7, occlusion=False, yaw=yaw)
+    rc_f, pv_f, ps_f = score_dense(sp, "fft")
+    rc_s, pv_s, ps_s = score_dense(sp, "stencil")
+    np.testing.assert_array_equal(rc_f, rc_s)
+    np.testing.assert_allclose(pv_f, pv_s, rtol=1e-9, atol=1e-14 * pv_s.max())
+    np.testing.assert_allclose(ps_f, ps_s, rtol=1e-9, atol=1e-14 * ps_s.max())
+    fast = score_dense_viewpoints(sp)
+    slow = score(sp, dense_viewpoints(sp))
+    assert [(v.cells, [s.cells for s in v.segments]) for v in fast] == [(v.cells, [s.cells for s in v.segments]) for v in slow]
+    assert [v.p for v in fast] == pytest.approx([v.p for v in slow], rel=1e-9, abs=1e-14)
+
+
+def test_fft_refuses_occlusion():
+    from objsearch.errors import InputError
+
+    with pytest.raises(InputError, match="line of sight"):
+        score_dense(random_space(1, occlusion=True), "fft")
+    # auto falls back to the stencil with occlusion
+    rc, pv, _ = score_dense(random_space(1, occlusion=True))
+    assert len(rc) == len(pv) > 0
+
+
+def test_candidate_pool_draws_what_flatnonzero_draws():
+    rng = np.random.default_rng(5)
+    grid = rng.random((97, 131)) < 0.3
+    pool = _Candidates(grid)
+    plain = grid.copy()
+    disk = np.ones((9, 9), bool)
+    while pool.size:
+        idx = np.flatnonzero(plain)
+        assert pool.size == idx.size
+        k = int(rng.integers(idx.size))
+        pick = pool.nth(k)
+        assert pick == idx[k]
+        r, c = divmod(pick, grid.shape[1])
+        r0, r1, c0, c1 = max(r - 4, 0), min(r + 5, 97), max(c - 4, 0), min(c + 5, 131)
+        m = disk[r0 - r + 4 : r1 - r + 4, c0 - c + 4 : c1 - c + 4]
+        plain[r0:r1, c0:c1] &= ~m
+        pool.remove(r0, r1, c0, c1, m)
+    assert not plain.any()
+
+
+def test_room_window_changes_no_value():
+    from objsearch.priors import load_priors
+    from objsearch.probmap import build_probmap, room_probability
+    from objsearch.viewpoints import search_space
+    from objsearch.world import load_world
+    from tests.conftest import EXAMPLE, PRIORS
+
+    world, priors = load_world(EXAMPLE), load_priors(PRIORS)
+    for room in ("kitchen", "bedroom"):
+        whole, _ = room_probability(world, priors, "cup", room)
+        win = world.room_box(room, 3)
+        part, _ = room_probability(world, priors, "cup", room, window=win)
+        assert whole[win].sum() == pytest.approx(1.0)
+        np.testing.assert_array_equal(part, whole[win])
+        outside = whole.copy()
+        outside[win] = 0.0
+        assert not outside.any()  # the window holds the whole room
+        full_space = SearchSpace(whole * world.searchable(room), world.searchable(room),
+                                 world.room_mask(room) & world.passable(0.18), world.opaque, world.map.info, SensorModel())
+        cut = search_space(world, whole, room, SensorModel())
+        assert cut.prob.size < full_space.prob.size / 3
+        vps = dense_viewpoints(cut)
+        assert [(v.row, v.col) for v in vps] == [(v.row, v.col) for v in dense_viewpoints(full_space)]
+        a, b = score(cut, vps[::25]), score(full_space, vps[::25])
+        assert a == b
+    house, _ = build_probmap(world, priors, "cup", all_rooms=True)
+    assert house.values.sum() == pytest.approx(1.0)
