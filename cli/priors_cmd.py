@@ -21,27 +21,30 @@ def priors_group():
 @click.option("--coco-counts", "coco_counts", multiple=True, type=click.Path(file_okay=False), help="Folder with *category_images.csv and *pair_images.csv.")
 @click.option("--nyu", "nyu_files", multiple=True, type=click.Path(dir_okay=False), help="nyu_depth_v2_labeled.mat (MATLAB v7.3).")
 @click.option("--scene-objects", "scene_files", multiple=True, type=click.Path(dir_okay=False), help="CSV: image|room id, scene_type|room_type, object.")
+@click.option("--receptacles", "receptacle_files", multiple=True, type=click.Path(dir_okay=False),
+              help="ProcTHOR receptacles.json: what stands on what (the support model of calibration: support).")
 @click.option("--vocabulary", type=click.Path(dir_okay=False), default=None, help="Vocabulary YAML [default: priors/vocabulary.yaml].")
 @click.option("--smoothing", type=float, default=1.0, show_default=True, help="Additive smoothing alpha in p = (n_og + a) / (n_g + 2a).")
 @click.option("--crowd/--no-crowd", default=True, show_default=True, help="Count COCO crowd annotations as presence.")
 @output_opt
 @overwrite_opt
 @handle_errors
-def build(coco_files, coco_counts, nyu_files, scene_files, vocabulary, smoothing, crowd, output, overwrite):
+def build(coco_files, coco_counts, nyu_files, scene_files, receptacle_files, vocabulary, smoothing, crowd, output, overwrite):
     """Build priors from dataset annotations; counts are kept so builds can be merged.
 
     \b
     Example (the shipped priors, from ../shared/data):
       objsearch priors build --coco-counts data/coco \\
         --scene-objects data/nyuv2/test654_scene_objects13.csv \\
-        --scene-objects data/ithor/room_objects.csv -o priors/default.json
+        --scene-objects data/ithor/room_objects.csv \\
+        --receptacles data/procthor/receptacles.json -o priors/default.json
     """
     from objsearch import datasets
     from objsearch.priors import Priors, save_priors
     from objsearch.vocabulary import load_vocabulary
 
-    if not (coco_files or coco_counts or nyu_files or scene_files):
-        raise click.UsageError("give at least one source: --coco, --coco-counts, --nyu or --scene-objects")
+    if not (coco_files or coco_counts or nyu_files or scene_files or receptacle_files):
+        raise click.UsageError("give at least one source: --coco, --coco-counts, --nyu, --scene-objects or --receptacles")
     if not smoothing > 0:
         raise click.BadParameter(f"must be positive, got {smoothing}", param_hint="--smoothing")
     vocab = load_vocabulary(vocabulary)
@@ -56,6 +59,8 @@ def build(coco_files, coco_counts, nyu_files, scene_files, vocabulary, smoothing
         sources.append(datasets.read_nyu_mat(p, vocab, progress=progress))
     for p in scene_files:
         sources.append(datasets.read_scene_objects(p, vocab))
+    for p in receptacle_files:
+        sources.append(datasets.read_receptacles(p, vocab))
     for s in sources:
         s.validate(s.name)
     priors = Priors(sources, alpha=smoothing, proxies=vocab.proxies)
@@ -63,7 +68,7 @@ def build(coco_files, coco_counts, nyu_files, scene_files, vocabulary, smoothing
         "command": " ".join(["objsearch"] + [shlex.quote(a) for a in sys.argv[1:]]),
         "vocabulary": vocab.path,
         "sources": [{"name": s.name, "kind": s.kind, "unit": s.unit, "classes": len(s.classes),
-                     "givens": len(s.givens), "total": sum(s.givens.values()) if s.kind == "object-room" else s.meta.get("images")}
+                     "givens": len(s.givens), "total": s.meta.get("images") if s.kind == "object-object" else sum(s.givens.values())}
                     for s in sources],
         "not_in_vocabulary": dict(vocab.unknown),
     }
@@ -104,9 +109,11 @@ def show(priors_file, target, top, as_json):
 
         echo_json({"target": target, **out})
         return
-    for kind, title in (("object-room", "room type"), ("object-object", "given object")):
+    for kind, title in (("object-room", "room type"), ("object-object", "given object"), ("object-support", "stands on")):
+        if kind == "object-support" and not p.has_support():
+            continue
         rows = ranked[kind][:top]
-        click.echo(f"p({target} | {title})")
+        click.echo(f"p(on support | {target})" if kind == "object-support" else f"p({target} | {title})")
         for e in rows:
             click.echo(f"  {e.given:<20} {e.probability:8.4f}   ({e.count_both:g} / {e.count_given:g})")
         if not rows:
@@ -116,7 +123,7 @@ def show(priors_file, target, top, as_json):
 
 @priors_group.command("table")
 @click.argument("priors_file", type=click.Path(dir_okay=False), required=False)
-@click.option("--kind", type=click.Choice(["object-object", "object-room"]), required=True)
+@click.option("--kind", type=click.Choice(["object-object", "object-room", "object-support"]), required=True)
 @handle_errors
 def table(priors_file, kind):
     """CSV on stdout: target,given,count_both,count_given,probability.

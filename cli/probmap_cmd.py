@@ -20,11 +20,13 @@ from .options import handle_errors, note, overwrite_opt, priors_opt, profile_ran
               help="Gaussian spread around objects [m], in [0, 5].")
 @click.option("--background-scale", type=float, default=1.0, show_default=True, callback=profile_range("search.background_scale"),
               help="lambda: eq. (2)'s room prior off objects times lambda (1 = the paper; the example profile uses 0.02).")
+@click.option("--calibration", type=click.Choice(["none", "support"]), default="none", show_default=True,
+              help="none: eq. (2) as written; support: its two lines on one scale by the support model (docs/method.md).")
 @click.option("-o", "--output", required=True, type=click.Path(),
               help="Output YAML (one target) or folder (several: TARGET.yaml each).")
 @overwrite_opt
 @handle_errors
-def probmap(world_yaml, priors, targets, targets_list, room, all_rooms, sigma_m, background_scale, output, overwrite):
+def probmap(world_yaml, priors, targets, targets_list, room, all_rooms, sigma_m, background_scale, calibration, output, overwrite):
     """Probability map p(target | cell): map-server-style YAML beside a float64 .npy.
 
     The ranked rooms of eq. (1) are printed on stderr and stored in the YAML.
@@ -64,7 +66,7 @@ def probmap(world_yaml, priors, targets, targets_list, room, all_rooms, sigma_m,
         Path(output).mkdir(parents=True, exist_ok=True)
     for i, target in enumerate(names, 1):
         pm, notices = build_probmap(world, p, target, room_id=room, all_rooms=all_rooms, sigma_m=sigma_m,
-                                    background_scale=background_scale)
+                                    background_scale=background_scale, calibration=calibration)
         for n in dict.fromkeys(notices):
             note(f"note: {n}")
         if len(names) == 1:

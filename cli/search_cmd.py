@@ -52,6 +52,9 @@ def search_options(f):
                           "not yet covered competes at each look [profile: in_order]."),
         click.option("--background-scale", type=float, default=None, callback=profile_range("search.background_scale"),
                      help="lambda: eq. (2)'s room prior off objects is multiplied by it, in (0, 1] [profile: 1, the paper]."),
+        click.option("--calibration", type=click.Choice(["none", "support"]), default=None,
+                     help="none: eq. (2) as written; support: its two lines on one scale by the support model "
+                          "(docs/method.md) [profile: none]."),
         click.option("--p-detect", type=float, default=None, callback=profile_range("robot.p_detect"),
                      help="Simulated detector: probability to detect a visible target, in [0, 1] [0.9]."),
         click.option("--detect-s", type=float, default=None, callback=profile_range("robot.detect_s"),
@@ -73,7 +76,8 @@ def config_from(kwargs):
 
 
 def _pop_search(kwargs):
-    keys = ("profile", "beta", "sigma", "sigma_mode", "rho", "distance", "update", "selection", "rooms", "background_scale", "p_detect",
+    keys = ("profile", "beta", "sigma", "sigma_mode", "rho", "distance", "update", "selection", "rooms", "background_scale",
+            "calibration", "p_detect",
             "detect_s",
             "d_min_m", "d_max_m", "fov_deg", "segments", "robot_radius_m", "occlusion")
     return {k: kwargs.pop(k) for k in keys if k in kwargs}
@@ -137,7 +141,7 @@ def search(world_yaml, priors, target, placements, index, strategy, output, star
     p.check_target(target)
     out.mkdir(parents=True, exist_ok=True)
 
-    pm, notices = build_probmap(world, p, target, sigma_m=config.sigma_m, background_scale=config.background_scale)
+    pm, notices = build_probmap(world, p, target, sigma_m=config.sigma_m, background_scale=config.background_scale, calibration=config.calibration)
     for n in dict.fromkeys(notices):
         note(f"note: {n}")
     note("p(%s | room): %s" % (target, ", ".join(f"{r.room_id} {r.probability:.3f}" for r in pm.ranked_rooms)))
@@ -167,7 +171,7 @@ def search(world_yaml, priors, target, placements, index, strategy, output, star
             from objsearch.plotting import episode_overlays
 
             house, _ = build_probmap(world, p, target, all_rooms=True, sigma_m=config.sigma_m,
-                                     background_scale=config.background_scale)
+                                     background_scale=config.background_scale, calibration=config.calibration)
             plot_probmap(house, world, out / "episode.png", overlays=episode_overlays(record, trace, pl), sensor=config.sensor,
                          overwrite=overwrite, title=f"{strategy}: {target} {'found' if record['found'] else 'not found'} after "
                                                     f"{record['distance_m']:.1f} m, {record['segments']} segment{'' if record['segments'] == 1 else 's'}")
@@ -179,6 +183,19 @@ def search(world_yaml, priors, target, placements, index, strategy, output, star
     note(f"wrote {out}/: {target.replace(' ', '_')}.yaml, heatmap.png, goals.yaml" + (", episode.png, episode.json" if record else ""))
     if record:
         sys.stdout.write(dumps_record({k: v for k, v in record.items() if k != "path"}) + "\n")
+
+
+def _note_prior_gaps(worlds, priors):
+    """Every room type and object class of the worlds ({name: World}) that the priors do not know,
+    once each, on stderr (as probmap), after the results (an error stays the one line on stderr)."""
+    from collections import Counter
+
+    from objsearch.probmap import prior_gaps
+
+    gaps = Counter(line for w in worlds.values() for line in prior_gaps(w, priors))
+    for line, n in sorted(gaps.items()):
+        where = next(iter(worlds)) if len(worlds) == 1 else f"{n} of {len(worlds)} worlds"
+        note(f"note: {where}: {line}")
 
 
 def placements_for(world, path, targets, samples, seed):
@@ -272,6 +289,7 @@ def simulate(world_yaml, priors, placements, targets, samples, strategies, seeds
                 rec.pop("path", None)
         sys.stdout.write(dumps_record(rec) + "\n")
         sys.stdout.flush()
+    _note_prior_gaps({world_yaml: world}, p)
 
 
 def _trace(world, priors, rec, config, robot, folder, in_room=False):
@@ -287,7 +305,7 @@ def _trace(world, priors, rec, config, robot, folder, in_room=False):
     start = rec["start"] if rec["start"] in ("entrance", "home") else tuple(float(v) for v in rec["start"].split(","))
     run_episode(world, priors, pl, cfg, strategy=base, seed=rec["seed"], start=start, robot=robot, trace=trace,
                 in_room=in_room)
-    house, _ = build_probmap(world, priors, rec["target"], all_rooms=True, sigma_m=cfg.sigma_m, background_scale=cfg.background_scale)
+    house, _ = build_probmap(world, priors, rec["target"], all_rooms=True, sigma_m=cfg.sigma_m, background_scale=cfg.background_scale, calibration=cfg.calibration)
     dest = folder / f"{rec['strategy']}_{rec['target']}_{rec['x']:g}_{rec['y']:g}_seed{rec['seed']}"
     plot_episode_steps(house, world, rec, trace, pl, dest, cfg.sensor)
     note(f"trace: {dest}/ ({len(trace)} steps)")
@@ -391,6 +409,7 @@ def benchmark_cmd(worlds, priors, corpus_path, split, houses, allow_tuned, place
         with atomic_text(report, overwrite=True) as fh:
             fh.write(md)
     sys.stdout.write(summ.to_string(index=False) + "\n")
+    _note_prior_gaps(ws, p)
     note(f"{len(records)} episodes in {elapsed:.0f} s; wrote {out}/episodes.jsonl, summary.csv, summary.md, distributions.png")
 
 

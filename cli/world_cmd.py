@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import click
 
-from .options import echo_json, fail, handle_errors, json_opt, note, output_opt, overwrite_opt, refuse_outputs, seed_opt
+from .options import echo_json, fail, handle_errors, json_opt, note, output_opt, overwrite_opt, priors_opt, refuse_outputs, seed_opt
 
 
 @click.group("world")
@@ -70,17 +70,26 @@ def plot(world_yaml, output, overwrite, dpi):
 
 @world_group.command("check")
 @click.argument("world_yaml", type=click.Path(dir_okay=False))
+@priors_opt
 @handle_errors
-def check(world_yaml):
+def check(world_yaml, priors):
     """Validate a world file and list every problem found; exit 0 when valid, 1 otherwise.
+
+    Room types and object classes the priors do not know are listed as notes (they do not make the
+    world invalid: eq. (1)-(2) fall back for them).
 
     \b
     Example:
       objsearch world check examples/small_house/world.yaml && echo valid
     """
-    from objsearch.world import check_world
+    from objsearch.priors import load_priors
+    from objsearch.probmap import prior_gaps
+    from objsearch.world import check_world, load_world
 
     errors, warnings = check_world(world_yaml)
+    if not errors:
+        for line in prior_gaps(load_world(world_yaml, check=False), load_priors(priors)):
+            click.echo(f"note: {line}", err=True)
     for w in warnings:
         click.echo(f"warning: {w}", err=True)
     for e in errors:

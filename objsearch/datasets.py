@@ -309,6 +309,47 @@ def read_scene_objects(path, vocab: Vocabulary) -> Source:
 
 
 # ---------------------------------------------------------------------------------------------
+# Support model: what stands on what (ProcTHOR's receptacles.json)
+
+
+def read_receptacles(path, vocab: Vocabulary) -> Source:
+    """Object–support counts from ProcTHOR's ``receptacles.json`` (receptacle type → object type →
+    {count, p}): n(g) = objects found on receptacles of type g, n(o, g) = those of type o.
+
+    Names go through the vocabulary (``CounterTop`` → ``kitchen counter``, ``Mug`` → ``cup``; counts
+    of names that meet add up). The classes the source observes are the objects found on anything.
+    """
+    path = _require(path)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(doc, dict):
+        raise InputError(f"{path}: expected an object of receptacle type -> object type -> count")
+    givens: dict[str, float] = defaultdict(float)
+    pairs: dict[tuple[str, str], float] = defaultdict(float)
+    classes = set()
+    for rec, objs in doc.items():
+        g = vocab.map(rec)
+        if not isinstance(objs, dict):
+            raise InputError(f"{path}: {rec}: expected an object of object type -> {{count, p}}")
+        if g is None:
+            continue
+        givens[g] += 0.0
+        for obj, v in objs.items():
+            n = v.get("count") if isinstance(v, dict) else v
+            n = _count(n, path, f"{rec}.{obj}.count")
+            o = vocab.map(obj)
+            givens[g] += n
+            if o is None or o == g:
+                continue
+            classes.add(o)
+            pairs[(o, g)] += n
+    return Source(f"receptacles:{path.name}", "object-support", "objects on receptacles", classes, dict(givens),
+                  dict(pairs), {"file": str(path), "placements": int(sum(givens.values()))})
+
+
+# ---------------------------------------------------------------------------------------------
 # NYU-Depth V2 labelled set
 
 

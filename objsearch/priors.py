@@ -24,7 +24,7 @@ from pathlib import Path
 from .errors import InputError, MissingFileError
 from .fileio import atomic_text
 
-KINDS = ("object-object", "object-room")
+KINDS = ("object-object", "object-room", "object-support")
 FORMAT = "objsearch-priors"
 DEFAULT_ALPHA = 1.0
 
@@ -104,6 +104,15 @@ class Priors:
             for (t, g), n in s.pairs.items():
                 if t in s.classes and t != g:
                     marg[t][0] += n
+        # the support model (what stands on what): per target, its placements on each support class
+        self._support: dict[str, dict[str, float]] = {}
+        self._supports: set[str] = set()
+        for s in self.sources:
+            if s.kind == "object-support":
+                self._supports |= set(s.givens)
+                for (t, g), n in s.pairs.items():
+                    row = self._support.setdefault(t, {})
+                    row[g] = row.get(g, 0.0) + n
 
     # -- queries ------------------------------------------------------------------------------
 
@@ -150,11 +159,67 @@ class Priors:
             raise InputError(self._no_room_source(target))
         return Estimate(target, room_type, m[0], m[1], self._p(m[0], m[1]), fallback="room type in no source: marginal over all rooms")
 
+    def room_marginal(self, target: str) -> float:
+        """The target's marginal over every room of the object–room sources (the average room)."""
+        m = self._marginal["object-room"].get(target)
+        if m is None:
+            raise InputError(self._no_room_source(target))
+        return self._p(m[0], m[1])
+
+    def support_scale(self, target: str) -> float:
+        """k_τ that puts COCO's p(τ | c) on the support model's scale p(on c | τ): Σ p(on c | τ) / Σ p(τ | c)
+        over the support classes that COCO has a category for (ratio of sums; 0 when none is shared)."""
+        num = den = 0.0
+        for c in sorted(self._supports):
+            cell = self._sum["object-object"].get((target, c))
+            if cell is None or c == target:
+                continue
+            num += self.support(target, c).probability
+            den += self._p(cell[0], cell[1])
+        return num / den if den > 0 else 0.0
+
     def object_object(self, target: str, given: str) -> Estimate | None:
         """p(o_τ | o_s) of eq. (2), or None when neither ``given`` nor its proxy is known."""
         if target == given:
             return None
         return self.estimate("object-object", target, given)
+
+    # -- the support model (what an object stands on) -----------------------------------------
+
+    def has_support(self) -> bool:
+        return bool(self._supports)
+
+    def support_known(self, given: str) -> bool:
+        return given in self._supports
+
+    def support(self, target: str, given: str) -> Estimate | None:
+        """p(on ``given`` | target): the share of the target's placements that stand on a ``given``,
+        a categorical over the K support classes and the floor, smoothed with α:
+        (n(target on given) + α) / (n(target) + (K + 1) α). None when ``given`` (or its proxy) is
+        no support class of any source."""
+        if given not in self._supports:
+            seen, proxy = {given}, self.proxies.get(given)
+            while proxy is not None and proxy not in seen and proxy not in self._supports:
+                seen.add(proxy)
+                proxy = self.proxies.get(proxy)
+            if proxy is None or proxy in seen:
+                return None
+            e = self.support(target, proxy)
+            e.given, e.fallback = given, f"proxy {proxy!r}"
+            return e
+        row = self._support.get(target, {})
+        total = sum(row.values())
+        k = len(self._supports) + 1
+        n = row.get(given, 0.0)
+        return Estimate(target, given, n, total, (n + self.alpha) / (total + k * self.alpha))
+
+    def support_floor(self, target: str) -> Estimate:
+        """p(on the floor | target) in the same categorical: no support source counts the floor,
+        so its count is 0 and the estimate is α / (n(target) + (K + 1) α)."""
+        row = self._support.get(target, {})
+        total = sum(row.values())
+        k = len(self._supports) + 1
+        return Estimate(target, "floor", 0.0, total, self.alpha / (total + k * self.alpha))
 
     def _no_room_source(self, target: str) -> str:
         others = sorted(s.name for s in self.sources if target in s.classes)
@@ -187,7 +252,10 @@ class Priors:
         """Rooms and object classes ranked by p(target | ·), highest first (ties by name)."""
         out = {}
         for kind in KINDS:
-            rows = [Estimate(t, g, nb, ng, self._p(nb, ng)) for (t, g), (nb, ng) in self._sum[kind].items() if t == target]
+            if kind == "object-support":  # p(on g | target): where the target stands, floor included
+                rows = [self.support(target, g) for g in self._supports] + ([self.support_floor(target)] if self._supports else [])
+            else:
+                rows = [Estimate(t, g, nb, ng, self._p(nb, ng)) for (t, g), (nb, ng) in self._sum[kind].items() if t == target]
             rows.sort(key=lambda e: (-e.probability, e.given))
             out[kind] = rows
         return out

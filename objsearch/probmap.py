@@ -60,6 +60,40 @@ def rank_rooms(world: World, priors: Priors, target: str) -> list[RankedRoom]:
     return [ranked[k] for k in order]
 
 
+CALIBRATIONS = ("none", "support")
+
+
+def prior_gaps(world: World, priors: Priors) -> list[str]:
+    """One line per room type and per mapped-object class of ``world`` that the priors do not know
+    (whatever the target): room types no object–room source counts (eq. 1 then uses a proxy or the
+    average room), classes that neither the object–object nor the support sources have, directly or
+    through a proxy (eq. 2 gives their cells the background value)."""
+    lines = []
+    room_givens = priors.givens("object-room")
+    targets = sorted(priors.targets("object-room"))
+    for rtype in sorted({r.type for r in world.rooms}):
+        missing = [t for t in targets if priors.estimate("object-room", t, rtype) is None]
+        if not missing:
+            continue
+        proxy = priors.proxies.get(rtype)
+        how = f"proxy {proxy!r}" if proxy in room_givens else "the average room"
+        which = "no object–room prior" if len(missing) == len(targets) else \
+            f"no object–room prior for {len(missing)} of {len(targets)} targets (e.g. {', '.join(missing[:4])})"
+        lines.append(f"room type {rtype!r}: {which}, eq. (1) uses {how}")
+    oo = priors.givens("object-object")
+    for cls in sorted({o.cls for o in world.objects}):
+        known, seen, c = False, set(), cls
+        while c is not None and c not in seen:
+            if c in oo or priors.support_known(c):
+                known = True
+                break
+            seen.add(c)
+            c = priors.proxies.get(c)
+        if not known:
+            lines.append(f"object class {cls!r}: no object–object or support prior, eq. (2) gives it the background value")
+    return lines
+
+
 def object_weights(world: World, priors: Priors, target: str, room_prior: float,
                    indices=None) -> list[tuple[float, Estimate | None]]:
     """p(o_τ | o_s) for each mapped object, or those at ``indices`` (the room prior where the
@@ -69,6 +103,40 @@ def object_weights(world: World, priors: Priors, target: str, room_prior: float,
         e = priors.object_object(target, obj.cls)
         out.append((e.probability if e is not None else room_prior, e))
     return out
+
+
+def calibrated_weights(world: World, priors: Priors, target: str, room_prior: float,
+                       indices=None) -> tuple[list[tuple[float, Estimate | None]], float]:
+    """[beyond] Eq. (2)'s two branches on one scale (``calibration: support``, docs/method.md).
+
+    The paper's numbers are in different units: p(o_τ | r) counts rooms (iTHOR: 19 of 20 kitchens
+    hold a cup), p(o_τ | o_s) counts images (COCO: 40 % of images with a dining table show a cup),
+    so a cell of floor outweighs a cell of table. Here every cell gets
+
+        p(o_τ at P) = p(o_τ | r*) / p̄(o_τ) · p(on s(P) | o_τ),
+
+    the room prior relative to the average room p̄ (the target's marginal over rooms), times the
+    support model's share of the target's placements that stand on what covers P: a mapped object's
+    class (direct or through a proxy), or the floor (count 0, smoothed). A class the support model
+    does not have gets COCO's p(o_τ | c_s) times k_τ (:meth:`Priors.support_scale`); a class no
+    source knows gets the floor's value. Returns the per-object (value, estimate) and the
+    background (floor) value.
+    """
+    if not priors.has_support():
+        raise InputError(f"{priors.path or 'priors'}: calibration support: the priors have no object-support source "
+                         f"(build them with `objsearch priors build --receptacles ...`)")
+    room = room_prior / priors.room_marginal(target)
+    floor = priors.support_floor(target).probability * room
+    k = priors.support_scale(target)
+    out = []
+    for obj in (world.objects if indices is None else [world.objects[i] for i in indices]):
+        e = priors.support(target, obj.cls)
+        if e is not None:
+            out.append((e.probability * room, e))
+            continue
+        e = priors.object_object(target, obj.cls)
+        out.append((k * e.probability * room, e) if e is not None else (floor, None))
+    return out, floor
 
 
 def gaussian_spread(values: np.ndarray, support: np.ndarray, sigma_px: float) -> np.ndarray:
@@ -107,6 +175,7 @@ def room_probability(
     room_prior: float | None = None,
     background_scale: float = 1.0,
     window: tuple[slice, slice] | None = None,
+    calibration: str = "none",
 ) -> tuple[np.ndarray, list[str]]:
     """Eq. (2): p(o_τ | P) over the cells of room ``room_id``, summing to 1 over the room.
 
@@ -121,7 +190,9 @@ def room_probability(
 
     [beyond] ``background_scale`` λ multiplies the second line (λ · p(o_τ | r*)); λ = 1 is the
     paper. Object–room priors counted per room (iTHOR) are much larger than per-image object–object
-    priors (COCO), which makes empty floor hotter than furniture; λ < 1 restores the contrast. The room's cells
+    priors (COCO), which makes empty floor hotter than furniture; λ < 1 restores the contrast.
+    [beyond] ``calibration="support"`` puts both lines on one scale instead (:func:`calibrated_weights`);
+    ``"none"`` is the paper's eq. (2) as written. The room's cells
     are R(r) = :meth:`World.searchable`. Returns the map and a list of notices (fallbacks used).
     With ``window`` (:meth:`World.room_box`) the map covers that window only: the same values,
     at the cost of the room rather than the map.
@@ -144,10 +215,16 @@ def room_probability(
     unknown = set()
     if not (0 < background_scale <= 1):
         raise InputError(f"background_scale: must lie in (0, 1], got {background_scale}")
-    background = background_scale * room_prior
+    if calibration not in CALIBRATIONS:
+        raise InputError(f"calibration: expected one of {', '.join(CALIBRATIONS)}, got {calibration!r}")
     # only the objects that reach the window: a room's map costs what its objects cost
     near = world.objects_in(window)
-    weights = object_weights(world, priors, target, background, near)
+    if calibration == "support":
+        weights, background = calibrated_weights(world, priors, target, room_prior, near)
+        background *= background_scale
+    else:
+        background = background_scale * room_prior
+        weights = object_weights(world, priors, target, background, near)
     # an object whose class the priors do not know says nothing: its cells get the background value
     for k, (p_to, est) in zip(near, weights):
         obj, fp = world.objects[k], world.object_footprints[k]
@@ -160,7 +237,7 @@ def room_probability(
         if est is None and (support[win] & mask).any():
             unknown.add(obj.cls)
     if unknown:
-        notices.append(f"no object–object prior for {', '.join(sorted(unknown))}: their cells get the background value")
+        notices.append(f"no object–object or support prior for {', '.join(sorted(unknown))}: their cells get the background value")
     raw = np.where(f_sum > 0, weighted, background) * support
     # summed over the room's cells only, so that the window it is computed on does not round it
     total = raw[support].sum()
@@ -184,6 +261,7 @@ def build_probmap(
     all_rooms: bool = False,
     sigma_m: float = DEFAULT_SIGMA_M,
     background_scale: float = 1.0,
+    calibration: str = "none",
 ) -> tuple[ProbMap, list[str]]:
     """The probability map a search starts from: room r* by eq. (1) unless ``room_id`` is given.
 
@@ -207,7 +285,7 @@ def build_probmap(
                 notices.append(f"room {r.room_id!r} has no free cell: left out")
                 continue
             win = windows[r.room_id]
-            m, n = room_probability(world, priors, target, r.room_id, sigma_m, r.probability, background_scale, win)
+            m, n = room_probability(world, priors, target, r.room_id, sigma_m, r.probability, background_scale, win, calibration)
             notices.extend(n)
             values[win] += m * (r.probability / total)
         room = None
@@ -216,9 +294,9 @@ def build_probmap(
         world.room(room)  # raises for an unknown id
         rp = next(r.probability for r in ranked if r.room_id == room)
         win = world.room_box(room, margin)
-        values[win], n = room_probability(world, priors, target, room, sigma_m, rp, background_scale, win)
+        values[win], n = room_probability(world, priors, target, room, sigma_m, rp, background_scale, win, calibration)
         notices.extend(n)
-    meta = {"sigma_m": sigma_m, "background_scale": background_scale, "priors": priors.path, "smoothing_alpha": priors.alpha}
+    meta = {"sigma_m": sigma_m, "background_scale": background_scale, "calibration": calibration, "priors": priors.path, "smoothing_alpha": priors.alpha}
     return ProbMap(values, world.map.info, target, room, ranked, meta, world.path), notices
 
 

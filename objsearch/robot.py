@@ -369,7 +369,7 @@ def serve(world, priors, target, config, robot, emit, state_path=None, look_s=1.
     try:
         try:
             house, _ = build_probmap(world, priors, target, all_rooms=True, sigma_m=config.sigma_m,
-                                     background_scale=config.background_scale)
+                                     background_scale=config.background_scale, calibration=config.calibration)
             robot.publish_map(rosmsg.occupancy_grid(house.values, world.map.info))
         except Exception:  # visualisation must never stop a search
             pass

@@ -132,6 +132,7 @@ class SearchConfig:
     miss_rate: float = 0.2
     sigma_m: float = 0.3
     background_scale: float = 1.0
+    calibration: str = "none"  # eq. (2) as written; [beyond] "support": both branches on one scale (probmap.py)
     look_from_here: bool = False  # [beyond] the robot's own cell is the first candidate viewpoint
     selection: str = "utility"  # eq. (7)-(9); [beyond] "rate": probability mass per second, one segment a look
     rooms: str = "in_order"  # eq. (1)'s order, one room at a time; [beyond] "joint": all rooms compete (rate only)
@@ -146,6 +147,10 @@ class SearchConfig:
             raise InputError(f"update: expected one of {', '.join(UPDATES)}, got {self.update!r}")
         if self.selection not in SELECTIONS:
             raise InputError(f"selection: expected one of {', '.join(SELECTIONS)}, got {self.selection!r}")
+        from .probmap import CALIBRATIONS
+
+        if self.calibration not in CALIBRATIONS:
+            raise InputError(f"calibration: expected one of {', '.join(CALIBRATIONS)}, got {self.calibration!r}")
         if self.rooms not in ROOM_MODES:
             raise InputError(f"rooms: expected one of {', '.join(ROOM_MODES)}, got {self.rooms!r}")
         if self.sigma_mode not in SIGMA_MODES:
@@ -250,7 +255,8 @@ class SearchLoop:
             window = space_window(self.world, room_id, self.config.sensor)
             if self.use_priors:
                 prob, _ = room_probability(self.world, self.priors, self.target, room_id, self.config.sigma_m,
-                                           background_scale=self.config.background_scale, window=window)
+                                           background_scale=self.config.background_scale, window=window,
+                                           calibration=self.config.calibration)
             else:
                 m = self.world.searchable(room_id, window)
                 prob = m / m.sum()

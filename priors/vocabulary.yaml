@@ -105,6 +105,11 @@ canonical:
   - office kitchen
   - study room
   - cafe
+  - laundry room
+  - garage
+  - closet
+  - balcony
+  - home storage
   # furniture and other mapped classes
   - table
   - coffee table
@@ -161,6 +166,37 @@ canonical:
   - cd
   - spatula
   - ladle
+  # ProcTHOR / iTHOR object types not above (asset-database.json, receptacles.json, room_objects.csv)
+  - bookshelf
+  - shelving unit
+  - stool
+  - footstool
+  - bench seat
+  - aluminum foil
+  - boots
+  - butter knife
+  - cart
+  - clothes dryer
+  - washing machine
+  - desktop
+  - dish sponge
+  - dog bed
+  - garbage bag
+  - hand towel
+  - laundry hamper
+  - paper towel roll
+  - pepper shaker
+  - salt shaker
+  - plunger
+  - room decor
+  - table top decor
+  - safe
+  - scrub brush
+  - soap bar
+  - toilet paper
+  - vacuum cleaner
+  - watering can
+  - sofa bed
 aliases:
   tvmonitor: tv
   tv monitor: tv
@@ -200,6 +236,32 @@ aliases:
   kids room: child room
   hallway: corridor
   hall: corridor
+  entrance hall: foyer
+  entryway: foyer
+  bookcase: bookshelf
+  book shelf: bookshelf
+  shelves: shelf
+  kitchen cabinet: cabinet
+  cupboard: cabinet
+  chest of drawers: dresser
+  closet wardrobe: wardrobe
+  bedside table: nightstand
+  end table: side table
+  trash bin: trash can
+  bin: trash can
+  waste bin: trash can
+  work desk: desk
+  reading desk: desk
+  office chair: chair
+  stove: oven
+  tv cabinet: tv stand
+  tv table: tv stand
+  dining chair: chair
+  balcony table: side table
+  bathroom sink: sink
+  bath tub: bathtub
+  living: living room
+  office room: office
   lounge: living room
 ignore:
   # NYU 13-class labels that are structure or catch-alls, iTHOR fixtures
@@ -222,6 +284,8 @@ ignore:
   - shower head
   - bathtub basin
   - laundry hamper lid
+  - doorframe
+  - doorway
 proxies:
   # object–object look-ups for mapped classes COCO has no category for
   coffee table: dining table
@@ -231,6 +295,15 @@ proxies:
   kitchen counter: dining table
   tv stand: tv
   armchair: chair
+  # support-model look-ups (receptacles.json has no class of its own for these)
+  nightstand: side table
+  wardrobe: dresser
+  cabinet: dresser
+  bookshelf: shelving unit
+  shelf: shelving unit
+  ottoman: armchair
+  bench: side table
+  footstool: ottoman
   # object–room look-ups for room types no source covers (iTHOR has four room types; NYU's
   # 13 classes have no small objects)
   dining room: kitchen
@@ -239,3 +312,8 @@ proxies:
   child room: bedroom
   exercise room: living room
   home office: living room
+  office: living room
+  study: living room
+  study room: living room
+  laundry room: bathroom
+  closet: bedroom

@@ -163,3 +163,42 @@ def test_background_scale_and_unknown_objects_by_hand(tmp_path):
     assert pm.values[1, 6] == pytest.approx(0.05 / total)  # the unknown "zorblax" gets the background
     assert pm.values[2, 3] == pytest.approx(0.05 / total)
     assert any("zorblax" in n for n in notices)
+
+
+def test_support_calibration_by_hand_on_a_two_object_room(tmp_path):
+    """Eq. (2) with ``calibration: support``: a table the support model knows, a tv only COCO knows."""
+    from objsearch.priors import Priors, Source
+
+    art = "########\n#......#\n#......#\n#......#\n########"
+    m = write_ascii_map(tmp_path, art, resolution=1.0)
+    w = write_world(tmp_path, m, rooms=[{"id": "k", "type": "kitchen", "polygon": box(1, 1, 7, 4)}],
+                    objects=[{"id": "t", "class": "dining table", "confidence": 1.0, "footprint": box(1, 1, 2, 2)},
+                             {"id": "v", "class": "tv", "confidence": 1.0, "footprint": box(6, 3, 7, 4)}])
+    world = load_world(w)
+    rooms = Source("r", "object-room", "rooms", {"cup"}, {"kitchen": 8, "bedroom": 8}, {("cup", "kitchen"): 4})
+    coco = Source("c", "object-object", "images", {"cup"}, {"dining table": 8, "tv": 10},
+                  {("cup", "dining table"): 5, ("cup", "tv"): 2})
+    support = Source("s", "object-support", "objects on receptacles", {"cup"}, {"dining table": 20, "desk": 10},
+                     {("cup", "dining table"): 6, ("cup", "desk"): 2})
+    pri = Priors([rooms, coco, support])
+    # p(cup | kitchen) = 5/10, the average room 5/18: the room factor 1.8 multiplies every cell (cancels here).
+    # support, K = 2 classes + the floor, 8 cups: p(on table | cup) = 7/11, p(on desk) = 3/11, p(floor) = 1/11.
+    # COCO p(cup | dining table) = 6/10, p(cup | tv) = 3/12; k = (7/11) / (6/10) = 35/33 (the one shared class).
+    assert pri.support("cup", "dining table").probability == pytest.approx(7 / 11)
+    assert pri.support_floor("cup").probability == pytest.approx(1 / 11)
+    assert pri.support_scale("cup") == pytest.approx(35 / 33)
+    pm, _ = build_probmap(world, pri, "cup", sigma_m=0.0, calibration="support")
+    # cells: table 7/11 = 84/132, tv 35/33 * 3/12 = 35/132, 16 floor cells 1/11 = 12/132 each; total 311/132
+    assert pm.values[3, 1] == pytest.approx(84 / 311)
+    assert pm.values[1, 6] == pytest.approx(35 / 311)
+    assert pm.values[2, 3] == pytest.approx(12 / 311)
+    assert pm.values.sum() == pytest.approx(1.0)
+    # the paper's eq. (2) as written: table 0.6, tv 0.25, floor p(cup | kitchen) = 0.5: hardly hotter than the floor
+    paper, _ = build_probmap(world, pri, "cup", sigma_m=0.0)
+    assert paper.values[3, 1] / paper.values[2, 3] == pytest.approx(0.6 / 0.5)
+    assert pm.values[3, 1] / pm.values[2, 3] == pytest.approx(7.0)
+
+
+def test_support_calibration_needs_a_support_source(six_room, tmp_path):
+    with pytest.raises(InputError, match="object-support"):
+        build_probmap(load_world(six_room), hand_priors(tmp_path), "cup", calibration="support")

@@ -12,6 +12,7 @@ search:
   miss_rate: 0.2         # only used by update: bayes
   sigma_m: 0.3
   background_scale: 1.0  # eq. (2) as written
+  calibration: none      # eq. (2) as written; [beyond] support: both lines on one scale
   look_from_here: false  # [beyond] paper+here
   selection: utility     # eq. (7)-(9); [beyond] rate: paper+rate
   rooms: in_order        # eq. (1)'s order; [beyond] joint (with selection: rate): paper+joint
