@@ -108,8 +108,9 @@ def check(world_yaml, priors):
 @click.option("--size", type=float, default=1.0, show_default=True, help="Scale of every room's area (0.5-3).")
 @click.option("--density", type=float, default=1.0, show_default=True,
               help="Scale of the furniture count (0-3; 1 = 0.3 pieces per m² of floor; 0 = only a bed, a couch, a counter...).")
-@click.option("--targets", default=",".join(__import__("objsearch.housegen", fromlist=["x"]).DEFAULT_TARGETS),
-              show_default=True, help="Comma-separated target classes to place (each on ProcTHOR receptacles).")
+@click.option("--targets", default=None,
+              help="Comma-separated target classes to place (each on ProcTHOR receptacles) "
+                   "[default: objsearch.housegen.DEFAULT_TARGETS: cup, laptop, bowl, book, remote, bottle].")
 @click.option("--per-target", type=click.IntRange(min=1), default=3, show_default=True, help="Placements per target class.")
 @seed_opt
 @overwrite_opt
@@ -126,8 +127,11 @@ def generate(output, count, start, rooms, size, density, targets, per_target, se
       objsearch world generate -o houses/ --count 6 --seed 1 --rooms 3-6
       objsearch world plot houses/house_000/world.yaml -o house.png
     """
-    from objsearch.housegen import HouseOptions, generate as generate_houses, parse_rooms
+    # imported here, not for the option's default: `objsearch --help` loads click only
+    from objsearch.housegen import DEFAULT_TARGETS, HouseOptions, generate as generate_houses, parse_rooms
     from objsearch.vocabulary import load_vocabulary
+
+    targets = ",".join(DEFAULT_TARGETS) if targets is None else targets
 
     vocab = load_vocabulary()
     names = tuple(vocab.map(t) or t.strip() for t in targets.split(",") if t.strip())
