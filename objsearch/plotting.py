@@ -18,10 +18,23 @@ def _plt():
     return plt
 
 
-def extent(info):
-    """imshow extent (left, right, bottom, top) in metres of a map with yaw 0."""
-    return (info.origin_x, info.origin_x + info.width * info.resolution,
-            info.origin_y, info.origin_y + info.height * info.resolution)
+def extent(info, window=None):
+    """imshow extent (left, right, bottom, top) in metres of a map with yaw 0 (or of a (rows, cols)
+    window of it)."""
+    (r0, r1), (c0, c1) = ((0, info.height), (0, info.width)) if window is None else (
+        (window[0].start, window[0].stop), (window[1].start, window[1].stop))
+    res = info.resolution
+    return (info.origin_x + c0 * res, info.origin_x + c1 * res,
+            info.origin_y + (info.height - r1) * res, info.origin_y + (info.height - r0) * res)
+
+
+FRAME_MARGIN_M = 0.6  # [m] around the rooms
+
+
+def view_window(world) -> tuple[slice, slice]:
+    """The cells shown around the rooms: images are cut to them, so drawing costs the house, not
+    the map (the axes' limits hide the rest anyway)."""
+    return world.room_box(None, int(math.ceil(FRAME_MARGIN_M / world.map.info.resolution)) + 1)
 
 
 def _occupancy_rgb(omap) -> np.ndarray:
@@ -35,7 +48,8 @@ def draw_world(ax, world, labels=True, objects=True):
     """Map in grey, room outlines and names, mapped objects as hatched footprints."""
     from matplotlib.patches import Polygon
 
-    ax.imshow(_occupancy_rgb(world.map), cmap="gray", vmin=0, vmax=1, extent=extent(world.map.info),
+    win = view_window(world)
+    ax.imshow(_occupancy_rgb(world.map)[win], cmap="gray", vmin=0, vmax=1, extent=extent(world.map.info, win),
               interpolation="nearest", zorder=0)
     for room in world.rooms:
         ax.add_patch(Polygon(room.polygon, closed=True, fill=False, ec="#1f5fa8", lw=1.2, zorder=3))
@@ -60,7 +74,7 @@ def _frame(ax, world):
         from .mapio import cell_to_world
 
         xs, ys = cell_to_world(world.map.info, rows, cols)
-        m = 0.6
+        m = FRAME_MARGIN_M
         ax.set_xlim(xs.min() - m, xs.max() + m)
         ax.set_ylim(ys.min() - m, ys.max() + m)
     ax.set_aspect("equal")
@@ -116,11 +130,14 @@ def plot_probmap(pm, world, path, overlays=(), sensor=None, dpi=150, overwrite=T
     fig, ax = plt.subplots(figsize=(8, 6))
     if world is not None:
         draw_world(ax, world, labels=True, objects=True)
-    values = np.ma.masked_where(pm.values <= 0, pm.values)
+    win = view_window(world) if world is not None else None
+    shown = pm.values if win is None else pm.values[win]
+    values = np.ma.masked_where(shown <= 0, shown)
     norm = None
     if log and values.count():
         norm = LogNorm(vmin=max(values.min(), values.max() * 1e-4), vmax=values.max())
-    im = ax.imshow(values, cmap="inferno", extent=extent(pm.info), interpolation="nearest", alpha=0.85, zorder=1, norm=norm)
+    im = ax.imshow(values, cmap="inferno", extent=extent(pm.info, win), interpolation="nearest", alpha=0.85, zorder=1,
+                   norm=norm)
     cb = fig.colorbar(im, ax=ax, shrink=0.8)
     cb.set_label(f"p({pm.target} | cell)")
     if overlays:
@@ -135,8 +152,12 @@ def plot_probmap(pm, world, path, overlays=(), sensor=None, dpi=150, overwrite=T
 def _save(fig, path, dpi, overwrite):
     plt = _plt()
     try:
+        # fixed margins, one draw: bbox_inches="tight" (and the tight layout engine) draw every
+        # figure twice, once to measure it; that was 45 % of the quick start
+        fig.subplots_adjust(left=0.08, right=0.98, bottom=0.08, top=0.94)
         with atomic_path(path, overwrite=overwrite) as tmp:
-            fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format="png")
+            # zlib level 1: a third of level 6's time for files ~20 % larger
+            fig.savefig(tmp, dpi=dpi, format="png", pil_kwargs={"compress_level": 1})
     finally:
         plt.close(fig)
 
