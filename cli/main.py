@@ -2,9 +2,18 @@
 
 from __future__ import annotations
 
-import click
+import os
 
-from objsearch import __version__
+# Threads chosen on purpose (docs/performance.md, "Threads"): numpy's one BLAS call in a search is
+# look()'s (64 x |A|) @ (|A| x 8) product, where a second OpenBLAS thread doubles the CPU for no
+# gain when the cores are idle and makes it 2-3x slower when they are busy. Set before numpy is
+# first imported (every command imports it lazily, below this line); a value the user set wins.
+for _var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import click  # noqa: E402
+
+from objsearch import __version__  # noqa: E402
 
 from .options import GlobalFlagsGroup
 

@@ -123,3 +123,15 @@ def test_room_window_changes_no_value():
         assert a == b
     house, _ = build_probmap(world, priors, "cup", all_rooms=True)
     assert house.values.sum() == pytest.approx(1.0)
+
+
+def test_help_loads_click_only_and_blas_is_single_threaded():
+    import subprocess
+    import sys
+
+    code = ("import os, sys; from objsearch_cli.main import cli; "
+            "heavy = sorted({m.split('.')[0] for m in sys.modules} & {'numpy', 'scipy', 'matplotlib', 'yaml', 'cv2'}); "
+            "print(heavy, os.environ['OPENBLAS_NUM_THREADS'])")
+    env = {k: v for k, v in __import__("os").environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env).stdout
+    assert out.split() == ["[]", "1"]
