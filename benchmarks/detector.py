@@ -43,27 +43,36 @@ def build(d):
 
 
 def main():
-    import torch
+    import os
 
     from objsearch.detector import load_detector
 
-    torch.set_num_threads(2)
+    print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
     frame = np.random.default_rng(0).integers(0, 255, (480, 640, 3), dtype=np.uint8)
+    fps = {}
     with tempfile.TemporaryDirectory() as d:
         ts, onnx = build(d)
+        # threads alternate within a backend so that both see the same load; 1 thread is the reference
         for name, path in (("torch (TorchScript)", ts), ("opencv (ONNX)", onnx)):
-            det = load_detector(path, threshold=0.25)  # low enough that thousands of candidates reach NMS
-            for _ in range(3):
-                det.detect(frame)
-            det.timing = {"forward_s": 0.0, "post_s": 0.0, "frames": 0}
-            n = 30
-            t = time.perf_counter()
-            for _ in range(n):
-                dets = det.detect(frame)
-            dt = (time.perf_counter() - t) / n
-            f = det.timing
-            print(f"{name:20s}: {1 / dt:6.1f} fps at 640x480 ({dt * 1000:.1f} ms/frame: forward {f['forward_s'] / n * 1000:.1f} ms, "
-                  f"decode+NMS {f['post_s'] / n * 1000:.2f} ms, {len(dets)} boxes after NMS)")
+            for threads in (1, 2, 1, 2):
+                det = load_detector(path, threshold=0.25, threads=threads)  # thousands of candidates reach NMS
+                for _ in range(3):
+                    det.detect(frame)
+                det.timing = {"forward_s": 0.0, "post_s": 0.0, "frames": 0}
+                n = 15
+                t = time.perf_counter()
+                for _ in range(n):
+                    dets = det.detect(frame)
+                dt = (time.perf_counter() - t) / n
+                f = det.timing
+                fps.setdefault((name, threads), []).append(1 / dt)
+                print(f"{name:20s} {threads} thread{'s' if threads > 1 else ' '}: {1 / dt:6.1f} fps at 640x480 "
+                      f"({dt * 1000:.1f} ms/frame: forward {f['forward_s'] / n * 1000:.1f} ms, "
+                      f"decode+NMS {f['post_s'] / n * 1000:.2f} ms, {len(dets)} boxes after NMS)")
+    for name in ("torch (TorchScript)", "opencv (ONNX)"):
+        one, two = np.mean(fps[(name, 1)]), np.mean(fps[(name, 2)])
+        print(f"{name:20s}: 2 threads give {two / one:.2f}x the frame rate of 1 thread ({two:.1f} against {one:.1f} fps)")
+    print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 
 if __name__ == "__main__":

@@ -20,9 +20,12 @@ from .options import handle_errors, note, overwrite_opt
 @click.option("--layout", type=click.Choice(["auto", "v5", "v8"]), default="auto", show_default=True, help="YOLO output layout.")
 @click.option("--input-size", type=click.IntRange(min=32), default=640, show_default=True)
 @click.option("--plot", "plot_dir", type=click.Path(file_okay=False), default=None, help="Folder for images with the boxes drawn.")
+@click.option("--threads", type=click.IntRange(min=1), default=None,
+              help="CPU threads of the forward pass [default: the backend's, one per core; 1 on a robot whose "
+                   "CPU also navigates, see docs/performance.md].")
 @overwrite_opt
 @handle_errors
-def detect(images, model, backend, device, threshold, iou, layout, input_size, plot_dir, overwrite):
+def detect(images, model, backend, device, threshold, iou, layout, input_size, plot_dir, threads, overwrite):
     """Detect objects in images: one JSON line per image with its detections.
 
     \b
@@ -36,7 +39,7 @@ def detect(images, model, backend, device, threshold, iou, layout, input_size, p
     from objsearch.fileio import atomic_path, dumps_record
 
     det = load_detector(model, backend=backend, device=device, threshold=threshold, iou=iou, layout=layout,
-                        input_size=input_size)
+                        input_size=input_size, threads=threads)
     for i, path in enumerate(images, 1):
         img = cv2.imread(path, cv2.IMREAD_COLOR)
         if img is None:

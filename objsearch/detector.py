@@ -235,8 +235,30 @@ class OpenCVDetector(Detector):
         return np.asarray(self.net.forward())
 
 
-def load_detector(path, backend="auto", device="cpu", **kw) -> Detector:
-    """A detector for a model file: ``.onnx`` → OpenCV DNN, anything else → TorchScript."""
+def set_threads(backend: str, threads: int | None) -> None:
+    """CPU threads of a backend's forward pass (process-wide: torch.set_num_threads,
+    cv2.setNumThreads); None leaves the library's default (one per core). On a robot's CPU that
+    also runs navigation, 1 thread is the safe choice: two threads on two busy cores fell to
+    1.9-2.5 fps where one gave 3.5x more (docs/performance.md, "Threads")."""
+    if threads is None:
+        return
+    if not (isinstance(threads, int) and threads >= 1):
+        raise InputError(f"threads: expected a positive integer, got {threads!r}")
+    if backend == "torch":
+        import torch
+
+        torch.set_num_threads(threads)
+    else:
+        import cv2
+
+        cv2.setNumThreads(threads)
+
+
+def load_detector(path, backend="auto", device="cpu", threads: int | None = None, **kw) -> Detector:
+    """A detector for a model file: ``.onnx`` → OpenCV DNN, anything else → TorchScript.
+
+    ``threads``: CPU threads of the forward pass (:func:`set_threads`; None: the library's default).
+    """
     path = Path(path)
     if not path.is_file():
         raise MissingFileError(f"{path}: model file not found")
@@ -245,7 +267,10 @@ def load_detector(path, backend="auto", device="cpu", **kw) -> Detector:
     if backend == "opencv":
         if device != "cpu":
             raise InputError("--device: the OpenCV backend runs on the CPU only")
-        return OpenCVDetector(path, **kw)
-    if backend == "torch":
-        return TorchDetector(path, device=device, **kw)
-    raise InputError(f"backend: expected auto, torch or opencv, got {backend!r}")
+        det = OpenCVDetector(path, **kw)
+    elif backend == "torch":
+        det = TorchDetector(path, device=device, **kw)
+    else:
+        raise InputError(f"backend: expected auto, torch or opencv, got {backend!r}")
+    set_threads(backend, threads)
+    return det

@@ -159,3 +159,21 @@ def test_simulator_uses_a_real_detector_on_given_images(models, tmp_path):
     bowl = run_episode(world, priors, Placement("bowl", 6.6, 1.2), config, seed=0, robot=robot, in_room=True,
                        camera=ImageCamera.from_folder(det, tmp_path, "bowl"))
     assert not bowl["found"] and bowl["segments"] == 6
+
+
+def test_threads_are_set_on_purpose_and_checked():
+    import cv2
+
+    from objsearch.detector import set_threads
+    from objsearch.errors import InputError
+
+    before = cv2.getNumThreads()
+    try:
+        set_threads("opencv", 1)
+        assert cv2.getNumThreads() == 1
+        set_threads("opencv", None)  # None leaves it alone
+        assert cv2.getNumThreads() == 1
+    finally:
+        cv2.setNumThreads(before)
+    with pytest.raises(InputError, match="threads"):
+        set_threads("torch", 0)
