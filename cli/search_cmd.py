@@ -8,7 +8,8 @@ from pathlib import Path
 
 import click
 
-from .options import handle_errors, note, overwrite_opt, parse_xy, priors_opt, profile_range, seed_opt, sensor_options
+from .options import (fail, handle_errors, note, overwrite_opt, parse_xy, priors_opt, profile_range, refuse_outputs, seed_opt,
+                      sensor_options)
 
 STRATEGY_HELP = ("paper, greedy, shubina, nearest, random; add switches: paper+occlusion, paper+path, paper+bayes, "
                  "paper+here, paper+rate, paper+joint (rate with rooms: joint).")
@@ -327,7 +328,11 @@ def _trace(world, priors, rec, config, robot, folder, in_room=False):
 @click.option("--strategy", "strategies", multiple=True, help=STRATEGY_HELP + " Repeatable [default: paper, random].")
 @click.option("--seeds", type=click.IntRange(min=1), default=5, show_default=True)
 @click.option("--starts", default="entrance,home", show_default=True, help="Comma-separated: entrance, home.")
-@click.option("--jobs", type=click.IntRange(min=1), default=2, show_default=True)
+@click.option("--jobs", type=click.IntRange(min=1), default=2, show_default=True,
+              help="Worker processes of the local Dask cluster (1: run here, no cluster).")
+@click.option("--scheduler", default=None, metavar="tcp://HOST:PORT",
+              help="Run the episodes on this running Dask scheduler's workers instead (docs/performance.md).")
+@click.option("--resume", is_flag=True, help="Keep the episodes already in OUTPUT/episodes.jsonl and run only the missing ones.")
 @click.option("-o", "--output", required=True, type=click.Path(file_okay=False),
               help="Folder: episodes.jsonl, summary.csv, summary.md, distributions.png.")
 @click.option("--report", type=click.Path(dir_okay=False), default=None, help="Also write the Markdown report here (e.g. docs/results.md).")
@@ -337,7 +342,7 @@ def _trace(world, priors, rec, config, robot, folder, in_room=False):
 @overwrite_opt
 @handle_errors
 def benchmark_cmd(worlds, priors, corpus_path, split, houses, allow_tuned, placement_files, strategies, seeds, starts, jobs,
-                  output, report, title, protocol, overwrite, start, **kwargs):
+                  scheduler, resume, output, report, title, protocol, overwrite, start, **kwargs):
     """Many searches (worlds x placements x strategies x seeds x starts) in parallel, and summary
     tables laid out like the paper's Tables I and III, with distance and time distributions.
 
@@ -346,80 +351,119 @@ def benchmark_cmd(worlds, priors, corpus_path, split, houses, allow_tuned, place
       objsearch benchmark examples/small_house/world.yaml --strategy paper --strategy random \\
         --seeds 5 --jobs 2 -o results/ --report results/report.md
     """
+    import signal
     import time
-
-    from .options import refuse_outputs
 
     if click.get_current_context().get_parameter_source("start") != click.core.ParameterSource.DEFAULT:
         raise click.UsageError("benchmark takes --starts entrance,home (every episode from each); --start is for "
                                "search and simulate")
     out_dir = Path(output)
-    inputs = list(worlds) + list(placement_files) + [priors, kwargs.get("profile")]
+    inputs = list(worlds) + list(placement_files) + [priors, kwargs.get("profile"), corpus_path]
     refuse_outputs([out_dir / f for f in ("episodes.jsonl", "summary.csv", "summary.md", "distributions.png")],
-                   inputs, overwrite)
+                   inputs, overwrite or resume)  # --resume continues the run that is there
     refuse_outputs([report], inputs, overwrite=True)  # the report is replaced: it is named on purpose
 
-    from objsearch import benchmark
+    from objsearch import benchmark, engine
+    from objsearch.corpus import holdout_check
     from objsearch.fileio import atomic_text, dumps_record
     from objsearch.priors import load_priors
-    from objsearch.simulation import load_placements
-    from objsearch.world import load_world
-
-    from objsearch.corpus import holdout_check
     from objsearch.profile import load_profile
+
+    from .options import progress
 
     profile_path = kwargs.get("profile")
     profile_meta = load_profile(profile_path)[2]
     config, robot = config_from(_pop_search(kwargs))
     p = load_priors(priors)
-    ws, pls, split_note = world_set(worlds, placement_files, corpus_path, split, houses)
+    sources, split_note = world_sources(worlds, placement_files, corpus_path, split, houses)
+    out = Path(output)
+    episodes_path = out / "episodes.jsonl"
+    pls = {src.key: src.placements_only() for src in progress(sources, desc="placements", unit="world")}
     for key in pls:
         for pl in pls[key]:
             p.check_target(pl.target)
-    holdout_note = holdout_check(profile_meta, ws, allow_tuned, profile_path or "the paper profile")
+    holdout_note = holdout_check(profile_meta, pls, allow_tuned, profile_path or "the paper profile")
     strategies = list(strategies) or ["paper", "random"]
+    for s in strategies:
+        benchmark.parse_strategy(s, config)
     start_list = [s.strip() for s in starts.split(",") if s.strip()] if protocol == "house" else ["entrance"]
     for s in start_list:
         if s not in ("entrance", "home"):
             raise click.BadParameter(f"expected entrance or home, got {s!r}", param_hint="--starts")
-    t0 = time.time()
-
-    def progress(i, n, rec):
-        if i % 10 == 0 or i == n:
-            note(f"[{i}/{n}] {time.time() - t0:.0f} s")
-
-    records = benchmark.run(ws, pls, p, config, robot, strategies, range(seeds), start_list, jobs, progress=progress,
-                            in_room=protocol == "room")
-    elapsed = time.time() - t0
-    out = Path(output)
+    jobs_list = engine.make_jobs(sources, pls, strategies, range(seeds), start_list)
+    ids = [j.id for j in jobs_list]
+    done = engine.read_done(episodes_path, set(ids)) if resume else {}
+    todo = [j for j in jobs_list if j.id not in done]
+    if resume:
+        note(f"resume: {len(done)} of {len(jobs_list)} episodes already in {episodes_path}, {len(todo)} to run")
+    settings = engine.Settings(priors, config, robot, in_room=protocol == "room")
     out.mkdir(parents=True, exist_ok=True)
-    with atomic_text(out / "episodes.jsonl", overwrite=overwrite) as fh:
+    with atomic_text(episodes_path, overwrite=True) as fh:  # the kept episodes, without a cut last line
+        for r in done.values():
+            fh.write(dumps_record(r) + "\n")
+    t0 = time.time()
+    bar = progress(total=len(jobs_list), desc="episodes", unit="ep")
+    bar.update(len(done))
+
+    def on_record(rec):
+        stream.write(dumps_record(rec) + "\n")
+        stream.flush()  # streamed: an interrupted run keeps every finished episode
+        done[rec["episode"]] = rec
+        bar.update(1)
+
+    def on_term(signum, frame):
+        raise KeyboardInterrupt
+
+    old_term = signal.signal(signal.SIGTERM, on_term)
+    try:
+        with open(episodes_path, "a", encoding="utf-8") as stream:
+            engine.run(todo, settings, workers=jobs, scheduler=scheduler, on_record=on_record, on_start=note)
+    except KeyboardInterrupt:
+        bar.close()
+        fail(f"interrupted: {len(done)} of {len(jobs_list)} episodes are in {episodes_path}; "
+             "run the same command with --resume to finish", code=130)
+    finally:
+        signal.signal(signal.SIGTERM, old_term)
+    bar.close()
+    elapsed = time.time() - t0
+    records = [done[i] for i in ids]
+    with atomic_text(episodes_path, overwrite=True) as fh:  # job order: a resumed run's file equals an uninterrupted one's
         for r in records:
             fh.write(dumps_record(r) + "\n")
     summ = benchmark.summary(records)
-    with atomic_text(out / "summary.csv", overwrite=overwrite) as fh:
+    with atomic_text(out / "summary.csv", overwrite=True) as fh:
         summ.to_csv(fh, index=False, float_format="%.4f")
-    benchmark.plot_distributions(records, out / "distributions.png", overwrite=overwrite)
+    benchmark.plot_distributions(records, out / "distributions.png", overwrite=True)
+    per_house = None
+    if len(pls) > 1 and "random" in strategies:
+        per_house = out / "per_house.png"
+        benchmark.plot_per_house(records, per_house)
     cmd = " ".join(["objsearch"] + sys.argv[1:])
+    where = f"{len(todo)} episodes run in {elapsed:.0f} s" + (f" ({len(done) - len(todo)} resumed)" if resume else "")
+    where += f" on {'the Dask scheduler ' + scheduler if scheduler else f'{jobs} local worker process(es)'}"
     md = render_report(records, summ, cmd, elapsed, jobs, config, robot, out / "distributions.png", report, protocol, title,
-                       notes=[n for n in (split_note, holdout_note) if n], corpus=bool(corpus_path))
-    with atomic_text(out / "summary.md", overwrite=overwrite) as fh:
+                       notes=[n for n in (split_note, holdout_note) if n], corpus=bool(corpus_path), run_line=where,
+                       per_house=per_house)
+    with atomic_text(out / "summary.md", overwrite=True) as fh:
         fh.write(md)
     if report:
         with atomic_text(report, overwrite=True) as fh:
             fh.write(md)
     sys.stdout.write(summ.to_string(index=False) + "\n")
-    _note_prior_gaps(ws, p)
-    note(f"{len(records)} episodes in {elapsed:.0f} s; wrote {out}/episodes.jsonl, summary.csv, summary.md, distributions.png")
+    # what the priors do not know: every world file, and a few generated houses (they share one vocabulary)
+    shown = [src for src in sources if src.spec is None or not src.spec.generated]
+    shown += [src for src in sources if src.spec is not None and src.spec.generated][:3]
+    _note_prior_gaps({src.key: src.load()[0] for src in shown}, p)
+    note(f"{len(records)} episodes ({len(todo)} run in {elapsed:.0f} s); wrote {out}/episodes.jsonl, summary.csv, "
+         "summary.md, distributions.png" + (", per_house.png" if per_house else ""))
 
 
-def world_set(worlds, placement_files, corpus_path, split, houses):
-    """({key: World}, {key: placements}, a line for the report) from WORLDS or a corpus's split."""
-    from objsearch.simulation import load_placements
-    from objsearch.world import load_world
+def world_sources(worlds, placement_files, corpus_path, split, houses):
+    """([engine.Source], a line for the report) from WORLDS or a corpus's split."""
+    from objsearch.engine import Source
 
     if corpus_path:
-        from objsearch.corpus import load_corpus, load_worlds
+        from objsearch.corpus import load_corpus
 
         if worlds or placement_files:
             raise click.UsageError("give WORLDS or --corpus, not both")
@@ -427,27 +471,34 @@ def world_set(worlds, placement_files, corpus_path, split, houses):
         specs = corpus.worlds(split, houses)
         n_gen = sum(s.generated for s in specs)
         note(f"corpus {corpus.name}, split {split}: {len(specs)} worlds ({n_gen} generated)")
-        ws, pls = load_worlds(specs)
         line = (f"Corpus `{corpus_path}`, split **{split}**: {len(specs)} worlds ({n_gen} generated houses"
                 + (f", the first {houses} of each group" if houses else "") + f", {len(specs) - n_gen} world files).")
         if split == "tune":
             line += " **This is the tuning split: not held out.**"
-        return ws, pls, line
+        return [Source(s.key, spec=s) for s in specs], line
     if not worlds:
         raise click.UsageError("give WORLDS or --corpus FILE")
     if placement_files and len(placement_files) != len(worlds):
         raise click.UsageError("give one --placements per world, or none")
-    ws, pls = {}, {}
+    out = []
     for i, wp in enumerate(worlds):
         key = Path(wp).parent.name + "/" + Path(wp).stem
-        ws[key] = load_world(wp)
         pf = Path(placement_files[i]) if placement_files else Path(wp).parent / "targets.yaml"
-        pls[key] = load_placements(pf)
-    return ws, pls, None
+        out.append(Source(key, world=str(wp), placements=str(pf)))
+    return out, None
+
+
+def world_set(worlds, placement_files, corpus_path, split, houses):
+    """({key: World}, {key: placements}, a line for the report) from WORLDS or a corpus's split."""
+    sources, line = world_sources(worlds, placement_files, corpus_path, split, houses)
+    ws, pls = {}, {}
+    for src in sources:
+        ws[src.key], pls[src.key] = src.load()
+    return ws, pls, line
 
 
 def render_report(records, summ, cmd, elapsed, jobs, config, robot, plot_path, report_path, protocol="house", title=None,
-                  notes=(), corpus=False):
+                  notes=(), corpus=False, run_line=None, per_house=None):
     import os
 
     from objsearch import benchmark
@@ -460,7 +511,8 @@ def render_report(records, summ, cmd, elapsed, jobs, config, robot, plot_path, r
         "",
         f"Regenerate with:\n\n```bash\n{cmd}\n```\n",
         *[n + "\n" for n in notes],
-        f"{len(records)} episodes in {elapsed:.0f} s with {jobs} processes. Settings: beta {config.beta}, sigma {config.sigma} "
+        (f"{len(records)} episodes; {run_line}." if run_line else f"{len(records)} episodes in {elapsed:.0f} s with {jobs} processes.")
+        + f" Settings: beta {config.beta}, sigma {config.sigma} "
         f"({config.sigma_mode}), rho {config.rho}, distance {config.distance}, update {config.update}, "
         f"selection {config.selection}, background scale {config.background_scale}, occlusion {config.sensor.occlusion}; "
         f"robot {robot.speed_mps} m/s, {robot.turn_radps} rad/s, {robot.detect_s:g} s per look; simulated detector "
@@ -478,7 +530,17 @@ def render_report(records, summ, cmd, elapsed, jobs, config, robot, plot_path, r
                       "(Gazebo home, 12 m x 8 m)." + ("" if protocol == "room" else " Here the target may be in any room "
                       "and the search moves on when a room is covered, so distances include travel between rooms."), "",
                       benchmark.paper_comparison(records, start), ""]
-            ci = benchmark.ratio_intervals(records, start)
+            houses = {r.get("world") for r in records}
+            if len(houses) > 1:
+                lines += [f"### Over houses (start: {start}): ratios to `random`, clustered bootstrap", "",
+                          f"Ratio of means to `random`'s over the same episodes, with a 95 % interval from "
+                          f"{benchmark.N_BOOT} bootstrap resamples of the {len(houses)} houses (episodes in one house "
+                          "are not independent, so houses, not episodes, are resampled).", "",
+                          benchmark.cluster_ratio_table(records, start), "",
+                          "Success (target seen at the end, a true detection), SPL over all episodes and over those "
+                          "whose target is not visible from the start (shortest path ℓ > 0):", "",
+                          benchmark.success_table(records, start), ""]
+            ci = benchmark.ratio_intervals(records, start) if len(houses) == 1 else ""
             if ci:
                 lines += ["Ratios to `random` with 95 % bootstrap intervals (episodes paired by placement and seed, "
                           "pairs resampled 2000 times):", "", ci, ""]
@@ -492,4 +554,8 @@ def render_report(records, summ, cmd, elapsed, jobs, config, robot, plot_path, r
                 if len(pt):
                     lines += [f"### {strategy}, per target (start: {start})", "", benchmark.markdown_table(pt), ""]
     lines += [f"![distributions]({plot_rel})", ""]
+    if per_house:
+        rel = os.path.relpath(per_house, Path(report_path).parent) if report_path else Path(per_house).name
+        lines += ["Per-house spread: each dot is one house's mean distance relative to `random`'s in that house.", "",
+                  f"![per house]({rel})", ""]
     return "\n".join(lines)

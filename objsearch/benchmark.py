@@ -238,3 +238,100 @@ def plot_distributions(records, path, overwrite=True):
         ax.grid(axis="y", alpha=0.3)
     fig.suptitle("objsearch benchmark: distributions per strategy and start", fontsize=10)
     _save(fig, path, 130, overwrite)
+
+
+# ---------------------------------------------------------------------------------------------
+# Over a corpus: houses are the unit of resampling
+
+N_BOOT = 2000
+PAIR = ("world", "target", "x", "y", "seed", "start")
+
+
+def cluster_bootstrap(a_sums, b_sums, n_boot=N_BOOT, rng=None) -> np.ndarray:
+    """Bootstrap samples of Σ a / Σ b, resampling clusters (houses) with replacement.
+
+    ``a_sums[h]`` and ``b_sums[h]`` are house h's totals over its paired episodes (strategy and
+    reference), so a resample's ratio of means is the ratio of its houses' summed totals.
+    """
+    a, b = np.asarray(a_sums, float), np.asarray(b_sums, float)
+    rng = np.random.default_rng(rng)
+    idx = rng.integers(0, len(a), (n_boot, len(a)))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return a[idx].sum(axis=1) / b[idx].sum(axis=1)
+
+
+def paired_house_sums(records, strategy, reference="random", start=None, keys=("distance_m",)):
+    """(houses, {key: (sums of strategy, sums of reference)}, pairs) over episodes paired by world,
+    placement, seed and start."""
+    import pandas as pd
+
+    df = pd.DataFrame([r for r in records if start is None or r.get("start") == start])
+    pair = [c for c in PAIR if c in df.columns]
+    base = df[df.strategy == reference][pair + list(keys)]
+    joined = df[df.strategy == strategy][pair + list(keys)].merge(base, on=pair, suffixes=("", "_ref"))
+    g = joined.groupby("world", sort=True)
+    sums = {k: (g[k].sum().to_numpy(float), g[k + "_ref"].sum().to_numpy(float)) for k in keys}
+    return list(g.groups), sums, len(joined)
+
+
+def cluster_ratio_table(records, start="entrance", keys=("distance_m", "time_s", "segments"), reference="random",
+                        n_boot=N_BOOT, seed=0) -> str:
+    """Every strategy's mean / ``reference``'s with a house-clustered 95 % interval, as Markdown."""
+    import pandas as pd
+
+    strategies = [s for s in dict.fromkeys(r["strategy"] for r in records if r.get("start") == start) if s != reference]
+    rows = []
+    for s in strategies:
+        houses, sums, n = paired_house_sums(records, s, reference, start, keys)
+        if not n:
+            continue
+        row = {"": f"{s} / {reference}", "houses": len(houses), "pairs": n}
+        for k in keys:
+            a, b = sums[k]
+            boot = cluster_bootstrap(a, b, n_boot, [seed, len(rows)])
+            lo, hi = np.nanpercentile(boot, [2.5, 97.5])
+            row[k] = f"{a.sum() / b.sum():.2f} [{lo:.2f}, {hi:.2f}]"
+        rows.append(row)
+    return markdown_table(pd.DataFrame(rows)) if rows else ""
+
+
+def success_table(records, start="entrance") -> str:
+    """Per strategy: episodes, houses, found, success, SPL, and SPL over episodes with ℓ > 0."""
+    import pandas as pd
+
+    df = pd.DataFrame([r for r in records if r.get("start") == start])
+    rows = []
+    for s, sub in df.groupby("strategy", sort=False):
+        far = sub[sub["shortest_m"].fillna(0) > 0] if "shortest_m" in sub else sub.iloc[:0]
+        rows.append({"strategy": s, "n": len(sub), "houses": sub["world"].nunique(), "found": sub["found"].mean(),
+                     "success": sub["success"].mean() if "success" in sub else math.nan, "SPL": sub["spl"].mean(),
+                     "n (ℓ > 0)": len(far), "SPL (ℓ > 0)": far["spl"].mean() if len(far) else math.nan,
+                     "distance_m": sub["distance_m"].mean()})
+    return markdown_table(pd.DataFrame(rows))
+
+
+def plot_per_house(records, path, reference="random", metric="distance_m", overwrite=True):
+    """Per strategy, each house's mean ``metric`` / the reference's in the same house (log scale)."""
+    from .plotting import _plt, _save
+
+    plt = _plt()
+    strategies = [s for s in dict.fromkeys(r["strategy"] for r in records) if s != reference]
+    fig, ax = plt.subplots(figsize=(max(6, 1.4 * len(strategies) + 2), 4.2))
+    rng = np.random.default_rng(0)
+    for k, s in enumerate(strategies):
+        _, sums, n = paired_house_sums(records, s, reference, None, (metric,))
+        a, b = sums[metric]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = a / b
+        ratio = ratio[np.isfinite(ratio) & (ratio > 0)]
+        if not len(ratio):
+            continue
+        ax.boxplot([ratio], positions=[k], widths=0.5, showfliers=False)
+        ax.scatter(k + rng.uniform(-0.18, 0.18, len(ratio)), ratio, s=8, alpha=0.5, color="#1f5fa8", zorder=3)
+    ax.axhline(1.0, color="#c62828", lw=0.8, ls="--")
+    ax.set_yscale("log")
+    ax.set_xticks(range(len(strategies)), strategies, fontsize=8)
+    ax.set_ylabel(f"{metric} / {reference}'s, per house")
+    ax.grid(axis="y", alpha=0.3)
+    fig.suptitle("objsearch benchmark: per-house spread of the ratio to random", fontsize=10)
+    _save(fig, path, 130, overwrite)

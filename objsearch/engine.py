@@ -1,0 +1,191 @@
+"""Episodes as tasks on Dask (``dask.distributed``): a local cluster or any running scheduler.
+
+Each task is one episode (:class:`Job`): a world source (a generated house's seed and index, or a
+world file), a placement, a strategy, a seed and a start. A worker builds or loads each world once
+and keeps it (:data:`WORLD_CACHE` worlds, least recently used first out): a world's map, clearance
+and path graph are the expensive part, an episode the cheap one. Tasks are submitted world by world
+so that a worker's consecutive tasks mostly share one world.
+
+A generated house travels as its seed and index and is built on the worker, so a remote worker
+needs only objsearch installed, not the corpus's files; a world file must be readable at the same
+path on every worker (docs/performance.md has the multi-machine recipe).
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterable
+
+WORLD_CACHE = 16  #: worlds a worker keeps (a house of 8 rooms with its caches is a few MB)
+
+
+@dataclass(frozen=True)
+class Source:
+    """Where a world comes from: a corpus entry (generated or a file) or a world + placements file."""
+
+    key: str
+    spec: object = None  # objsearch.corpus.WorldSpec
+    world: str | None = None
+    placements: str | None = None
+
+    def load(self, cache_dir=None):
+        from .simulation import load_placements
+        from .world import load_world
+
+        if self.spec is not None:
+            from .corpus import default_cache
+
+            return self.spec.load(cache_dir or default_cache())
+        return load_world(self.world), load_placements(self.placements)
+
+    def placements_only(self):
+        """The placements, without building the world's rasters (the scheduler side needs no more)."""
+        from .simulation import Placement, load_placements
+
+        spec = self.spec
+        if spec is not None and spec.generated:
+            from .housegen import generate_house, targets_doc
+
+            doc = targets_doc(generate_house(spec.seed, spec.index, spec.options))
+            return [Placement(p["target"], p["x"], p["y"], p["support"]) for p in doc["placements"]]
+        return load_placements(spec.placements if spec is not None else self.placements)
+
+
+@dataclass(frozen=True)
+class Job:
+    source: Source
+    placement: int  # index into the world's placements
+    target: str
+    strategy: str
+    seed: int
+    start: str
+
+    @property
+    def id(self) -> str:
+        """The episode's name in episodes.jsonl: what --resume matches on."""
+        return f"{self.source.key}|{self.placement}|{self.target}|{self.strategy}|{self.seed}|{self.start}"
+
+
+@dataclass(frozen=True)
+class Settings:
+    """What every task shares: priors file, search configuration, robot, protocol."""
+
+    priors: str | None
+    config: object  # SearchConfig
+    robot: object  # RobotModel
+    in_room: bool = False
+    keep_path: bool = False
+
+
+_WORLDS: OrderedDict = OrderedDict()
+_PRIORS: dict = {}
+
+
+def _world(source: Source):
+    if source.key in _WORLDS:
+        _WORLDS.move_to_end(source.key)
+        return _WORLDS[source.key]
+    loaded = source.load()
+    _WORLDS[source.key] = loaded
+    while len(_WORLDS) > WORLD_CACHE:
+        _WORLDS.popitem(last=False)
+    return loaded
+
+
+def _priors(path):
+    if path not in _PRIORS:
+        from .priors import load_priors
+
+        _PRIORS[path] = load_priors(path)
+    return _PRIORS[path]
+
+
+def run_job(job: Job, settings: Settings) -> dict:
+    """One episode, as the record benchmark writes (with its ``episode`` id and ``world`` key)."""
+    from .benchmark import parse_strategy
+    from .simulation import run_episode
+
+    world, placements = _world(job.source)
+    pl = placements[job.placement]
+    base, cfg = parse_strategy(job.strategy, settings.config)
+    rec = run_episode(world, _priors(settings.priors), pl, cfg, strategy=base, seed=job.seed, start=job.start,
+                      robot=settings.robot, in_room=settings.in_room)
+    rec["strategy"] = job.strategy
+    rec["world"] = job.source.key
+    rec["start"] = job.start
+    if not settings.keep_path:
+        rec.pop("path", None)
+    return {"episode": job.id, **rec}
+
+
+def make_jobs(sources: Iterable[Source], placements: dict, strategies, seeds, starts) -> list[Job]:
+    """Every combination, world by world (the order of the final episodes.jsonl)."""
+    return [Job(src, i, pl.target, s, int(seed), start) for src in sources for start in starts for s in strategies
+            for i, pl in enumerate(placements[src.key]) for seed in seeds]
+
+
+def run(jobs: list[Job], settings: Settings, workers: int = 1, scheduler: str | None = None,
+        on_record: Callable[[dict], None] = lambda r: None, on_start: Callable[[str], None] = lambda s: None) -> None:
+    """Run ``jobs``; ``on_record(record)`` as each finishes, in completion order.
+
+    ``scheduler`` (``tcp://HOST:PORT``): an existing Dask cluster. Otherwise ``workers`` > 1 starts
+    a local cluster of that many single-threaded worker processes; ``workers`` == 1 runs here, in
+    this process, with no cluster to start.
+    """
+    if not jobs:
+        return
+    if scheduler is None and workers <= 1:
+        for job in jobs:
+            on_record(run_job(job, settings))
+        return
+    import logging
+
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    for name in ("distributed", "dask"):  # their INFO lines would drown the progress bar
+        logging.getLogger(name).setLevel(logging.ERROR)
+    cluster = None
+    if scheduler is None:
+        # processes, one thread each: the search is pure Python + numpy, threads would share the GIL
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler, timeout=30)
+    on_start(f"dask: {len(client.scheduler_info().get('workers', {}))} workers at {client.scheduler.address}")
+    futures = []
+    try:
+        futures = client.map(run_job, jobs, settings=settings, pure=False, key=[f"episode-{k}" for k in range(len(jobs))])
+        for fut in as_completed(futures):
+            on_record(fut.result())
+            fut.release()
+    finally:
+        if futures:
+            client.cancel(futures)
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def read_done(path: Path, wanted: set[str]) -> dict[str, dict]:
+    """Episodes already in a (possibly interrupted) episodes.jsonl, by id; a cut last line is skipped."""
+    import json
+
+    done = {}
+    if not path.is_file():
+        return done
+    with open(path, encoding="utf-8") as fh:
+        for line in fh:
+            line = line.strip()
+            if not line:
+                continue
+            try:
+                rec = json.loads(line)
+            except json.JSONDecodeError:  # the line being written when the run was stopped
+                continue
+            if isinstance(rec, dict) and rec.get("episode") in wanted:
+                done[rec["episode"]] = rec
+    return done
+

@@ -1,0 +1,147 @@
+"""benchmark on Dask: streaming, --resume, a local cluster and a separately started scheduler with
+two workers; and the house-clustered bootstrap, by hand."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from click.testing import CliRunner
+
+from objsearch import benchmark
+from objsearch_cli.main import cli
+
+TINY = {"rooms": "1", "size": 0.6, "density": 0.5, "targets": "cup,book", "per_target": 1}
+
+
+@pytest.fixture(scope="module")
+def corpus(tmp_path_factory):
+    d = tmp_path_factory.mktemp("corpus")
+    p = d / "tiny.yaml"
+    p.write_text(yaml.safe_dump({"name": "tiny", "generator": TINY, "splits": {
+        "tune": [{"generate": {"seed": 7, "count": 1}}], "test": [{"generate": {"seed": 8, "count": 2}}]}}))
+    return p
+
+
+def _bench(corpus, out, *extra):
+    args = ["benchmark", "--corpus", str(corpus), "--strategy", "paper", "--strategy", "random", "--seeds", "2",
+            "--starts", "home", "-o", str(out), *extra]
+    r = CliRunner().invoke(cli, args)
+    assert r.exit_code == 0, r.output
+    return r
+
+
+@pytest.fixture(scope="module")
+def here(corpus, tmp_path_factory):
+    """The reference run: --jobs 1, in this process."""
+    out = tmp_path_factory.mktemp("here")
+    _bench(corpus, out, "--jobs", "1")
+    return out
+
+
+def test_episodes_stream_with_ids_and_cover_every_combination(here):
+    recs = [json.loads(line) for line in (here / "episodes.jsonl").read_text().splitlines()]
+    from objsearch.housegen import HouseOptions, generate_house
+
+    opts = HouseOptions(rooms=(1, 1), size=0.6, density=0.5, targets=("cup", "book"), per_target=1)
+    n_pl = sum(len(generate_house(8, i, opts).placements) for i in range(2))
+    assert len(recs) == n_pl * 2 * 2  # placements x strategies x seeds
+    assert len({r["episode"] for r in recs}) == len(recs)
+    assert {r["world"] for r in recs} == {"s8/house_000", "s8/house_001"}
+    md = (here / "summary.md").read_text()
+    assert "clustered bootstrap" in md and "SPL (ℓ > 0)" in md and (here / "per_house.png").is_file()
+
+
+def test_resume_runs_only_the_missing_episodes_and_equals_an_uninterrupted_run(corpus, here, tmp_path):
+    lines = (here / "episodes.jsonl").read_text().splitlines(keepends=True)
+    kept = [lines[3], lines[0], lines[6]]  # finished in any order, then a line cut by the interruption
+    (tmp_path / "episodes.jsonl").write_text("".join(kept) + lines[5][: len(lines[5]) // 2])
+    r = _bench(corpus, tmp_path, "--jobs", "1", "--resume")
+    assert f"resume: 3 of {len(lines)} episodes already" in r.output
+    assert (tmp_path / "episodes.jsonl").read_bytes() == (here / "episodes.jsonl").read_bytes()
+    assert (tmp_path / "summary.csv").read_bytes() == (here / "summary.csv").read_bytes()
+    # a kept episode is not run again: an altered one survives the resume
+    rec = json.loads(lines[0])
+    rec["distance_m"] = 12345.0
+    (tmp_path / "episodes.jsonl").write_text(json.dumps(rec) + "\n")
+    _bench(corpus, tmp_path, "--jobs", "1", "--resume")
+    assert "12345.0" in (tmp_path / "episodes.jsonl").read_text()
+
+
+def test_without_resume_or_overwrite_an_existing_output_is_refused(corpus, here):
+    r = CliRunner().invoke(cli, ["benchmark", "--corpus", str(corpus), "--seeds", "1", "-o", str(here)])
+    assert r.exit_code == 1 and "exists" in r.output and "Traceback" not in r.output
+
+
+@pytest.mark.slow
+def test_local_dask_cluster_gives_the_same_episodes(corpus, here, tmp_path):
+    _bench(corpus, tmp_path, "--jobs", "2")
+    assert (tmp_path / "episodes.jsonl").read_bytes() == (here / "episodes.jsonl").read_bytes()
+
+
+@pytest.mark.slow
+def test_a_scheduler_and_two_workers_started_as_separate_processes(corpus, here, tmp_path):
+    """The multi-machine recipe of docs/performance.md, on 127.0.0.1."""
+    dask = str(Path(sys.executable).parent / "dask")
+    sched_file = tmp_path / "scheduler.json"
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                               "--scheduler-file", str(sched_file)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              env=env)]
+    try:
+        for _ in range(300):
+            if sched_file.is_file() and sched_file.stat().st_size:
+                break
+            time.sleep(0.1)
+        address = json.loads(sched_file.read_text())["address"]
+        for k in range(2):
+            procs.append(subprocess.Popen([dask, "worker", address, "--nworkers", "1", "--nthreads", "1",
+                                           "--no-dashboard", "--name", f"w{k}"], stdout=subprocess.DEVNULL,
+                                          stderr=subprocess.DEVNULL, env=env))
+        from dask.distributed import Client
+
+        with Client(address, timeout=30) as c:
+            c.wait_for_workers(2, timeout=60)
+        out = tmp_path / "out"
+        r = _bench(corpus, out, "--scheduler", address)
+        assert "dask: 2 workers at " + address in r.output
+        assert (out / "episodes.jsonl").read_bytes() == (here / "episodes.jsonl").read_bytes()
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            p.wait(timeout=30)
+
+
+def test_cluster_bootstrap_by_hand():
+    # two houses: a resample is (0, 0), (1, 1) or a mix, with probabilities 1/4, 1/4, 1/2
+    a, b = [2.0, 6.0], [4.0, 4.0]
+    boot = benchmark.cluster_bootstrap(a, b, n_boot=8000, rng=1)
+    values, counts = np.unique(np.round(boot, 12), return_counts=True)
+    assert list(values) == [0.5, 1.0, 1.5]  # 2/4, (2+6)/(4+4), 6/4
+    assert np.allclose(counts / counts.sum(), [0.25, 0.5, 0.25], atol=0.02)
+    # the interval of one house repeated is a point
+    assert set(benchmark.cluster_bootstrap([3.0], [2.0], 50, 0)) == {1.5}
+
+
+def test_paired_house_sums_and_the_ratio_table_by_hand():
+    def rec(world, strategy, seed, d):
+        return {"world": world, "target": "cup", "x": 1.0, "y": 2.0, "seed": seed, "start": "home", "strategy": strategy,
+                "distance_m": d, "time_s": d, "segments": 1}
+
+    records = [rec("h1", "paper", 0, 1.0), rec("h1", "random", 0, 2.0), rec("h1", "paper", 1, 3.0),
+               rec("h1", "random", 1, 2.0), rec("h2", "paper", 0, 4.0), rec("h2", "random", 0, 8.0),
+               rec("h2", "random", 1, 100.0)]  # no paper episode pairs with this one: left out
+    houses, sums, n = benchmark.paired_house_sums(records, "paper", start="home")
+    assert houses == ["h1", "h2"] and n == 3
+    assert list(sums["distance_m"][0]) == [4.0, 4.0] and list(sums["distance_m"][1]) == [4.0, 8.0]
+    table = benchmark.cluster_ratio_table(records, "home", keys=("distance_m",))
+    # point estimate 8 / 12; resamples give 4/4, 8/8 ... : {1.0, 0.5, 8/12} -> interval [0.5, 1.0]
+    assert "| paper / random | 2 | 3 | 0.67 [0.50, 1.00] |" in table
