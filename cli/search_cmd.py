@@ -53,6 +53,11 @@ def search_options(f):
                           "not yet covered competes at each look [profile: in_order]."),
         click.option("--background-scale", type=float, default=None, callback=profile_range("search.background_scale"),
                      help="lambda: eq. (2)'s room prior off objects is multiplied by it, in (0, 1] [profile: 1, the paper]."),
+        click.option("--stop", type=click.Choice(["covered", "budget"]), default=None,
+                     help="covered: the paper's rule, the search ends when the rooms are covered; budget: go on with "
+                          "the updated map until found or --max-time-s [profile: covered]."),
+        click.option("--max-time-s", type=click.FloatRange(min=0, min_open=True), default=None,
+                     help="Robot time budget of a search [s] [profile: none]."),
         click.option("--calibration", type=click.Choice(["none", "support"]), default=None,
                      help="none: eq. (2) as written; support: its two lines on one scale by the support model "
                           "(docs/method.md) [profile: none]."),
@@ -78,7 +83,7 @@ def config_from(kwargs):
 
 def _pop_search(kwargs):
     keys = ("profile", "beta", "sigma", "sigma_mode", "rho", "distance", "update", "selection", "rooms", "background_scale",
-            "calibration", "p_detect",
+            "calibration", "stop", "max_time_s", "p_detect",
             "detect_s",
             "d_min_m", "d_max_m", "fov_deg", "segments", "robot_radius_m", "occlusion")
     return {k: kwargs.pop(k) for k in keys if k in kwargs}

@@ -13,6 +13,9 @@ from .errors import InputError
 from .search import STRATEGIES, SearchConfig
 
 #: extension switches that can follow a strategy name: ``paper+occlusion+path``
+#: [s] the time budget of the ``+budget`` switch when the profile sets none: half an hour of robot time
+DEFAULT_BUDGET_S = 1800.0
+
 SWITCHES = {
     "occlusion": lambda c: replace(c, sensor=replace(c.sensor, occlusion=True)),
     "path": lambda c: replace(c, distance="path"),
@@ -20,6 +23,8 @@ SWITCHES = {
     "here": lambda c: replace(c, look_from_here=True),
     "rate": lambda c: replace(c, selection="rate"),
     "joint": lambda c: replace(c, selection="rate", rooms="joint"),
+    "support": lambda c: replace(c, calibration="support"),
+    "budget": lambda c: replace(c, stop="budget", max_time_s=c.max_time_s or DEFAULT_BUDGET_S),
 }
 
 #: the paper's averages (Hernandez et al. 2020): Table I (method, simulated home), Table III (random baseline)

@@ -6,7 +6,8 @@ A profile is YAML with three sections; every key is optional and unknown keys ar
     robot:  {radius_m: 0.18, speed_mps: 0.2, turn_radps: 0.5, detect_s: 20.0, p_detect: 0.9, p_false: 0.0}
     search: {beta: 1.0, sigma: 0.9, sigma_mode: relative, rho: 0.85, distance: euclidean,
              update: halve, miss_rate: 0.2, sigma_m: 0.3, background_scale: 1.0,
-             look_from_here: false, selection: utility, rooms: in_order, max_looks: 200}
+             look_from_here: false, selection: utility, rooms: in_order, max_looks: 200,
+             calibration: none, stop: covered, max_time_s: null}
 
 ``objsearch/profiles/paper.yaml`` holds the paper's settings (the defaults); ``tune-beta`` writes
 profiles with a fitted β. Command-line options override a profile's values.
@@ -21,7 +22,8 @@ from importlib import resources
 
 from .errors import InputError
 from .fileio import atomic_text, read_yaml_mapping
-from .search import DISTANCES, ROOM_MODES, SELECTIONS, UPDATES, SearchConfig
+from .probmap import CALIBRATIONS
+from .search import DISTANCES, ROOM_MODES, SELECTIONS, STOPS, UPDATES, SearchConfig
 from .simulation import RobotModel
 from .visibility import SensorModel
 
@@ -51,8 +53,10 @@ RANGES: dict[str, tuple[str, float, float, bool, bool]] = {
     "search.sigma_m": ("float", 0.0, 5.0, True, True),
     "search.background_scale": ("float", 0.0, 1.0, False, True),
     "search.max_looks": ("int", 1, 100_000, True, True),
+    "search.max_time_s": ("float", 0.0, 1e7, False, True),
 }
 FLAGS = {"sensor.occlusion", "search.look_from_here"}
+NULLABLE = {"search.max_time_s"}  # null: no budget
 
 
 def range_text(key: str) -> str:
@@ -87,7 +91,9 @@ def _check(section, allowed: set, path, name):
     out = {}
     for k, v in section.items():
         key = f"{name}.{k}"
-        if key in RANGES or key in FLAGS:
+        if v is None and key in NULLABLE:
+            pass
+        elif key in RANGES or key in FLAGS:
             v = check_value(key, v, f"{path}: {key}")
         elif not isinstance(v, str):
             raise InputError(f"{path}: {key}: expected a name, got {v!r}")
@@ -105,6 +111,9 @@ def profile_from_dict(doc: dict, path="profile") -> tuple[SearchConfig, RobotMod
     q = _check(q, SEARCH_KEYS, path, "search")
     if "sigma_mode" in q and q["sigma_mode"] not in ("relative", "absolute"):
         raise InputError(f"{path}: search.sigma_mode: expected relative or absolute, got {q['sigma_mode']!r}")
+    for key, names in (("stop", STOPS), ("calibration", CALIBRATIONS)):
+        if key in q and q[key] not in names:
+            raise InputError(f"{path}: search.{key}: expected one of {', '.join(names)}, got {q[key]!r}")
     if "distance" in q and q["distance"] not in DISTANCES:
         raise InputError(f"{path}: search.distance: expected one of {', '.join(DISTANCES)}")
     if "update" in q and q["update"] not in UPDATES:

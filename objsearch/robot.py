@@ -383,11 +383,12 @@ def serve(world, priors, target, config, robot, emit, state_path=None, look_s=1.
                 except Exception:  # a plot must never stop a search
                     pass
 
+        t0 = time.monotonic()  # max_time_s counts the wall-clock time of this run (not of earlier runs resumed)
         while True:
             x, y, yaw = robot.pose()
             path.append((x, y))
             done_before = set(loop.rooms_done())
-            step = loop.plan(x, y, yaw)
+            step = loop.plan(x, y, yaw, elapsed_s=time.monotonic() - t0)
             for room in loop.rooms_done():
                 if room not in done_before:
                     emit("room_covered", room=room, coverage=round(loop.coverage(room), 4))

@@ -69,6 +69,7 @@ def decide(world, space: SearchSpace, start_xy, rho=DEFAULT_COVERAGE, beta=DEFAU
 UPDATES = ("halve", "bayes")
 SELECTIONS = ("utility", "rate")
 ROOM_MODES = ("in_order", "joint")
+STOPS = ("covered", "budget")
 
 
 @dataclass
@@ -137,6 +138,10 @@ class SearchConfig:
     selection: str = "utility"  # eq. (7)-(9); [beyond] "rate": probability mass per second, one segment a look
     rooms: str = "in_order"  # eq. (1)'s order, one room at a time; [beyond] "joint": all rooms compete (rate only)
     max_looks: int = 200
+    # the paper's rule: the search ends when the rooms are covered; [beyond] "budget": go on with the
+    # updated map (eq. 10 leaves mass where a look may have missed) until found or max_time_s
+    stop: str = "covered"
+    max_time_s: float | None = None  # [s] of robot time; None: no budget (the paper)
 
     def __post_init__(self):
         from .visibility import SensorModel
@@ -151,6 +156,11 @@ class SearchConfig:
 
         if self.calibration not in CALIBRATIONS:
             raise InputError(f"calibration: expected one of {', '.join(CALIBRATIONS)}, got {self.calibration!r}")
+        if self.stop not in STOPS:
+            raise InputError(f"stop: expected one of {', '.join(STOPS)}, got {self.stop!r}")
+        if self.max_time_s is not None and not (isinstance(self.max_time_s, (int, float)) and self.max_time_s > 0
+                                                and math.isfinite(self.max_time_s)):
+            raise InputError(f"max_time_s: must be a positive number of seconds or null, got {self.max_time_s!r}")
         if self.rooms not in ROOM_MODES:
             raise InputError(f"rooms: expected one of {', '.join(ROOM_MODES)}, got {self.rooms!r}")
         if self.sigma_mode not in SIGMA_MODES:
@@ -195,6 +205,8 @@ class SearchState:
     closed: list = field(default_factory=list)  # rooms: "joint": rooms that no fresh draw shows anything new in
     visit: list | None = None  # [room, row, col] of the stop the last look was made from
     visit_halved: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # cells halved there
+    passes: int = 1  # stop: "budget": how many times the rooms were gone through (coverage reset each time)
+    pass_looks: int = 0  # looks made when the current pass began
 
 
 class SearchLoop:
@@ -299,14 +311,16 @@ class SearchLoop:
                 "explored": {k: v.tolist() for k, v in self.s.explored.items()},
                 "looks": self.s.looks, "viewpoints": self.s.viewpoints, "rooms_searched": self.s.rooms_searched,
                 "blocked": self.s.blocked, "last_stop": self.s.last_stop, "closed": self.s.closed, "found": self.found,
-                "visit": self.s.visit, "visit_halved": self.s.visit_halved.tolist(), "rng": self.rng.bit_generator.state}
+                "visit": self.s.visit, "visit_halved": self.s.visit_halved.tolist(), "passes": self.s.passes,
+                "pass_looks": self.s.pass_looks, "rng": self.rng.bit_generator.state}
 
     def restore(self, d: dict) -> None:
         self.s = SearchState(d["room_order"], d["room_index"], {k: np.array(v) for k, v in d["prob"].items()},
                              {k: np.array(v, dtype=np.int64) for k, v in d["explored"].items()}, d["looks"],
                              d["viewpoints"], list(d["rooms_searched"]), [list(b) for b in d.get("blocked", [])],
                              d.get("last_stop"), list(d.get("closed", [])), d.get("visit"),
-                             np.array(d.get("visit_halved", []), dtype=np.int64))
+                             np.array(d.get("visit_halved", []), dtype=np.int64), d.get("passes", 1),
+                             d.get("pass_looks", 0))
         self.found = d["found"]
         self.rng.bit_generator.state = d["rng"]
 
@@ -318,10 +332,44 @@ class SearchLoop:
         """Mark a viewpoint unreachable (move_base aborted or rejected it): never plan near it again."""
         self.s.blocked.append([float(x), float(y)])
 
-    def plan(self, x: float, y: float, yaw: float | None = None) -> Step | None:
+    def plan(self, x: float, y: float, yaw: float | None = None, elapsed_s: float | None = None) -> Step | None:
         """The next viewpoint and segments from the robot at (x, y) [m] facing ``yaw`` [rad] (used by
-        the ``rate`` selection's turning cost; None: no turning cost); None when the search is over."""
+        the ``rate`` selection's turning cost; None: no turning cost); None when the search is over.
 
+        ``elapsed_s``: the robot time spent so far; with ``max_time_s`` the search ends once it is
+        reached. With ``stop: budget`` a search whose rooms are all covered starts another pass over
+        them with the updated map (:meth:`_next_pass`) instead of ending.
+        """
+        budget = self.config.max_time_s
+        if budget is not None and elapsed_s is not None and elapsed_s >= budget:
+            return None
+        step = self._plan(x, y, yaw)
+        while (step is None and self.config.stop == "budget" and not self.found
+               and self.s.looks < self.config.max_looks and self._next_pass()):
+            step = self._plan(x, y, yaw)
+        return step
+
+    def _next_pass(self) -> bool:
+        """[beyond] ``stop: budget``: every room was covered without a find. Forget what was covered
+        (not the map: eq. 10 has halved where the robot looked, so mass is left where a look may
+        have missed) and go through the rooms again, those holding most of the remaining mass first:
+        w_j · Σ_P p_j(P), w_j = p(o_τ | l_j) (eq. 1) and p_j the room's updated map (it started at 1).
+        False when the last pass made no look at all (nothing left to show)."""
+        if self.s.looks <= self.s.pass_looks:
+            return False
+        self.s.pass_looks = self.s.looks
+        self.s.passes += 1
+        order = self.s.room_order
+        mass = {r: self._room_p.get(r, 1.0) * float(self.s.prob[r].sum()) if r in self.s.prob else self._room_p.get(r, 1.0)
+                for r in order}
+        self.s.room_order = sorted(order, key=lambda r: (-mass[r], order.index(r)))
+        self.s.room_index = 0
+        self.s.closed = []
+        self.s.explored = {r: np.zeros(0, dtype=np.int64) for r in self.s.explored}
+        self.s.last_stop = None
+        return True
+
+    def _plan(self, x, y, yaw) -> Step | None:
         rate = self.rate
         here = None
         if self.config.look_from_here or rate:

@@ -209,7 +209,7 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
     path = [(x, y)]
     searched_first = loop.room
     while True:
-        step = loop.plan(x, y, yaw)
+        step = loop.plan(x, y, yaw, elapsed_s=t)
         if step is None:
             break
         v = step.viewpoint
@@ -225,7 +225,7 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
         x, y = v.x, v.y
         found = False
         for seg in step.segments:
-            if loop.s.looks >= config.max_looks:
+            if loop.s.looks >= config.max_looks or (config.max_time_s is not None and t >= config.max_time_s):
                 break
             t += abs(float(wrap_angle(seg.yaw - yaw))) / robot.turn_radps + robot.detect_s
             yaw = seg.yaw
@@ -259,6 +259,7 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
         "target_room": target_room.id if target_room else None,
         "shortest_m": round(ell, 4) if math.isfinite(ell) else None, "spl": round(spl, 4),
         "path": [[round(a, 3), round(b, 3)] for a, b in path],
+        **({"passes": loop.s.passes} if config.stop == "budget" else {}),
     }
 
 

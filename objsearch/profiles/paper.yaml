@@ -17,3 +17,5 @@ search:
   selection: utility     # eq. (7)-(9); [beyond] rate: paper+rate
   rooms: in_order        # eq. (1)'s order; [beyond] joint (with selection: rate): paper+joint
   max_looks: 200
+  stop: covered          # the search ends when the rooms are covered; [beyond] budget: go on until max_time_s
+  max_time_s: null       # [s] of robot time, null: no budget
