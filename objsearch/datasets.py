@@ -42,8 +42,9 @@ def _require(path) -> Path:
 # COCO instance annotations
 
 _TOP_KEYS = (b"info", b"licenses", b"images", b"annotations", b"categories")
-_IMAGE_ID = re.compile(rb'"image_id"\s*:\s*(-?\d+)')
-_CATEGORY_ID = re.compile(rb'"category_id"\s*:\s*(-?\d+)')
+# the lookahead: 1.7 or 1e30 is no integer id (and must not be read as 1)
+_IMAGE_ID = re.compile(rb'"image_id"\s*:\s*(-?\d+)(?=\s*[,}\]])')
+_CATEGORY_ID = re.compile(rb'"category_id"\s*:\s*(-?\d+)(?=\s*[,}\]])')
 _ISCROWD = re.compile(rb'"iscrowd"\s*:\s*(\d+)')
 _IMG_ID = re.compile(rb'"id"\s*:\s*(-?\d+)')
 
@@ -71,6 +72,50 @@ def _array_section(buf, span, path, key) -> bytes:
     raw = bytes(buf[span[0] : span[1]]).strip()
     raw = raw.rstrip(b"}, \t\r\n")
     return raw
+
+
+_ANY_IMAGE_ID = re.compile(rb'"image_id"\s*:')
+_ANY_CATEGORY_ID = re.compile(rb'"category_id"\s*:')
+_MAX_ID = 2**62  # ids go into int64 arrays
+
+
+def _decode_section(raw: bytes, path) -> str:
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not UTF-8 text (images or categories)") from None
+
+
+def _coco_id(rec, key, where) -> int:
+    v = rec.get(key) if isinstance(rec, dict) else None
+    if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < _MAX_ID:
+        raise InputError(f"{where}: {key}: expected a non-negative integer id, got {v!r}"[:200])
+    return v
+
+
+def _coco_name(rec, where) -> str:
+    v = rec.get("name")
+    if not isinstance(v, str) or not v.strip():
+        raise InputError(f"{where}: name: expected a category name, got {v!r}"[:200])
+    return v
+
+
+def _scan_ids(exact, anywhere, ann, path, field) -> np.ndarray:
+    """Integer ``field`` values of the annotations; a value that is no plain integer (1.7, "3",
+    1e30, null) is an error, not a truncated or skipped id."""
+    found = exact.findall(ann)
+    if len(found) != len(anywhere.findall(ann)):
+        for m in anywhere.finditer(ann):
+            tail = bytes(ann[m.end():m.end() + 24]).lstrip()
+            if not re.match(rb"-?\d+\s*[,}\]]", tail):
+                raise InputError(f"{path}: annotations: {field}: expected an integer id, got "
+                                 f"{tail[:16].decode('utf-8', 'replace')!r}")
+    if any(len(f) > 18 for f in found):
+        raise InputError(f"{path}: annotations: {field}: ids must be integers in [0, 2**62)")
+    ids = np.array(found, dtype=np.int64)
+    if ids.size and ids.min() < 0:
+        raise InputError(f"{path}: annotations: {field}: ids must be integers in [0, 2**62), got {int(ids.min())}")
+    return ids
 
 
 def read_coco(path, vocab: Vocabulary, include_crowd: bool = True, progress: Progress = _quiet) -> tuple[Source, np.ndarray, list[str]]:
@@ -101,25 +146,31 @@ def read_coco(path, vocab: Vocabulary, include_crowd: bool = True, progress: Pro
             if key not in spans:
                 raise InputError(f"{path}: {key.decode()}: missing (not a COCO instances file)")
         progress(f"{path.name}: reading categories and images")
-        try:
-            categories = json.loads(_array_section(buf, spans[b"categories"], path, "categories"))
-            images = json.loads(_array_section(buf, spans[b"images"], path, "images"))
-        except json.JSONDecodeError as exc:
-            raise InputError(f"{path}: not valid JSON ({exc.msg} in images or categories)") from None
+        from .fileio import loads_json
+
+        categories = loads_json(_decode_section(_array_section(buf, spans[b"categories"], path, "categories"), path),
+                                f"{path}: categories")
+        images = loads_json(_decode_section(_array_section(buf, spans[b"images"], path, "images"), path), f"{path}: images")
         if not isinstance(categories, list) or not isinstance(images, list):
             raise InputError(f"{path}: images and categories must be JSON arrays")
-        try:
-            cat_ids = np.array([c["id"] for c in categories], dtype=np.int64)
-            cat_names = [str(c["name"]) for c in categories]
-            img_ids = np.array([im["id"] for im in images], dtype=np.int64)
-        except (KeyError, TypeError):
-            raise InputError(f"{path}: categories and images need an id (and categories a name)") from None
+        if not categories:
+            raise InputError(f"{path}: categories: empty (a COCO instances file lists its categories)")
+        a_raw = bytes(buf[spans[b"annotations"][0]:spans[b"annotations"][0] + 64]).lstrip()
+        if not a_raw.startswith(b"["):
+            raise InputError(f"{path}: annotations: expected a JSON array, got {a_raw[:12].decode('utf-8', 'replace')!r}")
+        cat_ids = np.array([_coco_id(c, "id", f"{path}: categories[{i}]") for i, c in enumerate(categories)], dtype=np.int64)
+        cat_names = [_coco_name(c, f"{path}: categories[{i}]") for i, c in enumerate(categories)]
+        img_ids = np.array([_coco_id(im, "id", f"{path}: images[{i}]") for i, im in enumerate(images)], dtype=np.int64)
+        for what, ids in (("categories", cat_ids), ("images", img_ids)):
+            u, n = np.unique(ids, return_counts=True)
+            if (n > 1).any():
+                raise InputError(f"{path}: {what}: id {int(u[np.argmax(n > 1)])} appears {int(n.max())} times")
         progress(f"{path.name}: scanning annotations of {len(images):,} images")
         a0, a1 = spans[b"annotations"]
         ann = memoryview(buf)[a0:a1]
         try:
-            ann_img = np.array(_IMAGE_ID.findall(ann), dtype=np.int64)
-            ann_cat = np.array(_CATEGORY_ID.findall(ann), dtype=np.int64)
+            ann_img = _scan_ids(_IMAGE_ID, _ANY_IMAGE_ID, ann, path, "image_id")
+            ann_cat = _scan_ids(_CATEGORY_ID, _ANY_CATEGORY_ID, ann, path, "category_id")
             crowd = np.array(_ISCROWD.findall(ann), dtype=np.int64)
         finally:
             ann.release()

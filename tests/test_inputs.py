@@ -525,3 +525,29 @@ def test_tune_beta_streams_episodes_and_resume_equals_uninterrupted(run, tmp_pat
     b = yaml.safe_load((tmp_path / "b.yaml").read_text())
     assert a["search"] == b["search"] and a["meta"]["fit"] == b["meta"]["fit"]
     assert sorted(cut.read_text().splitlines()) == sorted(full)
+
+
+# -- COCO --------------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("mutate, words", [
+    (lambda x: x["images"][0].update(id="abc"), ["images[0]: id"]),
+    (lambda x: x["images"][0].update(id=1e30), ["images[0]: id"]),
+    (lambda x: x["categories"][0].update(id=2**63), ["categories[0]: id"]),
+    (lambda x: x.update(categories=[]), ["categories: empty"]),
+    (lambda x: x["annotations"][0].update(image_id=1.7), ["annotations: image_id", "1.7"]),
+    (lambda x: x["annotations"][0].update(category_id=1e30), ["annotations: category_id"]),
+    (lambda x: x.update(annotations={"a": 1}), ["annotations: expected a JSON array"]),
+    (lambda x: x.update(annotations=None), ["annotations: expected a JSON array"]),
+    (lambda x: x["categories"][0].update(name=None), ["categories[0]: name"]),
+    (lambda x: x["images"].append(dict(x["images"][0])), ["images: id", "appears 2 times"]),
+])
+def test_coco_fields_are_validated(run, tmp_path, mutate, words):
+    from .conftest import DATA
+
+    doc = json.loads((DATA / "coco" / "instances_val2014_100.json").read_text())
+    mutate(doc)
+    (tmp_path / "c.json").write_text(json.dumps(doc))
+    r = run("-q", "priors", "build", "--coco", tmp_path / "c.json", "-o", tmp_path / "p.json")
+    one_line_error(r, "c.json", *words)
+    assert not (tmp_path / "p.json").exists()
