@@ -201,8 +201,8 @@ def read_measurements(path):
         except ValueError:
             raise InputError(f"{path}: row {i}: beta/distance_m: expected numbers, got {b!r}, {d!r}") from None
         betas.append(check_value("search.beta", bv, f"{path}: row {i}: beta"))
-        if not math.isfinite(dv) or dv < 0:
-            raise InputError(f"{path}: row {i}: distance_m: expected a finite distance >= 0 [m], got {d!r}")
+        if not math.isfinite(dv) or not 0 <= dv <= 1e6:
+            raise InputError(f"{path}: row {i}: distance_m: expected a distance in [0, 1e6] m, got {d!r}")
         dists.append(dv)
         if not str(t).strip():
             raise InputError(f"{path}: row {i}: target: empty")

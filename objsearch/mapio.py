@@ -356,16 +356,16 @@ def parse_map_yaml(doc: dict, path) -> dict:
     if not isinstance(doc["image"], str) or not doc["image"]:
         raise field_error(path, "image", f"expected a file name, got {doc['image']!r}")
     resolution = _number(doc, "resolution", path)
-    if resolution <= 0:
-        raise field_error(path, "resolution", f"must be positive, got {resolution}")
+    if not 0 < resolution <= 100:
+        raise field_error(path, "resolution", f"must lie in (0, 100] m/cell, got {resolution}")
     origin = doc.get("origin")
     if origin is None:
         raise field_error(path, "origin", "missing")
     if not isinstance(origin, (list, tuple)) or len(origin) != 3:
         raise field_error(path, "origin", f"expected [x, y, yaw], got {origin!r}")
     for i, v in enumerate(origin):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise field_error(path, f"origin[{i}]", f"expected a finite number, got {v!r}")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or abs(v) > 1e6:
+            raise field_error(path, f"origin[{i}]", f"expected a finite number within +/-1e6, got {v!r}")
     occ = _number(doc, "occupied_thresh", path)
     free = _number(doc, "free_thresh", path)
     for key, v in (("occupied_thresh", occ), ("free_thresh", free)):

@@ -354,7 +354,7 @@ def _load_npy(yaml_path, npy, shape):
             version = npformat.read_magic(fh)
             read = npformat.read_array_header_1_0 if version == (1, 0) else npformat.read_array_header_2_0
             hdr_shape, _, dtype = read(fh)
-    except (ValueError, OSError, SyntaxError, EOFError):
+    except Exception:  # numpy's header parser raises ValueError, SyntaxError, tokenize errors...
         raise InputError(f"{yaml_path}: image: {npy} is not a .npy array") from None
     if len(hdr_shape) != 2 or tuple(hdr_shape) != tuple(shape):
         raise InputError(f"{yaml_path}: image: array of shape {tuple(hdr_shape)} does not match height/width {tuple(shape)}")
@@ -375,7 +375,9 @@ def load_probmap(yaml_path: str | os.PathLike) -> ProbMap:
     meta = doc.get("objsearch")
     if not isinstance(meta, dict) or meta.get("kind") != "probability-map":
         raise InputError(f"{yaml_path}: objsearch.kind: not an objsearch probability map (make one with `objsearch probmap`)")
-    npy = Path(str(doc.get("image", "")))
+    if not isinstance(doc.get("image"), str) or not doc["image"]:
+        raise InputError(f"{yaml_path}: image: expected the name of the .npy beside it, got {doc.get('image')!r}"[:200])
+    npy = Path(doc["image"])
     if not npy.is_absolute():
         npy = yaml_path.parent / npy
     if not npy.is_file():
@@ -387,10 +389,22 @@ def load_probmap(yaml_path: str | os.PathLike) -> ProbMap:
         raise InputError(f"{yaml_path}: image: probabilities must be finite and non-negative")
     res = doc.get("resolution")
     origin = doc.get("origin")
-    if not isinstance(res, (int, float)) or res <= 0 or not isinstance(origin, list) or len(origin) != 3:
-        raise InputError(f"{yaml_path}: resolution/origin: missing or malformed")
+    if isinstance(res, bool) or not isinstance(res, (int, float)) or not math.isfinite(res) or not 0 < res <= 100:
+        raise InputError(f"{yaml_path}: resolution: expected a positive number [m/cell], got {res!r}"[:200])
+    if not isinstance(origin, list) or len(origin) != 3 or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and abs(v) <= 1e6 for v in origin):
+        raise InputError(f"{yaml_path}: origin: expected [x, y, yaw] finite numbers, got {origin!r}"[:200])
     info = MapInfo(values.shape[1], values.shape[0], float(res), *map(float, origin))
-    ranked = [RankedRoom(r["id"], r["type"], r["p"], r.get("fallback")) for r in meta.get("rooms_ranked", [])]
+    for key in ("target", "room", "world"):
+        if meta.get(key) is not None and not isinstance(meta[key], str):
+            raise InputError(f"{yaml_path}: objsearch.{key}: expected a name, got {meta[key]!r}"[:200])
+    rooms = meta.get("rooms_ranked") if meta.get("rooms_ranked") is not None else []
+    if not isinstance(rooms, list) or not all(
+            isinstance(r, dict) and isinstance(r.get("id"), str) and isinstance(r.get("type"), str)
+            and isinstance(r.get("p"), (int, float)) and not isinstance(r.get("p"), bool) and 0 <= r["p"] <= 1
+            for r in rooms):
+        raise InputError(f"{yaml_path}: objsearch.rooms_ranked: expected a list of {{id, type, p in [0, 1]}}")
+    ranked = [RankedRoom(r["id"], r["type"], r["p"], r.get("fallback")) for r in rooms]
     world_path = None
     if meta.get("world"):
         world_path = (yaml_path.parent / meta["world"]).resolve()

@@ -386,17 +386,21 @@ class _Problems:
         self.warnings.append(f"{self.path}: {fieldname}: {msg}")
 
 
+#: coordinates and sizes beyond this [m] are typos (and overflow the cell arithmetic)
+MAX_COORD_M = 1e6
+
+
 def _is_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and abs(v) <= MAX_COORD_M
 
 
 def _point(value, probs, fieldname):
     if (
         not isinstance(value, (list, tuple))
         or len(value) != 2
-        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+        or not all(_is_number(v) for v in value)
     ):
-        probs.error(fieldname, f"expected [x, y] in metres, got {value!r}")
+        probs.error(fieldname, f"expected [x, y] in metres (|x|, |y| <= {MAX_COORD_M:g}), got {value!r}"[:200])
         return None
     return (float(value[0]), float(value[1]))
 
