@@ -231,6 +231,6 @@ def parse_xy(ctx, param, value):
         parts = [float(v) for v in value.split(",")]
     except ValueError:
         raise click.BadParameter(f"expected X,Y or X,Y,YAW in metres, got {value!r}") from None
-    if len(parts) not in (2, 3) or not all(math.isfinite(p) for p in parts):
+    if len(parts) not in (2, 3) or not all(math.isfinite(p) and abs(p) <= 1e6 for p in parts):
         raise click.BadParameter(f"expected X,Y or X,Y,YAW in metres, got {value!r}")
     return tuple(parts)

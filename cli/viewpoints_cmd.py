@@ -117,7 +117,7 @@ def score_cmd(probmap_yaml, viewpoints, world_yaml, dense, **kwargs):
         vps = []
         for i, r in enumerate(recs, 1):
             where = f"{'<stdin>' if viewpoints == '-' else viewpoints}: record {i}"
-            x, y = number_field(r, "x", where), number_field(r, "y", where)
+            x, y = number_field(r, "x", where, -1e6, 1e6), number_field(r, "y", where, -1e6, 1e6)
             vid = number_field(r, "id", where, -2**31, 2**31, True, i - 1)
             row, col = world_to_cell(world.map.info, x, y)
             if not in_bounds(world.map.info, row, col):
@@ -253,7 +253,7 @@ def goal_list(selection: dict, frame: str, where: str = "selection") -> list[dic
     b = selection.get("best")
     if not isinstance(b, dict):
         raise InputError(f"{where}: best: expected a viewpoint object, got {b!r}"[:200])
-    x, y = number_field(b, "x", f"{where}: best"), number_field(b, "y", f"{where}: best")
+    x, y = number_field(b, "x", f"{where}: best", -1e6, 1e6), number_field(b, "y", f"{where}: best", -1e6, 1e6)
     vid = number_field(b, "id", f"{where}: best", -2**31, 2**31, True)
     out = []
     for i, s in enumerate(list_field(selection, "best_segments", where, default=[])):

@@ -58,8 +58,8 @@ def viewpoint_from_record(rec: dict, where: str) -> Viewpoint:
         segs.append(Segment(number_field(s, "q", w, 0, 359, integer=True), number_field(s, "yaw", w),
                             number_field(s, "p", w, 0.0, 1.0), number_field(s, "cells", w, 0, big, True, 0)))
     p = number_field(rec, "p", where, 0.0, 1.0, default=None)
-    return Viewpoint(number_field(rec, "id", where, -big, big, True), number_field(rec, "x", where),
-                     number_field(rec, "y", where), number_field(rec, "row", where, 0, big, True),
+    return Viewpoint(number_field(rec, "id", where, -big, big, True), number_field(rec, "x", where, -1e6, 1e6),
+                     number_field(rec, "y", where, -1e6, 1e6), number_field(rec, "row", where, 0, big, True),
                      number_field(rec, "col", where, 0, big, True), number_field(rec, "cells", where, 0, big, True, 0),
                      p, tuple(segs))
 
