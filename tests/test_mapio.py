@@ -26,9 +26,19 @@ def spectrum_yaml(tmp_path, mode, negate=0, occ=0.65, free=0.196):
 
 
 def grey_of(m):
-    # spectrum.png holds grey level 255 - 16*r - (15 - c) at image row r, column c (read off the file)
-    r, c = np.mgrid[0:16, 0:16]
-    return 255 - 16 * r - (15 - c)
+    """The grey level of each pixel of spectrum.png, read off the file by OpenCV (not by objsearch)."""
+    import cv2
+
+    g = cv2.imread(str(ROS1 / "spectrum.png"), cv2.IMREAD_UNCHANGED)
+    assert g.shape == m.data.shape and g.dtype == np.uint8
+    return g.astype(int)
+
+
+def test_spectrum_is_the_grey_ramp_the_comments_assume():
+    import cv2
+
+    r, c = np.mgrid[0:16, 0:16]  # grey 255 - 16 r - (15 - c) at image row r, column c
+    assert (cv2.imread(str(ROS1 / "spectrum.png"), cv2.IMREAD_UNCHANGED) == 255 - 16 * r - (15 - c)).all()
 
 
 def test_spectrum_trinary_counts_by_hand(tmp_path):
@@ -180,3 +190,54 @@ def test_truncated_and_undecodable_images(tmp_path):
     (tmp_path / "b.yaml").write_text("image: b.png\nresolution: 0.1\norigin: [0, 0, 0]\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
     with pytest.raises(InputError, match="cannot decode"):
         load_map(tmp_path / "b.yaml")
+
+
+def _png(tmp_path, name, bgr_or_bgra, mode, occ=0.65, free=0.196):
+    import cv2
+
+    img = np.array([bgr_or_bgra], dtype=np.uint8)
+    assert cv2.imwrite(str(tmp_path / f"{name}.png"), img)
+    (tmp_path / f"{name}.yaml").write_text(yaml.safe_dump({"image": f"{name}.png", "resolution": 0.1,
+                                                           "origin": [0, 0, 0], "occupied_thresh": occ,
+                                                           "free_thresh": free, "mode": mode}))
+    return load_map(tmp_path / f"{name}.yaml").data.tolist()[0]
+
+
+def test_rgba_in_trinary_and_scale_mode_by_hand(tmp_path):
+    """map_server averages alpha in with the colour in trinary mode, leaves it out in scale mode,
+    and makes a transparent pixel between the thresholds unknown in scale mode. Pixels (B, G, R, A):
+    (0,0,0,255): avg 63.75 / 0 -> occ 0.75 / 1 -> 100 / 100
+    (100,100,100,255): avg 138.75 -> occ 0.456 -> -1; scale avg 100 -> occ 0.608 -> 1 + 98 * 0.907 -> 89
+    (100,100,100,0): avg 75 -> occ 0.706 -> 100; scale: occ 0.608, transparent -> -1
+    (254,254,254,255): occ 0.003 / 0.004 -> 0 / 0
+    (210,210,210,0): avg 157.5 -> occ 0.382 -> -1; scale occ 0.176 < 0.196 -> 0 (free although transparent)"""
+    px = [(0, 0, 0, 255), (100, 100, 100, 255), (100, 100, 100, 0), (254, 254, 254, 255), (210, 210, 210, 0)]
+    assert _png(tmp_path, "t", px, "trinary") == [100, -1, 100, 0, -1]
+    assert _png(tmp_path, "s", px, "scale") == [100, 89, -1, 0, 0]
+
+
+def test_rgb_in_scale_mode_reads_blue_as_alpha(tmp_path):
+    """Noetic reads the last byte of a pixel as alpha; for OpenCV's BGR that is blue. (0, 150, 150)
+    and (150, 150, 0) both average 100 (occ 0.608): the first has "alpha" 0 -> unknown."""
+    px = [(0, 150, 150), (150, 150, 0)]
+    assert _png(tmp_path, "s", px, "scale") == [-1, 89]
+    assert _png(tmp_path, "t", px, "trinary") == [-1, -1]
+
+
+def test_thresholds_are_exclusive_at_grey_102(tmp_path):
+    """Grey 102: occ = 153 / 255 = 0.6 exactly. occ > occupied_thresh and occ < free_thresh are strict."""
+    px = [(101,) * 3, (102,) * 3, (103,) * 3]
+    # occupied_thresh 0.6: 101 (occ 0.604) occupied, 102 (0.6) not, 103 (0.596) not
+    assert _png(tmp_path, "o", px, "trinary", occ=0.6, free=0.196) == [100, -1, -1]
+    # free_thresh 0.6: 103 free, 102 not, 101 not
+    assert _png(tmp_path, "f", px, "trinary", occ=0.65, free=0.6) == [-1, -1, 0]
+
+
+def test_map_saver_thresholds_by_hand(tmp_path):
+    """map_saver: 0 <= v <= 25 free (254), v >= 65 occupied (0), the rest (and -1) unknown (205)."""
+    from objsearch.mapio import OccupancyMap
+
+    data = np.array([[0, 25, 26, 64, 65, 100, -1]], dtype=np.int8)
+    save_map(OccupancyMap(MapInfo(7, 1, 0.1, 0.0, 0.0, 0.0), data), tmp_path / "m.yaml")
+    raw = (tmp_path / "m.pgm").read_bytes()
+    assert list(raw[-7:]) == [254, 254, 205, 205, 0, 0, 205]

@@ -53,7 +53,24 @@ def test_crowd_option(vocab):
             per.setdefault(a["image_id"], set()).add(a["category_id"])
     person_id = next(c["id"] for c in doc["categories"] if c["name"] == "person")
     assert without.givens["person"] == sum(person_id in s for s in per.values())
-    assert with_c.givens["person"] >= without.givens["person"]
+    per_all = {}
+    for a in doc["annotations"]:
+        per_all.setdefault(a["image_id"], set()).add(a["category_id"])
+    assert with_c.givens["person"] == sum(person_id in s for s in per_all.values())
+
+
+
+def test_a_crowd_only_image_counts_with_crowds_only(vocab, tmp_path):
+    doc = {"images": [{"id": 1}, {"id": 2}], "categories": [{"id": 7, "name": "cup"}, {"id": 1, "name": "person"}],
+           "annotations": [{"id": 1, "image_id": 1, "category_id": 7, "iscrowd": 1},
+                           {"id": 2, "image_id": 1, "category_id": 1, "iscrowd": 0},
+                           {"id": 3, "image_id": 2, "category_id": 7, "iscrowd": 0}]}
+    p = tmp_path / "c.json"
+    p.write_text(json.dumps(doc))
+    with_c = datasets.read_coco(p, vocab, include_crowd=True)[0]
+    without = datasets.read_coco(p, vocab, include_crowd=False)[0]
+    assert with_c.givens == {"cup": 2, "person": 1} and with_c.pairs == {("cup", "person"): 1, ("person", "cup"): 1}
+    assert without.givens == {"cup": 1, "person": 1} and without.pairs == {}
 
 
 def test_images_without_annotations_count(vocab, tmp_path):
@@ -186,3 +203,17 @@ def test_shipped_priors():
     assert p.estimate("object-object", "person", "cup").count_given == 6518
     # iTHOR: every kitchen has a cup-like object (Cup or Mug)
     assert p.object_room("cup", "kitchen").count_both == 20
+
+
+def test_object_proxies_stand_in_for_classes_coco_lacks():
+    """docs/method.md: `coffee table` (no COCO category) is looked up as `dining table`."""
+    from objsearch.priors import Priors, Source
+
+    s = Source("hand", "object-object", "images", {"cup"}, {"dining table": 8}, {("cup", "dining table"): 5})
+    pri = Priors([s], alpha=1.0, proxies={"coffee table": "dining table"})
+    e = pri.object_object("cup", "coffee table")
+    assert e.probability == pytest.approx((5 + 1) / (8 + 2)) and e.fallback == "proxy 'dining table'"
+    assert e.given == "coffee table" and (e.count_both, e.count_given) == (5, 8)
+    assert pri.object_object("cup", "dining table").fallback is None
+    assert pri.object_object("cup", "sofa") is None  # no proxy, no source: the caller uses the room prior
+    assert Priors([s], alpha=1.0).object_object("cup", "coffee table") is None

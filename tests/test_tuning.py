@@ -53,9 +53,50 @@ def test_flat_or_monotone_data_is_flagged():
     rng = np.random.default_rng(1)
     beta = np.repeat(parse_grid("0:4:0.5"), 5)
     fit = fit_beta(beta, 10 - 2 * beta + rng.normal(0, 0.1, len(beta)))  # keeps falling: optimum beyond the grid
-    assert any("outside the sampled range" in w or "no minimum" in w for w in fit.warnings)
+    assert not fit.inside and fit.beta_star > 4
+    assert [w for w in fit.warnings if "outside the sampled range [0, 4]" in w]
     noise = fit_beta(beta, 10 + rng.normal(0, 1, len(beta)))
-    assert any("better than a constant" in w for w in noise.warnings) or not noise.inside
+    assert fit.f_pvalue < 0.05 and noise.f_pvalue > 0.05
+    assert [w for w in noise.warnings if "better than a constant" in w]
+
+
+def _grouped(rng, curve, noise=1.5):
+    beta = np.tile(np.repeat(parse_grid("0:4:0.5"), 2), 3)
+    groups = np.repeat(["a", "b", "c"], 18)
+    offsets = {"a": 10.0, "b": 30.0, "c": 55.0}
+    return beta, groups, np.array([offsets[g] for g in groups]) + curve(beta) + rng.normal(0, noise, len(beta))
+
+
+def test_f_test_against_the_offsets_alone_by_a_second_implementation():
+    """d = a_j + b beta^2 + e beta is linear in (a_j, b, e): ordinary least squares gives the RSS
+    that LM must reach. The null is the group means (beta explains nothing); the curve adds 2
+    parameters, so F has (2, n - J - 2) = (2, 49) degrees of freedom."""
+    from scipy import stats
+
+    rng = np.random.default_rng(7)
+    beta, groups, d = _grouped(rng, lambda b: 0.3 * (b - 2.0) ** 2)
+    fit = fit_beta(beta, d, groups)
+    X = np.column_stack([(groups == g).astype(float) for g in "abc"] + [beta ** 2, beta])
+    coef = np.linalg.lstsq(X, d, rcond=None)[0]
+    rss = float(((X @ coef - d) ** 2).sum())
+    means = {g: d[groups == g].mean() for g in "abc"}
+    rss0 = float(sum((x - means[g]) ** 2 for x, g in zip(d, groups)))
+    assert fit.rss == pytest.approx(rss, rel=1e-8) and fit.rss_const == pytest.approx(rss0, rel=1e-12)
+    p = stats.f.sf(((rss0 - rss) / 2) / (rss / 49), 2, 49)
+    assert 1e-6 < p < 0.5  # a p-value where the degrees of freedom matter
+    assert fit.f_pvalue == pytest.approx(p, rel=1e-6)
+    assert fit.beta_star == pytest.approx(-coef[4] / (2 * coef[3]), rel=1e-6)
+
+
+def test_grouped_data_without_a_minimum_warns():
+    rng = np.random.default_rng(8)
+    beta, groups, d = _grouped(rng, lambda b: -2.0 * (b - 2.0) ** 2, noise=0.5)  # distance peaks at beta 2
+    fit = fit_beta(beta, d, groups)
+    assert fit.params[0] < 0
+    assert [w for w in fit.warnings if w.startswith("the fitted curve has no minimum")]
+    b, g, d = _grouped(rng, lambda b: 0.0 * b)  # beta has no effect at all
+    flat = fit_beta(b, d, g)
+    assert flat.f_pvalue > 0.05 and [w for w in flat.warnings if "better than a constant" in w]
 
 
 def test_parse_grid():
