@@ -4,8 +4,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 W=examples/small_house/world.yaml
 STRATS="--strategy paper --strategy paper+rate --strategy paper+here --strategy random --strategy greedy --strategy shubina --strategy nearest"
+# --force: when the fit is not usable (beta* outside the grid, no minimum, F-test p > 0.05) the profile gets
+# the grid's best beta, as docs/method.md says, and docs/tuning.md shows the warnings
 objsearch tune-beta $W --profile examples/small_house/base_profile.yaml --betas 0:4:0.25 --seeds 1 --holdout-seeds 3 \
-  --jobs 2 -o examples/small_house/profile.yaml --plot docs/figures/beta_fit.png --report docs/tuning.md --overwrite
+  --jobs 2 --force -o examples/small_house/profile.yaml --plot docs/figures/beta_fit.png --report docs/tuning.md --overwrite
 # the paper's protocol (Tables I and III): in the target's room, from its entrance
 objsearch benchmark $W --profile examples/small_house/profile.yaml $STRATS --protocol room --seeds 10 --jobs 2 \
   -o docs/figures/benchmark_room --overwrite
