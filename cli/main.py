@@ -55,7 +55,7 @@ def cli(ctx, quiet, verbose, debug):
 from .map_cmd import map_group  # noqa: E402
 from .world_cmd import world_group  # noqa: E402
 from .priors_cmd import priors_group  # noqa: E402
-from .probmap_cmd import probmap  # noqa: E402
+from .probmap_cmd import probmap_group  # noqa: E402
 from .plot_cmd import plot  # noqa: E402
 from .viewpoints_cmd import viewpoints_group, goals  # noqa: E402
 from .search_cmd import benchmark_cmd, search, simulate  # noqa: E402
@@ -67,7 +67,7 @@ from .detect_cmd import detect  # noqa: E402
 cli.add_command(map_group)
 cli.add_command(world_group)
 cli.add_command(priors_group)
-cli.add_command(probmap)
+cli.add_command(probmap_group)
 cli.add_command(plot)
 cli.add_command(viewpoints_group)
 cli.add_command(goals)

@@ -9,7 +9,7 @@ import click
 from .options import handle_errors, note, overwrite_opt, priors_opt, profile_range, refuse_outputs
 
 
-@click.command("probmap")
+@click.command("probmap", context_settings={"help_option_names": ["-h", "--help"]})
 @click.argument("world_yaml", type=click.Path(dir_okay=False))
 @priors_opt
 @click.option("--target", "targets", multiple=True, help="Target class (repeat, or comma-separated, or 'all').")
@@ -29,7 +29,8 @@ from .options import handle_errors, note, overwrite_opt, priors_opt, profile_ran
 def probmap(world_yaml, priors, targets, targets_list, room, all_rooms, sigma_m, background_scale, calibration, output, overwrite):
     """Probability map p(target | cell): map-server-style YAML beside a float64 .npy.
 
-    The ranked rooms of eq. (1) are printed on stderr and stored in the YAML.
+    The ranked rooms of eq. (1) are printed on stderr and stored in the YAML. How good the maps
+    are against known placements: `objsearch probmap evaluate` (its own --help).
 
     \b
     Examples:
@@ -76,3 +77,98 @@ def probmap(world_yaml, priors, targets, targets_list, room, all_rooms, sigma_m,
         dest = dests[i - 1]
         save_probmap(pm, dest, overwrite=overwrite)
         note(f"[{i}/{len(names)}] wrote {dest}")
+
+
+class _MapsOrEvaluate(click.Group):
+    """``objsearch probmap WORLD ...`` makes maps, as it always has; ``objsearch probmap evaluate ...``
+    scores them against placements. Anything that is not a subcommand's name goes to the map maker."""
+
+    def resolve_command(self, ctx, args):
+        if args and args[0] in self.commands:
+            return super().resolve_command(ctx, args)
+        return None, probmap, args
+
+
+probmap_group = _MapsOrEvaluate("probmap", help=probmap.help, invoke_without_command=False, no_args_is_help=False,
+                                context_settings={"ignore_unknown_options": True, "allow_extra_args": True,
+                                                  "help_option_names": []})
+
+
+@probmap_group.command("evaluate", context_settings={"help_option_names": ["-h", "--help"]})
+@click.argument("worlds", nargs=-1, type=click.Path(dir_okay=False))
+@click.option("--priors", "priors_files", multiple=True, type=click.Path(dir_okay=False),
+              help="Priors file to evaluate; repeat to compare several [default: the shipped priors].")
+@click.option("--placements", "placement_files", multiple=True, type=click.Path(dir_okay=False),
+              help="Placements per world [default: targets.yaml beside each world].")
+@click.option("--corpus", "corpus_path", type=click.Path(dir_okay=False), default=None,
+              help="Evaluate a corpus manifest's --split instead of WORLDS.")
+@click.option("--split", type=click.Choice(["test", "tune"]), default="test", show_default=True)
+@click.option("--houses", type=click.IntRange(min=1), default=None, help="Only the first N generated houses of each group.")
+@click.option("--sigma-m", type=float, default=0.3, show_default=True, callback=profile_range("search.sigma_m"),
+              help="Gaussian spread around objects [m].")
+@click.option("--background-scale", type=float, default=1.0, show_default=True,
+              callback=profile_range("search.background_scale"), help="lambda of eq. (2).")
+@click.option("--calibration", type=click.Choice(["none", "support"]), default="none", show_default=True)
+@click.option("-o", "--output", default="-", show_default=True, type=click.Path(dir_okay=False),
+              help="CSV of one row per placement and priors file ('-': stdout).")
+@click.option("--summary", "summary_path", type=click.Path(dir_okay=False), default=None,
+              help="Also a Markdown table of the means per priors file (and per target).")
+@overwrite_opt
+@handle_errors
+def evaluate(worlds, priors_files, placement_files, corpus_path, split, houses, sigma_m, background_scale, calibration,
+             output, summary_path, overwrite):
+    """Heat-map quality per placement, without driving: the share of the room's and the house's
+    probability within 0.5 m of the target, and the share of the area hotter than the target's cell.
+
+    \b
+    Columns: priors, world, target, x, y, room, room_mass_0.5m, house_mass_0.5m, room_hotter,
+    house_hotter (0 = the target's cell is the hottest, 1 = the coldest), room_rank (eq. 1).
+
+    \b
+    Example:
+      objsearch probmap evaluate examples/small_house/world.yaml --priors priors/default.json -o quality.csv
+      objsearch probmap evaluate --corpus corpora/default.yaml --houses 20 --summary quality.md
+    """
+    import sys
+
+    import pandas as pd
+
+    from objsearch.fileio import atomic_text
+    from objsearch.heatmap_eval import evaluate as evaluate_maps
+    from objsearch.priors import load_priors
+
+    from .search_cmd import world_sources
+
+    refuse_outputs([None if output == "-" else output, summary_path], list(priors_files) + list(worlds), overwrite)
+    sources, _ = world_sources(worlds, placement_files, corpus_path, split, houses)
+    rows = []
+    for pf in priors_files or [None]:
+        p = load_priors(pf)
+        for src in sources:
+            world, pls = src.load()
+            known = [pl for pl in pls if pl.target in p.targets("object-room")]
+            for rec in evaluate_maps(world, p, known, sigma_m, background_scale, calibration):
+                rows.append({"priors": pf or "default", "world": src.key, **rec})
+        note(f"{pf or 'default priors'}: {sum(r['priors'] == (pf or 'default') for r in rows)} placements")
+    df = pd.DataFrame(rows)
+    text = df.to_csv(index=False, float_format="%.4f")
+    if output == "-":
+        sys.stdout.write(text)
+    else:
+        with atomic_text(output, overwrite=overwrite) as fh:
+            fh.write(text)
+    if summary_path:
+        from objsearch.benchmark import markdown_table
+
+        cols = ["room_mass_0.5m", "house_mass_0.5m", "room_hotter", "house_hotter"]
+        g = df.groupby("priors", sort=False)
+        by_p = g[cols].mean()
+        by_p.insert(0, "placements", g.size())
+        by_p["first room right"] = g["room_rank"].apply(lambda s: float((s == 1).mean()))
+        g2 = df.groupby(["priors", "target"], sort=False)
+        by_t = g2[cols].mean()
+        by_t.insert(0, "placements", g2.size())
+        with atomic_text(summary_path, overwrite=overwrite) as fh:
+            fh.write("## Heat-map quality per priors file (means over placements)\n\n"
+                     + markdown_table(by_p.reset_index()) + "\n\n### Per target\n\n"
+                     + markdown_table(by_t.reset_index()) + "\n")

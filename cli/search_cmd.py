@@ -11,7 +11,7 @@ import click
 from .options import (fail, handle_errors, note, overwrite_opt, parse_xy, priors_opt, profile_range, refuse_outputs, seed_opt,
                       sensor_options)
 
-STRATEGY_HELP = ("paper, greedy, shubina, nearest, random; add switches: paper+occlusion, paper+path, paper+bayes, "
+STRATEGY_HELP = ("paper, greedy, shubina, nearest, random, oracle-prior, uniform-prior (simulation references); add switches: paper+occlusion, paper+path, paper+bayes, "
                  "paper+here, paper+rate, paper+joint (rate with rooms: joint).")
 
 
@@ -545,6 +545,13 @@ def render_report(records, summ, cmd, elapsed, jobs, config, robot, plot_path, r
                           "Success (target seen at the end, a true detection), SPL over all episodes and over those "
                           "whose target is not visible from the start (shortest path ℓ > 0):", "",
                           benchmark.success_table(records, start), ""]
+            bt = benchmark.between_table(records, start)
+            if bt:
+                lines += [f"### Between the reference strategies (start: {start})", "",
+                          "0 = as `uniform-prior` (the planner with no priors), 1 = as `oracle-prior` (the planner given "
+                          "a heat map with all mass at the true target): (uniform − strategy) / (uniform − oracle) of "
+                          "the means over the same episodes, with a house-clustered 95 % interval. Above 1 beats the "
+                          "oracle's planner; below 0 the priors hurt.", "", bt, ""]
             ci = benchmark.ratio_intervals(records, start) if len(houses) == 1 else ""
             if ci:
                 lines += ["Ratios to `random` with 95 % bootstrap intervals (episodes paired by placement and seed, "

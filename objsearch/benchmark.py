@@ -340,3 +340,38 @@ def plot_per_house(records, path, reference="random", metric="distance_m", overw
     ax.grid(axis="y", alpha=0.3)
     fig.suptitle("objsearch benchmark: per-house spread of the ratio to random", fontsize=10)
     _save(fig, path, 130, overwrite)
+
+
+def between_table(records, start="entrance", keys=("distance_m", "time_s"), low="uniform-prior", high="oracle-prior",
+                  n_boot=N_BOOT, seed=0) -> str:
+    """Where each strategy sits between two references: (mean_low − mean_s) / (mean_low − mean_high),
+    0 = as ``low`` (the planner without priors), 1 = as ``high`` (the planner told where the target
+    is), over episodes paired across the three, with a house-clustered 95 % interval."""
+    import pandas as pd
+
+    df = pd.DataFrame([r for r in records if r.get("start") == start])
+    if not len(df) or not {low, high} <= set(df.strategy):
+        return ""
+    pair = [c for c in PAIR if c in df.columns]
+    refs = df[df.strategy == low][pair + list(keys)].merge(df[df.strategy == high][pair + list(keys)], on=pair,
+                                                           suffixes=("_low", "_high"))
+    rows = []
+    for s in dict.fromkeys(df.strategy):
+        if s in (low, high):
+            continue
+        j = df[df.strategy == s][pair + list(keys)].merge(refs, on=pair)
+        if not len(j):
+            continue
+        g = j.groupby("world", sort=True)
+        row = {"strategy": s, "houses": g.ngroups, "pairs": len(j)}
+        rng = np.random.default_rng([seed, len(rows)])
+        idx = rng.integers(0, g.ngroups, (n_boot, g.ngroups))
+        for k in keys:
+            S, L, H = (g[c].sum().to_numpy(float) for c in (k, k + "_low", k + "_high"))
+            with np.errstate(invalid="ignore", divide="ignore"):
+                point = (L.sum() - S.sum()) / (L.sum() - H.sum())
+                boot = (L[idx].sum(1) - S[idx].sum(1)) / (L[idx].sum(1) - H[idx].sum(1))
+            lo, hi = np.nanpercentile(boot, [2.5, 97.5]) if np.isfinite(boot).any() else (math.nan, math.nan)
+            row[k] = f"{point:.2f} [{lo:.2f}, {hi:.2f}]"
+        rows.append(row)
+    return markdown_table(pd.DataFrame(rows)) if rows else ""

@@ -176,6 +176,10 @@ STRATEGIES = {
     "shubina": (True, "utility", 1.0),
     "nearest": (True, "nearest", None),
     "random": (False, "random", None),
+    # reference points of a benchmark (simulation only): the planner on a heat map with all mass at
+    # the true target (what the planner alone loses), and on a uniform map (what the priors add)
+    "oracle-prior": (True, "utility", None),
+    "uniform-prior": (False, "utility", None),
 }
 
 
@@ -225,7 +229,7 @@ class SearchLoop:
     """
 
     def __init__(self, world, priors, target: str, config: SearchConfig, strategy: str = "paper", rng=None,
-                 room: str | None = None, robot: RobotModel | None = None):
+                 room: str | None = None, robot: RobotModel | None = None, oracle: tuple[float, float] | None = None):
         from .probmap import rank_rooms
 
         if strategy not in STRATEGIES:
@@ -239,8 +243,15 @@ class SearchLoop:
         self._spaces = {}
         self._views = {}
         self._room_p = {}
+        if strategy == "oracle-prior" and oracle is None:
+            raise InputError("strategy oracle-prior needs the target's true position: it exists only in simulation")
+        self.oracle = oracle if strategy == "oracle-prior" else None
         if room is not None:
             order = [room]
+        elif self.oracle is not None:  # all mass in the target's room: it comes first
+            at = world.room_at(*self.oracle)
+            order = [r.room_id for r in rank_rooms(world, priors, target)]
+            order = ([at.id] if at else []) + [r for r in order if not at or r != at.id]
         elif self.use_priors:
             ranked = rank_rooms(world, priors, target)
             order = [r.room_id for r in ranked]
@@ -265,7 +276,9 @@ class SearchLoop:
 
         if room_id not in self._spaces:
             window = space_window(self.world, room_id, self.config.sensor)
-            if self.use_priors:
+            if self.oracle is not None:
+                prob = self._oracle_map(room_id, window)
+            elif self.use_priors:
                 prob, _ = room_probability(self.world, self.priors, self.target, room_id, self.config.sigma_m,
                                            background_scale=self.config.background_scale, window=window,
                                            calibration=self.config.calibration)
@@ -285,6 +298,19 @@ class SearchLoop:
             view = (prob, sp.with_prob(prob.reshape(sp.prob.shape)))
             self._views[room_id] = view
         return view[1]
+
+    def _oracle_map(self, room_id, window) -> np.ndarray:
+        """oracle-prior: all mass on the target's cell in its room; other rooms uniform."""
+        from .mapio import world_to_cell
+
+        m = self.world.searchable(room_id, window)
+        r, c = world_to_cell(self.world.map.info, *self.oracle)
+        r, c = int(r) - window[0].start, int(c) - window[1].start
+        if 0 <= r < m.shape[0] and 0 <= c < m.shape[1] and m[r, c]:
+            prob = np.zeros(m.shape)
+            prob[r, c] = 1.0
+            return prob
+        return m / m.sum()
 
     def full_map(self, room_id) -> np.ndarray:
         """Room ``room_id``'s current probabilities on the whole map's grid (for drawing)."""

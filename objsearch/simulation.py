@@ -194,7 +194,8 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
         if r is None:
             raise InputError(f"placement ({placement.x:g}, {placement.y:g}) of {placement.target} lies in no room")
         room = r.id
-    loop = SearchLoop(world, priors, placement.target, config, strategy=strategy, rng=seed, room=room, robot=robot)
+    loop = SearchLoop(world, priors, placement.target, config, strategy=strategy, rng=seed, room=room, robot=robot,
+                      oracle=(placement.x, placement.y) if strategy == "oracle-prior" else None)
     info = world.map.info
     opaque = world.opaque
     passable = passable_grid(world, config.robot_radius_m)

@@ -1,0 +1,86 @@
+"""oracle-prior and uniform-prior (the planner's two reference points), the report's position
+between them, and ``probmap evaluate`` on a room whose numbers can be counted by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from objsearch import benchmark
+from objsearch.errors import InputError
+from objsearch.priors import load_priors
+from objsearch.search import SearchConfig, SearchLoop
+from objsearch.simulation import load_placements, run_episode
+from objsearch.world import load_world
+
+from .conftest import EXAMPLE, box, write_ascii_map, write_world
+
+
+@pytest.fixture(scope="module")
+def house():
+    return load_world(EXAMPLE), load_priors(None), load_placements(EXAMPLE.parent / "targets.yaml")
+
+
+def test_oracle_prior_puts_all_mass_on_the_target_and_searches_its_room_first(house):
+    world, priors, pls = house
+    for pl in pls[::5]:
+        loop = SearchLoop(world, priors, pl.target, SearchConfig(), strategy="oracle-prior", oracle=(pl.x, pl.y))
+        room = world.room_at(pl.x, pl.y).id
+        assert loop.s.room_order[0] == room
+        sp = loop.space(room)
+        assert sp.prob.sum() == pytest.approx(1.0) and sp.prob.max() == 1.0
+    with pytest.raises(InputError, match="oracle-prior needs the target's true position"):
+        SearchLoop(world, priors, "cup", SearchConfig(), strategy="oracle-prior")
+
+
+def test_uniform_prior_map_is_flat_over_the_searchable_cells(house):
+    world, priors, _ = house
+    loop = SearchLoop(world, priors, "cup", SearchConfig(), strategy="uniform-prior", rng=0)
+    sp = loop.space(loop.room)
+    vals = sp.prob[sp.prob > 0]
+    assert np.allclose(vals, vals[0]) and vals.sum() == pytest.approx(1.0)
+
+
+def test_oracle_with_a_perfect_detector_looks_once(house):
+    from objsearch.search import RobotModel
+
+    world, priors, pls = house
+    for pl in pls[:3]:
+        rec = run_episode(world, priors, pl, SearchConfig(), strategy="oracle-prior", seed=0, start="home",
+                          robot=RobotModel(p_detect=1.0))
+        assert rec["found"] and rec["segments"] == 1
+
+
+def test_between_table_by_hand():
+    def rec(world, strategy, d):
+        return {"world": world, "target": "cup", "x": 0.0, "y": 0.0, "seed": 0, "start": "home", "strategy": strategy,
+                "distance_m": d, "time_s": d}
+
+    records = [rec("h1", "uniform-prior", 10), rec("h1", "oracle-prior", 2), rec("h1", "paper", 6),
+               rec("h2", "uniform-prior", 20), rec("h2", "oracle-prior", 4), rec("h2", "paper", 4)]
+    t = benchmark.between_table(records, "home", keys=("distance_m",))
+    # (30 - 10) / (30 - 6) = 0.83; resamples h1 h1: 4/8 = 0.5, h2 h2: 16/16 = 1.0, mixed: 0.83
+    assert "| paper | 2 | 2 | 0.83 [0.50, 1.00] |" in t
+
+
+def test_probmap_evaluate_counts_by_hand(tmp_path):
+    """A bare 2 m x 2 m kitchen at 0.1 m: eq. (2) is flat, so the mass within 0.5 m of a cell is the
+    81 cells with dr² + dc² <= 25 out of 400, and no cell is hotter than the target's."""
+    art = "\n".join(["#" * 22] + ["#" + "." * 20 + "#"] * 20 + ["#" * 22])
+    m = write_ascii_map(tmp_path, art, resolution=0.1)
+    w = write_world(tmp_path, m, rooms=[{"id": "k", "type": "kitchen", "polygon": box(0.1, 0.1, 2.1, 2.1)}])
+    (tmp_path / "targets.yaml").write_text("placements:\n- {target: cup, x: 1.05, y: 1.05}\n- {target: cup, x: 0.15, y: 0.15}\n")
+    r = CliRunner().invoke(__import__("objsearch_cli.main", fromlist=["cli"]).cli,
+                           ["probmap", "evaluate", str(w), "-o", str(tmp_path / "q.csv")])
+    assert r.exit_code == 0, r.output
+    import pandas as pd
+
+    df = pd.read_csv(tmp_path / "q.csv")
+    centre, corner = df.iloc[0], df.iloc[1]
+    assert centre["room_mass_0.5m"] == pytest.approx(81 / 400, abs=1e-4)
+    assert centre["house_mass_0.5m"] == pytest.approx(81 / 400, abs=1e-4)
+    assert centre["room_hotter"] == 0.0 and centre["room_rank"] == 1
+    # in the corner cell only the quarter disc inside the room counts: cells (a, b), a, b >= 0, a² + b² <= 25
+    assert corner["room_mass_0.5m"] == pytest.approx(sum(1 for a in range(6) for b in range(6) if a * a + b * b <= 25) / 400,
+                                                     abs=1e-4)
