@@ -22,3 +22,10 @@ def measure(fn, *args):
     out = q.get()
     p.join()
     return out
+
+
+def load_average(when: str) -> str:
+    """One line for the report: the machine's load (other processes on the cores slow every timing)."""
+    import os
+
+    return f"load average {when}: {' '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)"

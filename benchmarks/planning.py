@@ -8,6 +8,11 @@ reference is `paper` (eq. 7-9, which plans once per viewpoint and looks at sever
 ratios say what the rate selection's one-look-at-a-time planning costs on top, in the same run.
 """
 
+import os
+
+# as the CLI does (cli/main.py): one BLAS thread, set before numpy loads
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import time
 from pathlib import Path
 
@@ -17,6 +22,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def main():
+    import os
+
+    print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
     from objsearch.benchmark import parse_strategy
     from objsearch.priors import load_priors
     from objsearch.profile import load_profile
@@ -60,6 +68,7 @@ def main():
         print(f"{strategy:12s} planning {per_look * 1000:6.1f} ms per look ({per_look / ref:4.1f}x paper's), "
               f"{per_episode:5.2f} s per episode, p95 of one plan() {p95 * 1000:6.1f} ms; "
               f"whole simulated episode {wall:5.2f} s")
+    print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 
 if __name__ == "__main__":

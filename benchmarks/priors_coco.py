@@ -71,6 +71,9 @@ def reference(path):
 
 
 def main():
+    import os
+
+    print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
     ap = argparse.ArgumentParser()
     ap.add_argument("--scale", type=float, default=1.0)
     ap.add_argument("--keep", default=None)
@@ -86,6 +89,7 @@ def main():
     print(f"  objsearch read_coco : {t_o:6.2f} s, peak {m_o:6.0f} MiB")
     print(f"  pycocotools COCO()  : {t_r:6.2f} s, peak {m_r:6.0f} MiB")
     print(f"  time ratio {t_o / t_r:.3f} (need <= 0.333), memory ratio {m_o / m_r:.3f} (need <= 0.5)")
+    print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 
 if __name__ == "__main__":

@@ -71,6 +71,9 @@ def reference(world_yaml, priors):
 
 
 def main():
+    import os
+
+    print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
     pgm = Path(sys.argv[1]) if len(sys.argv) > 1 else DEFAULT
     priors = Path(__file__).resolve().parents[1] / "priors" / "default.json"
     with tempfile.TemporaryDirectory() as d:
@@ -79,6 +82,7 @@ def main():
         t_r, m_r = measure(reference, w, priors)
     print(f"willow + 200 objects: objsearch {t_o:.2f} s (peak {m_o:.0f} MiB, incl. loading); "
           f"per-object Gaussian passes {t_r:.2f} s (peak {m_r:.0f} MiB); speed-up {t_r / t_o:.1f}x")
+    print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 
 if __name__ == "__main__":

@@ -1,20 +1,65 @@
-"""Dense viewpoint scoring and one paper-mode decision on the example house, against the reference.
+"""Dense viewpoint scoring and one paper-mode decision on the example house, with references
+measured in the same run.
 
-    python benchmarks/viewpoints.py
+    nice -n 10 python benchmarks/viewpoints.py [--reference REV]
 
-The reference (objsearch.visibility.reference_look, per viewpoint per cell) is timed on a sample
-of viewpoints and its per-viewpoint cost extrapolated; both run in this process, same machine.
+* Without occlusion, dense scoring *is* the FFT correlation (objsearch.viewpoints.dense_sums_fft,
+  tested equal to the stencil in tests/test_fast_paths.py); it is timed against the per-viewpoint
+  stencil path and the plain-Python reference (objsearch.visibility.reference_look, timed on a
+  sample and extrapolated).
+* With occlusion (the stencil path), today's code against the code before issue #18
+  (benchmarks/_reference.py), each in a fresh process: as shipped then (OpenBLAS's default
+  threads) and with one BLAS thread (the CLI's setting now), so the ratio says what the algorithm
+  gained and what the thread choice did.
+CPU seconds (all threads) and wall seconds; the load average is printed before and after.
 """
 
+import os
+
+# as the CLI does (cli/main.py): one BLAS thread, set before numpy loads
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _reference import BEFORE_18, ROOT, reference_path  # noqa: E402
+
+DENSE_OCCLUSION = """
+import time
+from objsearch.priors import load_priors
+from objsearch.probmap import build_probmap
+from objsearch.viewpoints import score_dense, search_space
+from objsearch.visibility import SensorModel
+from objsearch.world import load_world
+world = load_world("examples/small_house/world.yaml")
+pm, _ = build_probmap(world, load_priors("priors/default.json"), "cup", all_rooms=True)
+space = search_space(world, pm.values, None, SensorModel(occlusion=True))
+c, w = time.process_time(), time.perf_counter()
+rc, pv, ps = score_dense(space)
+print(time.process_time() - c, time.perf_counter() - w, len(rc))
+"""
 
 
-def main():
+def child(code, env):
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, check=True, capture_output=True, text=True)
+    cpu, wall, n = out.stdout.split()
+    return float(cpu), float(wall), int(n)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reference", default=BEFORE_18)
+    args = ap.parse_args(argv)
+    print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
     from objsearch.priors import load_priors
     from objsearch.probmap import build_probmap
     from objsearch.search import decide
@@ -25,57 +70,57 @@ def main():
     world = load_world(ROOT / "examples/small_house/world.yaml")
     p = load_priors(ROOT / "priors/default.json")
     pm, _ = build_probmap(world, p, "cup", all_rooms=True)
-    for occl in (False, True):
-        space = search_space(world, pm.values, None, SensorModel(occlusion=occl))
-        t = time.perf_counter()
-        rc, pv, ps = score_dense(space)
-        t_fast = time.perf_counter() - t
-        n = len(rc)
-        sample = rc[np.random.default_rng(0).choice(n, 3, replace=False)]
-        t = time.perf_counter()
-        for r, c in sample:
-            reference_look(space.prob, space.searchable, space.opaque, space.info.resolution, space.sensor, r, c)
-        t_ref = (time.perf_counter() - t) / len(sample) * n
-        print(f"dense, occlusion {'on ' if occl else 'off'}: {n} cells x 8 segments in {t_fast:.2f} s "
-              f"({t_fast / n * 1e6:.0f} us/viewpoint); reference ~{t_ref:.0f} s extrapolated; speed-up {t_ref / t_fast:.0f}x")
+
+    space = search_space(world, pm.values, None, SensorModel())
+    timed = {}
+    for method in ("fft", "stencil", "fft", "stencil"):
+        c, w = time.process_time(), time.perf_counter()
+        rc, pv, ps = score_dense(space, method)
+        timed.setdefault(method, []).append((time.process_time() - c, time.perf_counter() - w))
+    n = len(rc)
+    sample = rc[np.random.default_rng(0).choice(n, 3, replace=False)]
+    c = time.process_time()
+    for r, col in sample:
+        reference_look(space.prob, space.searchable, space.opaque, space.info.resolution, space.sensor,
+                       r - space.origin[0], col - space.origin[1])
+    t_ref = (time.process_time() - c) / len(sample) * n
+    fft_cpu = min(t for t, _ in timed["fft"])
+    st_cpu = min(t for t, _ in timed["stencil"])
+    print(f"dense, no occlusion, {n} cells x 8 segments: FFT {fft_cpu:.2f} s CPU (the bound: this is the path used), "
+          f"per-viewpoint stencil {st_cpu:.2f} s ({st_cpu / fft_cpu:.1f}x the FFT), plain-Python reference "
+          f"~{t_ref:.0f} s extrapolated ({t_ref / fft_cpu:.0f}x the FFT)")
+
+    env_today = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+    ref_lib = str(reference_path(args.reference))
+    env_ref = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    env_ref["PYTHONPATH"] = ref_lib
+    env_ref1 = {**env_ref, "OPENBLAS_NUM_THREADS": "1"}
+    runs = {"today (1 BLAS thread)": [], f"{args.reference} as shipped": [], f"{args.reference}, 1 BLAS thread": []}
+    for _ in range(2):
+        for name, env in zip(runs, (env_today, env_ref, env_ref1)):
+            runs[name].append(child(DENSE_OCCLUSION, env))
+    today = min(r[0] for r in runs["today (1 BLAS thread)"])
+    for name, rs in runs.items():
+        cpu, wall = min(r[0] for r in rs), min(r[1] for r in rs)
+        print(f"dense with occlusion, {rs[0][2]} cells, {name:28s}: {cpu:6.2f} s CPU ({cpu / rs[0][2] * 1e6:.0f} us/viewpoint), "
+              f"{wall:6.2f} s wall; {cpu / today:.2f}x today's CPU")
+
     for occl in (False, True):
         pm_k, _ = build_probmap(world, p, "cup")
         space = search_space(world, pm_k.values, pm_k.room, SensorModel(occlusion=occl))
         times = []
         for seed in range(10):
-            t = time.perf_counter()
-            decide(world, space, (5.2, -3.5), rng=seed)
-            times.append(time.perf_counter() - t)
-        print(f"paper decision (generate + score + select, kitchen, occlusion {'on' if occl else 'off'}): "
-              f"median {np.median(times) * 1000:.1f} ms over 10 seeds")
-    willow = ROOT.parent / "shared/data/maps/ros_navigation_tutorials/willow-full-0.05.pgm"
-    if willow.exists():
-        import tempfile
-
-        from objsearch.mapio import load_map
-        from objsearch.viewpoints import SearchSpace
-
-        with tempfile.TemporaryDirectory() as d:
-            y = Path(d) / "w.yaml"
-            y.write_text(f"image: {willow}\nresolution: 0.05\norigin: [0, 0, 0]\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
-            m = load_map(y)
-        free = m.free
-        for occl in (False, True):
-            sp = SearchSpace(free / free.sum(), free, free, m.occupied | m.unknown, m.info, SensorModel(occlusion=occl))
-            rows, cols = np.nonzero(free)
-            pick = np.random.default_rng(0).choice(len(rows), 20000, replace=False)
-            from objsearch.visibility import look
-
-            t = time.perf_counter()
-            look(sp.scene, sp.stencil, sp.scene.flat(rows[pick], cols[pick]), occl)
-            dt = time.perf_counter() - t
-            print(f"willow {m.info.width}x{m.info.height}, {free.sum()} free cells, occlusion {'on ' if occl else 'off'}: "
-                  f"{dt / 20000 * 1e6:.0f} us/viewpoint (20,000 sampled) -> all free cells ~{dt / 20000 * free.sum():.0f} s")
+            c = time.process_time()
+            decide(world, space, world.room(pm_k.room).entrance, rng=seed)
+            times.append(time.process_time() - c)
+        print(f"paper decision (generate + score + select, {pm_k.room}, occlusion {'on' if occl else 'off'}): "
+              f"median {np.median(times) * 1000:.1f} ms CPU over 10 seeds")
     for d_max in (2.0, 3.5, 5.0):
         space = search_space(world, pm.values, None, SensorModel(d_max_m=d_max))
-        t = time.perf_counter()
+        c = time.process_time()
         score_dense(space)
-        print(f"dense, d_max {d_max} m: {time.perf_counter() - t:.2f} s")
+        print(f"dense (FFT), d_max {d_max} m: {time.process_time() - c:.2f} s CPU")
+    print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 
 if __name__ == "__main__":
