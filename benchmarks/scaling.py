@@ -12,12 +12,12 @@ episodes are checked to be the same on every size. The machine's load average is
 and after: other processes on the cores inflate wall time, less so CPU time.
 """
 
+from __future__ import annotations
+
 import os
 
 # as the CLI does (cli/main.py): one BLAS thread, set before numpy loads
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
-from __future__ import annotations
 
 import argparse
 import os

@@ -14,12 +14,12 @@ measured in the same run.
 CPU seconds (all threads) and wall seconds; the load average is printed before and after.
 """
 
+from __future__ import annotations
+
 import os
 
 # as the CLI does (cli/main.py): one BLAS thread, set before numpy loads
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
-from __future__ import annotations
 
 import argparse
 import os
