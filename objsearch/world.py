@@ -276,7 +276,13 @@ class World:
 
     def object_room(self, obj: MappedObject) -> str | None:
         """The room holding most of the object's footprint cells (None when outside every room)."""
-        fp = self.object_footprints[self.objects.index(obj)]
+        # by identity: list.index compares every earlier object field by field (quadratic in objects)
+        index = self.__dict__.setdefault("_object_index", {})
+        if id(obj) not in index or self.objects[index[id(obj)]] is not obj:
+            index.clear()
+            index.update({id(o): i for i, o in enumerate(self.objects)})
+        k = index.get(id(obj))
+        fp = self.object_footprints[k if k is not None else self.objects.index(obj)]
         labels = self.room_labels[fp.window][fp.mask]
         labels = labels[labels >= 0]
         if labels.size == 0:
@@ -569,7 +575,7 @@ def _semantic_checks(world: World, probs: _Problems) -> None:
                     if (overlap & o2).any():
                         others.add(world.rooms[j].id)
             probs.error(f"rooms[{k}].polygon", f"room {room.id!r} overlaps {', '.join(sorted(others))} on {shared} cells")
-        if not world.standable(room.id).any():
+        if not world.standable(room.id, world.room_box(room.id)).any():  # the room's box: linear in cells
             probs.error(f"rooms[{k}]", f"room {room.id!r} has no free cell a robot can stand on")
         if room.entrance is not None:
             r = world.room_at(*room.entrance)
