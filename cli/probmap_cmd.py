@@ -13,7 +13,8 @@ from .options import handle_errors, note, overwrite_opt, priors_opt, profile_ran
 @click.argument("world_yaml", type=click.Path(dir_okay=False))
 @priors_opt
 @click.option("--target", "targets", multiple=True, help="Target class (repeat, or comma-separated, or 'all').")
-@click.option("--targets", "targets_list", default=None, help="Comma-separated targets, or 'all' (every class the priors know).")
+@click.option("--targets", "targets_list", default=None, help="Comma-separated targets, or 'all' (every class that both an object–room and an object–object "
+                   "source know: eq. (1) and (2) both need it).")
 @click.option("--room", default=None, help="Room id to search [default: r* of eq. (1)].")
 @click.option("--all-rooms", is_flag=True, help="One map over the whole house, rooms weighted by p(target | room).")
 @click.option("--sigma-m", type=float, default=0.3, show_default=True, callback=profile_range("search.sigma_m"),
