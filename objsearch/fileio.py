@@ -109,7 +109,7 @@ def atomic_path(path: str | os.PathLike, overwrite: bool = True) -> Iterator[Pat
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + path.suffix, dir=path.parent)
     except OSError as exc:
-        raise OSError(exc.errno, exc.strerror, str(path)) from None
+        raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
     os.close(fd)
     tmp_path = Path(tmp)
     _PENDING.add(tmp_path)
@@ -123,7 +123,7 @@ def atomic_path(path: str | os.PathLike, overwrite: bool = True) -> Iterator[Pat
         except OSError as exc:
             if exc.filename is None or str(exc.filename) == str(tmp_path):
                 # ENOSPC / EROFS / EACCES on the temp file: the user knows the output by its name
-                raise OSError(exc.errno, exc.strerror, str(path)) from None
+                raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
             raise
     finally:
         _PENDING.discard(tmp_path)

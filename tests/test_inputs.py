@@ -551,3 +551,60 @@ def test_coco_fields_are_validated(run, tmp_path, mutate, words):
     r = run("-q", "priors", "build", "--coco", tmp_path / "c.json", "-o", tmp_path / "p.json")
     one_line_error(r, "c.json", *words)
     assert not (tmp_path / "p.json").exists()
+
+
+# -- interruptions, full disks, read-only folders --------------------------------------------------------
+
+
+def test_sigterm_removes_the_temp_file(tmp_path):
+    import subprocess
+    import sys
+
+    script = (
+        "import sys, time\n"
+        "from objsearch.fileio import atomic_text\n"
+        f"with atomic_text({str(tmp_path / 'out.txt')!r}) as fh:\n"
+        "    fh.write('half'); fh.flush(); print('writing', flush=True); time.sleep(60)\n"
+    )
+    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == "writing"
+    assert any(x.name.startswith(".out.txt.") for x in tmp_path.iterdir())  # the temp file exists meanwhile
+    p.terminate()
+    assert p.wait(timeout=30) == 143
+    p.stdout.close()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_full_disk_and_read_only_folder_name_the_output(run, tmp_path, monkeypatch):
+    import errno
+    import tempfile
+
+    import objsearch.fileio as fio
+
+    real_open = open
+
+    def full_disk_open(path, mode="r", *a, **k):
+        fh = real_open(path, mode, *a, **k)
+        if "w" in mode and ".tmp" in str(path):
+            def write(data):
+                raise OSError(errno.ENOSPC, "No space left on device", str(path))
+            fh.write = write
+        return fh
+
+    monkeypatch.setattr("builtins.open", full_disk_open)
+    out = tmp_path / "w.json"
+    r = run("world", "show", EXAMPLE, "--json")  # reads only: unaffected
+    assert r.exit_code == 0
+    with pytest.raises(OSError, match="No space left on device") as e:
+        with fio.atomic_text(out) as fh:
+            fh.write("x")
+    assert e.value.filename == str(out) and list(tmp_path.iterdir()) == []
+    monkeypatch.setattr("builtins.open", real_open)
+
+    def read_only(*a, **k):
+        raise PermissionError(errno.EROFS, "Read-only file system", str(tmp_path / ".g.npy.xyz.tmp.npy"))
+
+    monkeypatch.setattr(tempfile, "mkstemp", read_only)
+    r = run("map", "grid", EXAMPLE.parent / "map.yaml", "-o", tmp_path / "g.npy")
+    one_line_error(r, f"{tmp_path / 'g.npy'}: Read-only file system")
+    assert ".tmp" not in r.stderr
