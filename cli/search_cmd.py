@@ -270,9 +270,15 @@ def simulate(world_yaml, priors, placements, targets, samples, strategies, seeds
         raise InputError(f"{placements}: placements: none of target(s) {', '.join(tlist or [])}: nothing to simulate")
     strategies = list(strategies) or ["paper"]
 
+    from .options import detail, progress as progress_bar
+
     def progress(i, n, rec):
-        note(f"[{i}/{n}] {rec['strategy']} {rec['target']} seed {rec['seed']}: "
-             f"{'found' if rec['found'] else 'not found'}, {rec['distance_m']:.1f} m")
+        # which cup: the placement's position tells the three apart
+        text = (f"{rec['strategy']} {rec['target']} at ({rec['x']:g}, {rec['y']:g}) seed {rec['seed']}: "
+                f"{'found' if rec['found'] else 'not found'}, {rec['distance_m']:.1f} m")
+        bar.set_postfix_str(text, refresh=False)
+        bar.update(1)
+        detail(f"[{i}/{n}] {text}")
 
     cameras = None
     if detector_model or images_dir:
@@ -286,15 +292,17 @@ def simulate(world_yaml, priors, placements, targets, samples, strategies, seeds
     it = benchmark.iterate({"world": world}, {"world": pls}, p, config, robot, strategies, range(seeds), [start], jobs,
                            keep_path=keep_path or bool(trace_dir), in_room=protocol == "room", cameras=cameras)
     n = next(it)
-    for i, rec in enumerate(it, 1):  # streamed: a pipeline sees each episode as soon as it ends
-        progress(i, n, rec)
-        rec.pop("world", None)
-        if trace_dir:
-            _trace(world, p, rec, config, robot, Path(trace_dir), protocol == "room")
-            if not keep_path:
-                rec.pop("path", None)
-        sys.stdout.write(dumps_record(rec) + "\n")
-        sys.stdout.flush()
+    with progress_bar(total=n, desc="simulate", unit="episode") as bar:
+        for i, rec in enumerate(it, 1):  # streamed: a pipeline sees each episode as soon as it ends
+            progress(i, n, rec)
+            rec.pop("world", None)
+            if trace_dir:
+                _trace(world, p, rec, config, robot, Path(trace_dir), protocol == "room")
+                if not keep_path:
+                    rec.pop("path", None)
+            # one write per record: a full disk or a closed pipe never sees half a line from us
+            sys.stdout.write(dumps_record(rec) + "\n")
+            sys.stdout.flush()
     _note_prior_gaps({world_yaml: world}, p)
 
 

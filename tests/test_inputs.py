@@ -608,3 +608,35 @@ def test_full_disk_and_read_only_folder_name_the_output(run, tmp_path, monkeypat
     r = run("map", "grid", EXAMPLE.parent / "map.yaml", "-o", tmp_path / "g.npy")
     one_line_error(r, f"{tmp_path / 'g.npy'}: Read-only file system")
     assert ".tmp" not in r.stderr
+
+
+def test_progress_bar_only_on_a_terminal_and_not_with_quiet(monkeypatch, capsys):
+    import io
+    import sys
+
+    import click
+
+    from objsearch_cli.options import progress
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    for quiet, tty, shown in ((False, True, True), (True, True, False), (False, False, False)):
+        err = Tty() if tty else io.StringIO()
+        monkeypatch.setattr(sys, "stderr", err)
+        with click.Context(cli, obj={"quiet": quiet}):
+            with progress(total=3, desc="simulate", unit="episode") as bar:
+                for _ in range(3):
+                    bar.update(1)
+        assert ("simulate:" in err.getvalue() and "/3" in err.getvalue()) == shown, (quiet, tty, err.getvalue())
+
+
+def test_simulate_progress_names_the_placement(run, tmp_path):
+    pl = tmp_path / "pl.yaml"
+    pl.write_text("placements:\n- {target: cup, x: 6.9, y: 0.85}\n")
+    r = run("simulate", EXAMPLE, "--placements", pl, "-v", "--protocol", "room")
+    assert r.exit_code == 0, r.stderr
+    assert "[1/1] paper cup at (6.9, 0.85) seed 0" in r.stderr
+    r = run("simulate", EXAMPLE, "--placements", pl, "--protocol", "room")
+    assert "[1/1]" not in r.stderr and json.loads(r.stdout)["target"] == "cup"
