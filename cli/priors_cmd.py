@@ -6,6 +6,8 @@ import json
 import shlex
 import sys
 
+from pathlib import Path
+
 import click
 
 from .options import handle_errors, json_opt, note, output_opt, overwrite_opt
@@ -61,8 +63,14 @@ def build(coco_files, coco_counts, nyu_files, scene_files, receptacle_files, voc
         sources.append(datasets.read_scene_objects(p, vocab))
     for p in receptacle_files:
         sources.append(datasets.read_receptacles(p, vocab))
+    from objsearch.errors import InputError
+
     for s in sources:
         s.validate(s.name)
+        if not s.classes or not any(n > 0 for n in s.givens.values()):
+            # zero images, or every room type empty: an empty priors file would only fail later
+            raise InputError(f"{s.meta.get('file', s.name)}: no counts: no image or room with a known class "
+                             "(check the room-type and object columns, and the vocabulary)")
     priors = Priors(sources, alpha=smoothing, proxies=vocab.proxies)
     manifest = {
         "command": " ".join(["objsearch"] + [shlex.quote(a) for a in sys.argv[1:]]),
@@ -154,8 +162,25 @@ def merge_cmd(priors_files, smoothing, output, overwrite):
     Example:
       objsearch priors merge coco.json nyu.json -o merged.json
     """
+    from objsearch.errors import InputError
     from objsearch.priors import merge, save_priors
 
-    merged = merge([_load(p) for p in priors_files], alpha=smoothing)
+    from .options import refuse_outputs
+
+    refuse_outputs([output], priors_files, overwrite)
+    real = [Path(p).resolve() for p in priors_files]
+    for i, r in enumerate(real):
+        if r in real[:i]:
+            raise InputError(f"{priors_files[i]}: given twice: merging a file with itself doubles every count")
+    loaded = [_load(p) for p in priors_files]
+    seen = {}
+    for f, pr in zip(priors_files, loaded):
+        for src in pr.sources:
+            key = (src.name, src.kind, tuple(sorted(src.givens.items())))
+            if key in seen:
+                raise InputError(f"{f}: sources: {src.name!r} is also in {seen[key]} with the same counts: merging it "
+                                 "twice would double them")
+            seen[key] = f
+    merged = merge(loaded, alpha=smoothing)
     save_priors(merged, output, manifest={"merged": list(priors_files)}, overwrite=overwrite)
     note(f"wrote {output}")

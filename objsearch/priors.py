@@ -48,11 +48,19 @@ class Source:
     def validate(self, where: str) -> None:
         if self.kind not in KINDS:
             raise InputError(f"{where}: kind: expected one of {', '.join(KINDS)}, got {self.kind!r}")
+        for what, names in (("name", [self.name]), ("unit", [self.unit]), ("classes", self.classes),
+                            ("givens", self.givens), ("pairs", [x for tg in self.pairs for x in tg])):
+            bad = [n for n in names if not isinstance(n, str) or not n.strip()]
+            if bad:
+                raise InputError(f"{where}: {what}: expected names (strings), got {bad[0]!r}"[:200])
+        if not isinstance(self.meta, dict):
+            raise InputError(f"{where}: meta: expected a mapping")
         for g, n in self.givens.items():
-            if not isinstance(n, (int, float)) or not math.isfinite(n) or n < 0:
-                raise InputError(f"{where}: givens[{g!r}]: count must be a finite non-negative number, got {n!r}")
+            # 1e12: more images or rooms than exist; 1e308 made every sum overflow
+            if isinstance(n, bool) or not isinstance(n, (int, float)) or not math.isfinite(n) or not 0 <= n <= MAX_COUNT:
+                raise InputError(f"{where}: givens[{g!r}]: count must be a finite non-negative number <= {MAX_COUNT:g}, got {n!r}")
         for (t, g), n in self.pairs.items():
-            if not isinstance(n, (int, float)) or not math.isfinite(n) or n < 0:
+            if isinstance(n, bool) or not isinstance(n, (int, float)) or not math.isfinite(n) or n < 0:
                 raise InputError(f"{where}: pairs[{t!r}, {g!r}]: count must be a finite non-negative number, got {n!r}")
             if g not in self.givens:
                 raise InputError(f"{where}: pairs[{t!r}, {g!r}]: given {g!r} has no count")
@@ -60,6 +68,10 @@ class Source:
                 raise InputError(
                     f"{where}: pairs[{t!r}, {g!r}]: count {n:g} exceeds the count of {g!r} ({self.givens[g]:g})"
                 )
+
+
+#: the largest count a source may hold (more images or rooms than exist)
+MAX_COUNT = 1e12
 
 
 @dataclass
@@ -303,29 +315,40 @@ def load_priors(path: str | os.PathLike | None = None) -> Priors:
     path = Path(path)
     if not path.is_file():
         raise MissingFileError(f"{path}: priors file not found")
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"), parse_constant=lambda c: float("nan"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: not a priors file (invalid JSON: {exc})") from None
+    from .fileio import read_json
+
+    doc = read_json(path, "priors file")
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise InputError(f"{path}: format: not an objsearch priors file (build one with `objsearch priors build`)")
+    raw_sources = doc.get("sources")
+    if not isinstance(raw_sources, list) or not raw_sources:
+        raise InputError(f"{path}: sources: expected a non-empty list of sources")
     sources = []
-    for i, sd in enumerate(doc.get("sources", [])):
+    for i, sd in enumerate(raw_sources):
         where = f"{path}: sources[{i}]"
         try:
             pairs = {}
             for t, g, n in sd["pairs"]:
                 pairs[(t, g)] = n
             s = Source(sd["name"], sd["kind"], sd.get("unit", "images"), set(sd["classes"]),
-                       dict(sd["givens"]), pairs, sd.get("meta", {}))
-        except (KeyError, TypeError, ValueError):
+                       dict(sd["givens"]), pairs, sd.get("meta") if sd.get("meta") is not None else {})
+        except (KeyError, TypeError, ValueError, AttributeError):
             raise InputError(f"{where}: malformed source (needs name, kind, classes, givens, pairs)") from None
         s.validate(where)
         sources.append(s)
-    alpha = doc.get("smoothing", {}).get("alpha", DEFAULT_ALPHA)
-    if not isinstance(alpha, (int, float)) or not math.isfinite(alpha) or alpha <= 0:
+    smoothing = doc.get("smoothing") if doc.get("smoothing") is not None else {}
+    if not isinstance(smoothing, dict):
+        raise InputError(f"{path}: smoothing: expected a mapping, got {smoothing!r}"[:200])
+    alpha = smoothing.get("alpha", DEFAULT_ALPHA)
+    if isinstance(alpha, bool) or not isinstance(alpha, (int, float)) or not math.isfinite(alpha) or not 0 < alpha <= 1e6:
         raise InputError(f"{path}: smoothing.alpha: must be a positive number, got {alpha!r}")
-    return Priors(sources, alpha=alpha, proxies=doc.get("proxies", {}), path=str(path), manifest=doc.get("manifest", {}))
+    proxies = doc.get("proxies") if doc.get("proxies") is not None else {}
+    if not isinstance(proxies, dict) or not all(isinstance(a, str) and isinstance(b, str) for a, b in proxies.items()):
+        raise InputError(f"{path}: proxies: expected a mapping of class name: class name, got {proxies!r}"[:200])
+    manifest = doc.get("manifest") if doc.get("manifest") is not None else {}
+    if not isinstance(manifest, dict):
+        raise InputError(f"{path}: manifest: expected a mapping")
+    return Priors(sources, alpha=alpha, proxies=proxies, path=str(path), manifest=manifest)
 
 
 def merge(priors: list[Priors], alpha: float | None = None) -> Priors:

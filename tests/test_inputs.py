@@ -640,3 +640,40 @@ def test_simulate_progress_names_the_placement(run, tmp_path):
     assert "[1/1] paper cup at (6.9, 0.85) seed 0" in r.stderr
     r = run("simulate", EXAMPLE, "--placements", pl, "--protocol", "room")
     assert "[1/1]" not in r.stderr and json.loads(r.stdout)["target"] == "cup"
+
+
+# -- priors -----------------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("mutate, field", [
+    (lambda d: d.update(proxies=-1), "proxies"),
+    (lambda d: d.update(sources=1e308), "sources"),
+    (lambda d: d["sources"][0]["givens"].update(cup=1e308), "givens['cup']"),
+    (lambda d: d["sources"][0]["classes"].append(5), "classes"),
+    (lambda d: d.update(smoothing=[1]), "smoothing"),
+    (lambda d: d["sources"][0].update(meta=3), "meta"),
+])
+def test_priors_file_fields(run, tmp_path, mutate, field):
+    from .conftest import PRIORS
+
+    doc = json.loads(PRIORS.read_text())
+    mutate(doc)
+    (tmp_path / "p.json").write_text(json.dumps(doc))
+    r = run("priors", "table", tmp_path / "p.json", "--kind", "object-room")
+    one_line_error(r, "p.json", field)
+    assert r.stdout == ""
+
+
+def test_priors_build_refuses_empty_counts_and_merge_refuses_doubling(run, tmp_path):
+    from .conftest import PRIORS
+
+    csv = tmp_path / "scene.csv"
+    csv.write_text("image,scene_type,object\n1,,cup\n2,,bed\n")
+    r = run("-q", "priors", "build", "--scene-objects", csv, "-o", tmp_path / "p.json")
+    one_line_error(r, "scene.csv", "no counts")
+    r = run("priors", "merge", PRIORS, PRIORS, "-o", tmp_path / "m.json")
+    one_line_error(r, "given twice")
+    (tmp_path / "copy.json").write_text(PRIORS.read_text())
+    r = run("priors", "merge", PRIORS, tmp_path / "copy.json", "-o", tmp_path / "m.json")
+    one_line_error(r, "copy.json", "double")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["copy.json", "scene.csv"]
