@@ -404,9 +404,28 @@ def read_receptacles(path, vocab: Vocabulary) -> Source:
 # NYU-Depth V2 labelled set
 
 
-def _mat_string(f, ref) -> str:
-    arr = np.asarray(f[ref]).ravel()
+def _mat_string(f, ref, where) -> str:
+    import h5py
+
+    if not isinstance(ref, h5py.Reference) or not ref:
+        raise InputError(f"{where}: expected a MATLAB string (an object reference), got {ref!r}"[:200])
+    d = f[ref]
+    if not isinstance(d, h5py.Dataset) or d.dtype.kind not in "ui" or d.size > 10_000:
+        raise InputError(f"{where}: expected a MATLAB char array")
+    arr = np.asarray(d).ravel()
+    if arr.size and (arr.min() < 0 or arr.max() > 0x10FFFF):
+        raise InputError(f"{where}: character codes out of range")
     return "".join(chr(int(c)) for c in arr)
+
+
+def _mat_refs(f, key, path):
+    import h5py
+
+    d = f[key]
+    if not isinstance(d, h5py.Dataset) or d.dtype != h5py.ref_dtype:
+        raise InputError(f"{path}: {key}: expected a cell array of MATLAB strings (object references), got "
+                         f"{'a group' if not isinstance(d, h5py.Dataset) else d.dtype}")
+    return np.asarray(d).ravel()
 
 
 def read_nyu_mat(path, vocab: Vocabulary, progress: Progress = _quiet) -> Source:
@@ -414,7 +433,9 @@ def read_nyu_mat(path, vocab: Vocabulary, progress: Progress = _quiet) -> Source
     classes (of 894) present in its label image.
 
     ``labels`` (1449 × 640 × 480 uint16, 0 = unlabelled, k = ``names[k-1]``) is read one image at a
-    time, so memory stays at one label image whatever the file size.
+    time, so memory stays at one label image whatever the file size. Every field is checked: names
+    and scene types must be MATLAB strings, labels a 3-D array of non-negative integers; a file that
+    HDF5 cannot read (a corrupted byte) is one error naming it.
     """
     path = _require(path)
     import h5py
@@ -423,34 +444,52 @@ def read_nyu_mat(path, vocab: Vocabulary, progress: Progress = _quiet) -> Source
         f = h5py.File(path, "r")
     except OSError:
         raise InputError(f"{path}: not a MATLAB v7.3 (HDF5) file") from None
-    with f:
-        for key in ("sceneTypes", "names", "labels"):
-            if key not in f:
-                raise InputError(f"{path}: {key}: missing (not the labelled NYU-Depth V2 file)")
-        names = [_mat_string(f, r) for r in np.asarray(f["names"]).ravel()]
-        scene_refs = np.asarray(f["sceneTypes"]).ravel()
-        labels = f["labels"]
-        n_images = labels.shape[0]
-        if len(scene_refs) != n_images:
-            raise InputError(f"{path}: sceneTypes: {len(scene_refs)} entries for {n_images} label images")
-        mapped_names = [vocab.map(n) for n in names]
-        rooms_of_type: dict[str, int] = defaultdict(int)
-        pairs: dict[tuple[str, str], int] = defaultdict(int)
-        classes = {m for m in mapped_names if m is not None}
-        for i in range(n_images):
-            rt = vocab.map(_mat_string(f, scene_refs[i]))
-            ks = np.unique(labels[i])
-            if rt is None:
-                continue
-            rooms_of_type[rt] += 1
-            objs = {mapped_names[k - 1] for k in ks if 0 < k <= len(names)}
-            if any(k > len(names) for k in ks):
-                raise InputError(f"{path}: labels[{i}]: label {int(ks.max())} beyond the {len(names)} names")
-            for o in objs:
-                if o is not None:
-                    pairs[(o, rt)] += 1
-            if (i + 1) % 100 == 0 or i + 1 == n_images:
-                progress(f"{path.name}: {i + 1}/{n_images} label images")
+    try:
+        with f:
+            return _read_nyu(f, path, vocab, progress)
+    except (OSError, KeyError, ValueError, RuntimeError, TypeError) as exc:
+        if isinstance(exc, InputError):
+            raise
+        raise InputError(f"{path}: unreadable HDF5 data ({type(exc).__name__}: {str(exc)[:80]}); is the file corrupt?") from None
+
+
+def _read_nyu(f, path, vocab, progress) -> Source:
+    import h5py
+
+    for key in ("sceneTypes", "names", "labels"):
+        if key not in f:
+            raise InputError(f"{path}: {key}: missing (not the labelled NYU-Depth V2 file)")
+    names = [_mat_string(f, r, f"{path}: names[{i}]") for i, r in enumerate(_mat_refs(f, "names", path))]
+    scene_refs = _mat_refs(f, "sceneTypes", path)
+    labels = f["labels"]
+    if not isinstance(labels, h5py.Dataset) or labels.ndim != 3 or labels.dtype.kind not in "ui":
+        raise InputError(f"{path}: labels: expected a 3-D integer array (images x width x height), got "
+                         f"{'a group' if not isinstance(labels, h5py.Dataset) else f'{labels.ndim}-D {labels.dtype}'}")
+    n_images = labels.shape[0]
+    if n_images == 0:
+        raise InputError(f"{path}: labels: no label images")
+    if len(scene_refs) != n_images:
+        raise InputError(f"{path}: sceneTypes: {len(scene_refs)} entries for {n_images} label images")
+    mapped_names = [vocab.map(n) for n in names]
+    rooms_of_type: dict[str, int] = defaultdict(int)
+    pairs: dict[tuple[str, str], int] = defaultdict(int)
+    classes = {m for m in mapped_names if m is not None}
+    for i in range(n_images):
+        rt = vocab.map(_mat_string(f, scene_refs[i], f"{path}: sceneTypes[{i}]"))
+        ks = np.unique(labels[i])
+        if ks.size and ks.min() < 0:
+            raise InputError(f"{path}: labels[{i}]: negative label {int(ks.min())}")
+        if rt is None:
+            continue
+        rooms_of_type[rt] += 1
+        if any(k > len(names) for k in ks):
+            raise InputError(f"{path}: labels[{i}]: label {int(ks.max())} beyond the {len(names)} names")
+        objs = {mapped_names[k - 1] for k in ks if 0 < k <= len(names)}
+        for o in objs:
+            if o is not None:
+                pairs[(o, rt)] += 1
+        if (i + 1) % 100 == 0 or i + 1 == n_images:
+            progress(f"{path.name}: {i + 1}/{n_images} label images")
     return Source(f"nyu:{path.name}", "object-room", "images", classes,
                   {k: float(v) for k, v in rooms_of_type.items()}, {k: float(v) for k, v in pairs.items()},
                   {"file": str(path), "images": n_images})

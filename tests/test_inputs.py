@@ -677,3 +677,63 @@ def test_priors_build_refuses_empty_counts_and_merge_refuses_doubling(run, tmp_p
     r = run("priors", "merge", PRIORS, tmp_path / "copy.json", "-o", tmp_path / "m.json")
     one_line_error(r, "copy.json", "double")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["copy.json", "scene.csv"]
+
+
+# -- NYU-Depth V2 .mat ------------------------------------------------------------------------------------------
+
+
+def _nyu(path, scenes=("bedroom", "kitchen"), names=("bed", "cup"), labels=None, numeric=None, labels_as=None):
+    import h5py
+
+    from .test_priors import write_nyu_mat
+
+    if labels is None:
+        labels = np.zeros((len(scenes), 4, 3), dtype=np.uint16)
+        labels[:, 0, 0] = 1
+    write_nyu_mat(path, list(scenes), list(names), labels)
+    if numeric or labels_as is not None:
+        with h5py.File(path, "a") as f:
+            if numeric:
+                del f[numeric]
+                f.create_dataset(numeric, data=np.arange(len(scenes), dtype=float)[None, :])
+            if isinstance(labels_as, str) and labels_as == "group":
+                del f["labels"]
+                f.create_group("labels")
+            elif labels_as is not None:
+                del f["labels"]
+                labels_as = np.asarray(labels_as)
+                f.create_dataset("labels", data=labels_as)
+    return path
+
+
+@pytest.mark.parametrize("kw, words", [
+    ({"numeric": "sceneTypes"}, ["sceneTypes", "MATLAB strings"]),
+    ({"numeric": "names"}, ["names", "MATLAB strings"]),
+    ({"labels_as": "group"}, ["labels", "a group"]),
+    ({"labels_as": np.float64(3.0)}, ["labels", "3-D integer"]),
+    ({"labels_as": np.full((2, 4, 3), 0.5)}, ["labels", "3-D integer"]),
+    ({"labels": np.full((2, 4, 3), -1, dtype=np.int16)}, ["labels[0]", "negative"]),
+    ({"labels_as": np.zeros((0, 4, 3), np.uint16)}, ["labels", "no label images"]),
+])
+def test_nyu_mat_fields(run, tmp_path, kw, words):
+    p = _nyu(tmp_path / "nyu.mat", **kw)
+    r = run("-q", "priors", "build", "--nyu", p, "-o", tmp_path / "p.json")
+    one_line_error(r, "nyu.mat", *words)
+    assert not (tmp_path / "p.json").exists()
+
+
+def test_nyu_mat_corrupted_byte(run, tmp_path):
+    p = _nyu(tmp_path / "nyu.mat")
+    raw = bytearray(p.read_bytes())
+    rng = np.random.default_rng(0)
+    codes = set()
+    for _ in range(20):
+        bad = bytearray(raw)
+        bad[int(rng.integers(512, len(raw)))] ^= 0xFF
+        p.write_bytes(bytes(bad))
+        r = run("-q", "priors", "build", "--nyu", p, "-o", tmp_path / "p.json", "--overwrite")
+        assert r.exit_code in (0, 1) and "Traceback" not in r.output, r.output
+        if r.exit_code:
+            assert len(r.stderr.strip().splitlines()) == 1 and "nyu.mat" in r.stderr
+        codes.add(r.exit_code)
+    assert 1 in codes
