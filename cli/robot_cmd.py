@@ -8,7 +8,7 @@ import time
 
 import click
 
-from .options import fail, handle_errors, parse_xy, priors_opt
+from .options import _non_negative, _positive, fail, handle_errors, parse_xy, priors_opt
 from .search_cmd import _pop_search, _start, config_from, search_options
 
 DETECTION_TYPES = ["std_msgs/String", "vision_msgs/Detection2DArray", "darknet_ros_msgs/BoundingBoxes"]
@@ -26,6 +26,39 @@ def topic_options(f):
     return f
 
 
+def _probability(ctx, param, value):
+    if value is not None and not (0 <= value <= 1):  # NaN fails both comparisons
+        raise click.BadParameter(f"must lie in [0, 1], got {value}")
+    return value
+
+
+def _look_s(ctx, param, value):
+    value = _non_negative(ctx, param, value)
+    if value > 3600:
+        raise click.BadParameter(f"must be at most 3600 s (one look), got {value:g}")
+    return value
+
+
+def load_class_names(path) -> list[str]:
+    """One class name per line, line i = class id i (as a detector's names file, e.g. coco.names)."""
+    from objsearch.errors import InputError
+
+    try:
+        lines = open(path, encoding="utf-8").read().splitlines()
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the class names ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a text file of class names") from None
+    names = [x.strip() for x in lines]
+    while names and not names[-1]:
+        names.pop()
+    if not names:
+        raise InputError(f"{path}: no class names (one per line, line 1 = id 0)")
+    if any(not n for n in names):
+        raise InputError(f"{path}: line {names.index('') + 1}: empty class name")
+    return names
+
+
 def _topics(kw):
     from objsearch.rosmsg import TopicNames
 
@@ -39,14 +72,17 @@ def _topics(kw):
 @click.option("--index", type=click.IntRange(min=0), required=True, help="Which placement is hidden (counts from 0).")
 @click.option("--host", default="127.0.0.1", show_default=True, help="Address to bind (loopback unless told otherwise).")
 @click.option("--port", type=click.IntRange(0, 65535), default=9090, show_default=True)
-@click.option("--time-scale", type=float, default=1.0, show_default=True, help="Simulated clock runs K times faster than real time.")
+@click.option("--time-scale", type=float, default=1.0, show_default=True, callback=_positive,
+              help="Simulated clock runs K times faster than real time.")
 @click.option("--start", default="home", show_default=True, callback=_start, help="home, entrance (of the target's room) or X,Y[,YAW].")
 @click.option("--auth-secret", type=click.Path(dir_okay=False), default=None, help="Require rosauth with this shared secret.")
 @click.option("--certfile", type=click.Path(dir_okay=False), default=None, help="TLS certificate: serve wss://.")
 @click.option("--keyfile", type=click.Path(dir_okay=False), default=None)
-@click.option("--p-detect", type=float, default=0.9, show_default=True, help="Detection probability per frame when in view.")
-@click.option("--p-false", type=float, default=0.0, show_default=True, help="False-positive probability per frame.")
-@click.option("--fault", "faults", multiple=True, help="Test faults: drop-connection:N, abort:N, stop-pose:N, malformed:N (N = goal number).")
+@click.option("--p-detect", type=float, default=0.9, show_default=True, callback=_probability,
+              help="Detection probability per frame when in view.")
+@click.option("--p-false", type=float, default=0.0, show_default=True, callback=_probability,
+              help="False-positive probability per frame.")
+@click.option("--fault", "faults", multiple=True, help="Test faults: drop-connection:N, abort:N, stop-pose:N, malformed:N, binary:N (N = goal number).")
 @click.option("--camera", is_flag=True, help="Publish plain JPEG frames on the camera topic (for model: detectors).")
 @click.option("--log", "log_path", type=click.Path(dir_okay=False), default=None, help="JSON Lines log of what the robot received and did.")
 @click.option("--seed", type=int, default=0, show_default=True)
@@ -69,6 +105,8 @@ def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth
     from objsearch.simulation import RobotModel, load_placements, start_pose
     from objsearch.world import load_world
 
+    if keyfile and not certfile:
+        raise click.BadParameter("--keyfile needs --certfile (wss:// serves both)", param_hint="--keyfile")
     topics = _topics(kw)
     world = load_world(world_yaml)
     pls = load_placements(placements)
@@ -80,11 +118,16 @@ def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth
         pose = start_pose(world, "entrance", room.id if room else world.rooms[0].id)
     else:
         pose = start_pose(world, start, None)
+    from objsearch.mapio import in_bounds, world_to_cell
+
+    r, c = world_to_cell(world.map.info, pose[0], pose[1])
+    if not in_bounds(world.map.info, r, c) or not world.map.free[int(r), int(c)]:
+        raise click.BadParameter(f"{pose[0]:g},{pose[1]:g} is not on the free space of {world_yaml}'s map", param_hint="--start")
     f = Faults()
     for spec in faults:
         name, _, n = spec.partition(":")
         key = {"drop-connection": "drop_connection_at_goal", "abort": "abort_goal", "stop-pose": "stop_pose_after_goal",
-               "malformed": "malformed_at_goal"}.get(name)
+               "malformed": "malformed_at_goal", "binary": "binary_at_goal"}.get(name)
         if key is None or not n.isdigit():
             raise click.BadParameter(f"unknown fault {spec!r}", param_hint="--fault")
         setattr(f, key, int(n))
@@ -121,22 +164,31 @@ def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth
 @click.option("--target", required=True, help="Target class, e.g. cup.")
 @click.option("--bridge", default="ws://127.0.0.1:9090", show_default=True, help="rosbridge websocket URL (ws:// or wss://).")
 @click.option("--detector", default=None, help="topic:/NAME (detections topic) or model:FILE (in-process detector on the camera).")
-@click.option("--threshold", type=float, default=0.5, show_default=True, help="Minimum detection score.")
-@click.option("--look-s", type=float, default=1.0, show_default=True, help="Seconds to collect detections at each look.")
+@click.option("--threshold", type=float, default=0.5, show_default=True, callback=_probability, help="Minimum detection score, in [0, 1].")
+@click.option("--look-s", type=float, default=1.0, show_default=True, callback=_look_s, help="Seconds to collect detections at each look.")
+@click.option("--class-names", "class_names_path", type=click.Path(dir_okay=False), default=None,
+              help="Class names of vision_msgs ids, one per line (line 1 = id 0) [default: COCO's 80].")
 @click.option("--state", "state_path", type=click.Path(dir_okay=False), default=None, help="Save (and resume from) the search state here.")
 @click.option("--dry-run", is_flag=True, help="Plan and print the goals without moving the robot.")
 @click.option("--from", "from_xy", default=None, callback=parse_xy, help="With --dry-run: plan from X,Y instead of the robot's pose.")
 @click.option("--auth-secret", type=click.Path(dir_okay=False), default=None, help="rosauth: shared secret file for the MAC.")
-@click.option("--pose-timeout-s", type=float, default=15.0, show_default=True, help="No pose this long during a goal: cancel and stop.")
-@click.option("--reconnect-timeout-s", type=float, default=30.0, show_default=True)
+@click.option("--pose-timeout-s", type=float, default=15.0, show_default=True, callback=_positive,
+              help="No pose and no move_base status this long during a goal: cancel and stop.")
+@click.option("--reconnect-timeout-s", type=float, default=30.0, show_default=True, callback=_positive)
+@click.option("--max-reconnects", type=click.IntRange(min=0), default=5, show_default=True,
+              help="Stop (exit 4) when the connection was lost more often than this.")
+@click.option("--cafile", type=click.Path(dir_okay=False), default=None, help="wss://: trust this CA certificate (PEM).")
+@click.option("--insecure", is_flag=True, help="wss://: do not verify the server's certificate.")
+@click.option("--base-frame", default="base_footprint", show_default=True, help="Robot frame looked up in /tf (map → it).")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
               help="A PNG redrawn after every look: the updated map, the path, the segment looked at (watch it live).")
 @click.option("--seed", type=int, default=0, show_default=True)
 @search_options
 @topic_options
 @handle_errors
-def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s, state_path, dry_run, from_xy, auth_secret,
-                pose_timeout_s, reconnect_timeout_s, plot_path, seed, start, **kw):
+def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s, class_names_path, state_path, dry_run, from_xy,
+                auth_secret, pose_timeout_s, reconnect_timeout_s, max_reconnects, cafile, insecure, base_frame, plot_path,
+                seed, start, **kw):
     """Run the search on a ROS 1 robot through rosbridge: one JSON line per event on stdout.
 
     Events: planned, goal_sent, reached, looked, detected, updated, room_covered, found, gave_up
@@ -149,11 +201,24 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
       objsearch serve-robot examples/small_house/world.yaml --target cup \\
         --bridge ws://turtlebot:9090 --state cup.state.json
     """
+    import threading
+    from urllib.parse import urlparse
+
     from objsearch.priors import load_priors
-    from objsearch.robot import Auth, Exit, RobotError, RosbridgeRobot, serve
+    from objsearch.robot import Auth, Exit, RobotError, RosbridgeRobot, serve, strict_json
     from objsearch.vocabulary import normalise
     from objsearch.world import load_world
 
+    u = urlparse(bridge)
+    if u.scheme not in ("ws", "wss") or not u.hostname:
+        raise click.BadParameter(f"expected ws://HOST:PORT or wss://HOST:PORT, got {bridge!r}", param_hint="--bridge")
+    if cafile and insecure:
+        raise click.BadParameter("--cafile and --insecure exclude each other", param_hint="--insecure")
+    if (cafile or insecure) and u.scheme != "wss":
+        raise click.BadParameter("only with a wss:// --bridge", param_hint="--cafile/--insecure")
+    if cafile and not __import__("os").path.isfile(cafile):
+        raise click.BadParameter(f"{cafile}: no such file", param_hint="--cafile")
+    class_names = load_class_names(class_names_path) if class_names_path else None
     topics = _topics(kw)
     config, timing = config_from(_pop_search(kw))
     target = normalise(target)
@@ -161,10 +226,12 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
     p.check_target(target)
     world = load_world(world_yaml)
     out = sys.stdout
+    lock = threading.Lock()  # events come from the search and from roslibpy's thread
 
     def emit(kind, **fields):
-        out.write(json.dumps({"event": kind, "t": round(time.time(), 3), **fields}) + "\n")
-        out.flush()
+        with lock:
+            out.write(strict_json({"event": kind, "t": round(time.time(), 3), **fields}) + "\n")
+            out.flush()
 
     detect_fn = None
     if detector and detector.startswith("topic:"):
@@ -186,24 +253,40 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
     if dry_run and from_xy is not None:
         return _dry_run(world, p, target, config, from_xy, emit, seed, timing)
     auth = Auth.from_file(auth_secret) if auth_secret else None
-    try:
-        robot = RosbridgeRobot(bridge, topics, auth=auth, pose_timeout_s=pose_timeout_s,
-                               reconnect_timeout_s=reconnect_timeout_s, on_event=emit)
-    except RobotError as exc:
+    if state_path and __import__("os").path.exists(state_path):
+        from objsearch.robot import load_state, state_identity
+
+        doc = load_state(state_path, state_identity(world, target))  # refuse another search's state before connecting
+        if doc["loop"].get("found") is True:  # a finished search: say what it found, move nothing
+            emit("found", resumed=True, looks=doc["loop"].get("looks"), **(doc.get("found_at") or {}))
+            sys.exit(int(Exit.FOUND))
+
+    def robot_failure(exc):
         emit("robot_failure", error=str(exc))
         fail(str(exc), int(Exit.ROBOT_FAILURE))
+
+    try:
+        robot = RosbridgeRobot(bridge, topics, auth=auth, pose_timeout_s=pose_timeout_s, reconnect_timeout_s=reconnect_timeout_s,
+                               on_event=emit, class_names=class_names, max_reconnects=max_reconnects, cafile=cafile,
+                               insecure=insecure, base_frame=base_frame)
+    except RobotError as exc:
+        robot_failure(exc)
     try:
         if detect_fn is not None:
             robot.subscribe_camera()
-        if dry_run:
-            x, y, yaw = robot.pose()
-            return _dry_run(world, p, target, config, (x, y, yaw), emit, seed, timing)
+        else:
+            problem = robot.check_detection_topic()
+            if problem:
+                emit("detection_topic", error=problem)
+                robot_failure(RobotError(problem))
         try:
+            if dry_run:
+                x, y, yaw = robot.pose()
+                return _dry_run(world, p, target, config, (x, y, yaw), emit, seed, timing)
             code = serve(world, p, target, config, robot, emit, state_path, look_s, threshold, detect_fn, seed,
                          on_update=_live_plot(world, target, config, plot_path) if plot_path else None, timing=timing)
         except RobotError as exc:
-            emit("robot_failure", error=str(exc))
-            fail(str(exc), int(Exit.ROBOT_FAILURE))
+            robot_failure(exc)
     finally:
         robot.close()
     sys.exit(int(code))

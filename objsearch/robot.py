@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import base64
 import json
+import logging
 import math
 import os
 import signal
@@ -83,35 +84,197 @@ class Auth:
         return {"mac": mac, "client": self.client, "dest": self.dest, "rand": rand, "t": t, "level": self.level, "end": end}
 
 
+def strict_json(doc) -> str:
+    """One strict-JSON line: NaN and infinities (never valid JSON) become null."""
+
+    def clean(v):
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        return v
+
+    return json.dumps(clean(doc), allow_nan=False)
+
+
+def tls_options(host: str, cafile=None, insecure=False):
+    """Twisted TLS client options for wss://: the server's certificate is verified against the
+    system's trust store (or ``cafile``) and must name ``host``; ``insecure`` skips both checks."""
+    from twisted.internet import ssl
+
+    if insecure:
+        return ssl.CertificateOptions(verify=False)
+    trust = ssl.platformTrust()
+    if cafile is not None:
+        try:
+            trust = ssl.Certificate.loadPEM(open(cafile, "rb").read())
+        except OSError as exc:
+            raise InputError(f"{cafile}: cannot read the CA certificate ({exc.strerror})") from None
+        except Exception:  # OpenSSL's errors: not a PEM certificate
+            raise InputError(f"{cafile}: not a PEM certificate") from None
+    return ssl.optionsForClientTLS(host, trustRoot=trust)
+
+
+class _Link:
+    """What roslibpy's transport tells the robot beyond messages: malformed frames, close reasons.
+
+    roslibpy raises on a binary frame (autobahn then drops the connection: a reconnect loop) and
+    logs a traceback for a frame that is not JSON; the protocol below turns both into events.
+    """
+
+    on_malformed = staticmethod(lambda what: None)
+    on_status = staticmethod(lambda level, msg: None)
+    last_close_reason = ""
+    last_failure = ""  # why Twisted lost or could not make the connection (a TLS verification error...)
+
+
+def _install_transport(tls):
+    """Use objsearch's protocol and TLS options in roslibpy's Twisted factory (one per process)."""
+    from autobahn.twisted.websocket import connectWS
+    from roslibpy.comm import comm_autobahn as ca
+
+    class Protocol(ca.AutobahnRosBridgeProtocol):
+        def onMessage(self, payload, isBinary):
+            if isBinary:
+                _Link.on_malformed("binary frame")
+                return
+            try:
+                doc = json.loads(payload.decode("utf8"))
+            except (UnicodeDecodeError, json.JSONDecodeError):
+                _Link.on_malformed("frame is not JSON")
+                return
+            if not isinstance(doc, dict) or not isinstance(doc.get("op"), str):
+                _Link.on_malformed("frame without an op")
+                return
+            if doc["op"] == "status":  # roslibpy has no handler for it
+                _Link.on_status(str(doc.get("level", "")), str(doc.get("msg", "")))
+                return
+            try:
+                self.on_message(payload)
+            except Exception as exc:  # a handler raised: the message is unusable, the link is fine
+                _Link.on_malformed(f"{doc['op']}: {type(exc).__name__}")
+
+        def onClose(self, wasClean, code, reason):
+            _Link.last_close_reason = str(reason or "")
+
+    def _connect(self):
+        self.connector = connectWS(self, tls)
+
+    F = ca.AutobahnRosBridgeClientFactory
+    lost, failed = F.clientConnectionLost, F.clientConnectionFailed
+
+    def _lost(self, connector, reason):
+        _Link.last_failure = str(getattr(reason, "value", reason))
+        lost(self, connector, reason)
+
+    def _failed(self, connector, reason):
+        _Link.last_failure = str(getattr(reason, "value", reason))
+        failed(self, connector, reason)
+
+    if not getattr(F, "_objsearch", False):
+        F.clientConnectionLost, F.clientConnectionFailed, F._objsearch = _lost, _failed, True
+    F.protocol = Protocol
+    F._connect = _connect
+
+
+def _tls_probe(host, port, cafile=None) -> str | None:
+    """Why a TLS handshake with host:port fails verification (Twisted only says "aborted"), or None."""
+    import socket
+    import ssl
+
+    try:
+        ctx = ssl.create_default_context(cafile=cafile)
+        with socket.create_connection((host, port), timeout=5) as sock, ctx.wrap_socket(sock, server_hostname=host):
+            return None
+    except ssl.SSLCertVerificationError as exc:
+        return exc.verify_message or str(exc)
+    except (OSError, ssl.SSLError):
+        return None
+
+
+class _QuietLog(logging.Handler):
+    """roslibpy's and Twisted's log records: kept for error messages, never printed as tracebacks."""
+
+    def __init__(self):
+        super().__init__(logging.INFO)
+        self.records: list[str] = []
+
+    def emit(self, record):
+        msg = record.getMessage()
+        if record.exc_info and record.exc_info[1] is not None:
+            msg += f" {type(record.exc_info[1]).__name__}: {record.exc_info[1]}"
+        self.records = self.records[-30:] + [msg[:300]]
+
+
+def _compose(a, b):
+    """2D transform composition: pose b expressed in a's parent frame (x, y, yaw)."""
+    ax, ay, ath = a
+    bx, by, bth = b
+    c, s = math.cos(ath), math.sin(ath)
+    return ax + c * bx - s * by, ay + s * bx + c * by, math.atan2(math.sin(ath + bth), math.cos(ath + bth))
+
+
+class TransformTree:
+    """The latest 2D transform of every frame to its parent from /tf (tf2_msgs/TFMessage), and the
+    pose of a frame in the map frame by chaining them (map → odom → base_footprint on a TurtleBot)."""
+
+    def __init__(self):
+        self.parent: dict = {}  # child -> (parent, (x, y, yaw), time received)
+
+    def update(self, msg, now: float) -> None:
+        for t in msg["transforms"]:
+            tr = t["transform"]
+            x, y = float(tr["translation"]["x"]), float(tr["translation"]["y"])
+            yaw = rosmsg.yaw_of(tr["rotation"])
+            if not all(math.isfinite(v) for v in (x, y, yaw)):
+                raise ValueError("non-finite transform")
+            self.parent[t["child_frame_id"].lstrip("/")] = (t["header"]["frame_id"].lstrip("/"), (x, y, yaw), now)
+
+    def lookup(self, frame: str, child: str, now: float, max_age_s: float):
+        """Pose of ``child`` in ``frame``, or None when a link is missing or older than ``max_age_s``."""
+        pose = (0.0, 0.0, 0.0)
+        node = child
+        for _ in range(16):
+            if node == frame:
+                return pose
+            link = self.parent.get(node)
+            if link is None or now - link[2] > max_age_s:
+                return None
+            node, tf, _t = link
+            pose = _compose(tf, pose)
+        return None
+
+
 class RosbridgeRobot:
-    """amcl pose, move_base goals and detections over one rosbridge connection (roslibpy)."""
+    """amcl pose (or /tf), move_base goals and detections over one rosbridge connection (roslibpy)."""
+
+    STATUS_GRACE_S = 5.0  # a goal not in move_base's status this long after sending is sent again
+    TF_MAX_AGE_S = 1.0  # a /tf pose older than this gives way to the amcl pose
 
     def __init__(self, url: str, topics: rosmsg.TopicNames | None = None, auth: Auth | None = None,
                  connect_timeout_s=10.0, reconnect_timeout_s=30.0, pose_timeout_s=15.0, on_event=None,
-                 class_names=None):
+                 class_names=None, max_reconnects=5, cafile=None, insecure=False, base_frame="base_footprint"):
         import roslibpy
-        from roslibpy.comm import comm_autobahn
 
         u = urlparse(url)
         if u.scheme not in ("ws", "wss") or not u.hostname:
             raise InputError(f"--bridge: expected ws://HOST:PORT or wss://HOST:PORT, got {url!r}")
-        self.topics = topics or rosmsg.TopicNames()
-        self.on_event = on_event or (lambda kind, **kw: None)
-        self.reconnect_timeout_s = reconnect_timeout_s
-        self.pose_timeout_s = pose_timeout_s
-        self.class_names = class_names
-        self._lock = threading.Condition()
-        self._pose = None
-        self._pose_t = 0.0
-        self._results: dict = {}
-        self._detections: list = []
-        self._image = None
-        self._connected = False
-        self._closing = False
-        self._closed_by_server = 0
-        self.malformed = 0
-        self.active_goal: str | None = None
-        self._goal_seq = 0
+        self.url = url
+        self._init_state(topics, on_event, pose_timeout_s, reconnect_timeout_s, max_reconnects, class_names, auth)
+        self.base_frame = base_frame
+        tls = tls_options(u.hostname, cafile, insecure) if u.scheme == "wss" else None
+        self._log = _QuietLog()
+        for name in ("roslibpy", "twisted", "autobahn"):
+            lg = logging.getLogger(name)
+            lg.addHandler(self._log)
+            lg.propagate = False
+        _Link.on_malformed = lambda what: self._malformed(None, what)
+        _Link.on_status = self._on_bridge_status
+        _install_transport(tls)
+        from roslibpy.comm import comm_autobahn
+
         # reconnect quickly: roslibpy's factory backs off from initialDelay up to maxDelay
         comm_autobahn.AutobahnRosBridgeClientFactory.set_initial_delay(0.5)
         comm_autobahn.AutobahnRosBridgeClientFactory.set_max_delay(4.0)
@@ -119,17 +282,27 @@ class RosbridgeRobot:
         self.ros.on("close", self._on_close)
         self.ros.on("ready", self._on_ready)
         if auth is not None:
+            # rosbridge reads the first message of a connection as the auth: register it first
             self.ros.on("ready", lambda *a: self.ros.send_on_ready(roslibpy.Message({"op": "auth", **auth.message_args()})))
         try:
             self.ros.run(timeout=connect_timeout_s)
         except Exception as exc:  # roslibpy raises RosTimeoutError (or Twisted errors) when nothing answers
-            raise RobotError(f"cannot connect to rosbridge at {url} within {connect_timeout_s:g} s ({type(exc).__name__})") from None
+            why = _Link.last_close_reason or _Link.last_failure or type(exc).__name__
+            tls_why = _tls_probe(u.hostname, u.port or 9090, cafile) if tls is not None and not insecure else None
+            if tls_why:
+                raise RobotError(f"rosbridge at {url}: TLS certificate not accepted ({tls_why or why}); --cafile FILE "
+                                 "trusts a private CA, --insecure skips the check") from None
+            raise RobotError(f"cannot connect to rosbridge at {url} within {connect_timeout_s:g} s ({why})") from None
         T = roslibpy.Topic
         tp = self.topics
         self._pose_sub = T(self.ros, tp.pose, "geometry_msgs/PoseWithCovarianceStamped")
         self._pose_sub.subscribe(self._on_pose)
+        self._tf_sub = T(self.ros, "/tf", "tf2_msgs/TFMessage", throttle_rate=50)
+        self._tf_sub.subscribe(self._on_tf)
         self._result_sub = T(self.ros, tp.action("result"), "move_base_msgs/MoveBaseActionResult")
         self._result_sub.subscribe(self._on_result)
+        self._status_sub = T(self.ros, tp.action("status"), "actionlib_msgs/GoalStatusArray")
+        self._status_sub.subscribe(self._on_status)
         self._det_sub = T(self.ros, tp.detections, tp.detections_type)
         self._det_sub.subscribe(self._on_detections)
         self._goal_pub = T(self.ros, tp.action("goal"), "move_base_msgs/MoveBaseActionGoal")
@@ -145,96 +318,213 @@ class RosbridgeRobot:
                 self.close()
                 raise RobotError(f"rosbridge at {url} refused the authentication (wrong secret?)")
 
+    def _init_state(self, topics=None, on_event=None, pose_timeout_s=15.0, reconnect_timeout_s=30.0, max_reconnects=5,
+                    class_names=None, auth=None):
+        self.topics = topics or rosmsg.TopicNames()
+        self.on_event = on_event or (lambda kind, **kw: None)
+        self.pose_timeout_s = pose_timeout_s
+        self.reconnect_timeout_s = reconnect_timeout_s
+        self.max_reconnects = max_reconnects
+        self.class_names = class_names
+        self.auth = auth
+        self.url = getattr(self, "url", "")
+        self._lock = threading.Condition()
+        self._pose = None
+        self._pose_t = 0.0
+        self._tf = TransformTree()
+        self._tf_seen = False
+        self._status_t = 0.0
+        self._goal_status: dict = {}  # goal id -> latest status in move_base's status stream
+        self._results: dict = {}
+        self._detections: list = []
+        self._image = None
+        self._connected = False
+        self._ever_connected = False
+        self._connected_at = 0.0
+        self._got_message = False  # anything received on this connection
+        self._early_closes = 0  # closes by the bridge before it sent anything
+        self._bridge_said = ""  # the bridge's last status message
+        self._closing = False
+        self._closed_by_server = 0
+        self._reconnects = 0
+        self.malformed = 0
+        self.active_goal: str | None = None
+        self._goal_seq = 0
+
     # -- callbacks (roslibpy's thread) --------------------------------------------------------
 
     def _on_ready(self, *a):
         with self._lock:
-            was = self._connected
-            self._connected = True
+            if not self._connected and self._ever_connected:
+                self._reconnects += 1
+                # emitted before the waiting thread can see the connection: reconnected comes first
+                self.on_event("reconnected", reconnects=self._reconnects)
+            self._connected = self._ever_connected = True
+            self._connected_at = time.monotonic()
+            self._got_message = False
             self._lock.notify_all()
-        if not was and self._goal_seq:
-            self.on_event("reconnected")
 
     def _on_close(self, *a):
         with self._lock:
+            if self._connected and not self._got_message and time.monotonic() - self._connected_at < 3.0:
+                self._early_closes += 1
             self._connected = False
             self._closed_by_server += 1
+            if not self._closing:
+                self.on_event("connection_lost")
             self._lock.notify_all()
-        if not self._closing:
-            self.on_event("connection_lost")
+
+    def _on_bridge_status(self, level, msg):
+        self._bridge_said = msg
+        self.on_event("bridge_status", level=level, msg=msg)
+
+    def _seen(self):
+        self._got_message = True
+
+    def _malformed(self, topic, what=None):
+        self.malformed += 1
+        fields = {"topic": topic} if topic else {}
+        if what:
+            fields["what"] = what
+        self.on_event("malformed", **fields)
 
     def _on_pose(self, msg):
+        self._seen()
         try:
             pose = rosmsg.read_pose(msg)
             if not all(math.isfinite(v) for v in pose):
                 raise ValueError
         except (KeyError, TypeError, ValueError, AttributeError):
-            self.malformed += 1
-            self.on_event("malformed", topic=self.topics.pose)
+            self._malformed(self.topics.pose)
             return
         with self._lock:
             self._pose, self._pose_t = pose, time.monotonic()
             self._lock.notify_all()
 
+    def _on_tf(self, msg):
+        self._seen()
+        now = time.monotonic()
+        try:
+            self._tf.update(msg, now)
+        except (KeyError, TypeError, ValueError, AttributeError):
+            self._malformed("/tf")
+            return
+        pose = self._tf.lookup(self.topics.frame, self.base_frame, now, self.TF_MAX_AGE_S)
+        if pose is not None:
+            with self._lock:
+                self._pose, self._pose_t, self._tf_seen = pose, now, True
+                self._lock.notify_all()
+
     def _on_result(self, msg):
+        self._seen()
         try:
             gid = msg["status"]["goal_id"]["id"]
             status = int(msg["status"]["status"])
         except (KeyError, TypeError, ValueError):
-            self.malformed += 1
-            self.on_event("malformed", topic=self.topics.action("result"))
+            self._malformed(self.topics.action("result"))
             return
         with self._lock:
             self._results[gid] = status
             self._lock.notify_all()
 
+    def _on_status(self, msg):
+        """move_base's GoalStatusArray (5 Hz while it runs): the liveness signal during a goal."""
+        self._seen()
+        try:
+            statuses = {s["goal_id"]["id"]: int(s["status"]) for s in msg["status_list"]}
+        except (KeyError, TypeError, ValueError):
+            self._malformed(self.topics.action("status"))
+            return
+        with self._lock:
+            self._status_t = time.monotonic()
+            self._goal_status = statuses
+            for gid, st in statuses.items():
+                if st in rosmsg.TERMINAL and gid == self.active_goal:
+                    self._results.setdefault(gid, st)  # the result message may have been lost
+            self._lock.notify_all()
+
     def _on_detections(self, msg):
+        self._seen()
         try:
             dets = rosmsg.parse_detections(msg, self.topics.detections_type, self.class_names)
-        except (KeyError, TypeError, ValueError, AttributeError):
-            self.malformed += 1
-            self.on_event("malformed", topic=self.topics.detections)
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError):
+            self._malformed(self.topics.detections)
             return
         with self._lock:
             self._detections.append((time.monotonic(), dets))
             del self._detections[:-200]
 
     def _on_image(self, msg):
+        self._seen()
         with self._lock:
             self._image = msg
 
     # -- blocking calls ----------------------------------------------------------------------
 
+    EARLY_CLOSES = 3  # closes before the bridge sent anything that mean "authentication wanted"
+
+    def _auth_wanted(self) -> bool:
+        return self.auth is None and (self._early_closes >= self.EARLY_CLOSES or "authenticat" in self._bridge_said)
+
+    def _auth_hint(self) -> str:
+        if not self._auth_wanted():
+            return ""
+        said = f"said {self._bridge_said!r}" if self._bridge_said else \
+            f"closed the connection {self._early_closes} times before sending anything"
+        return f"; rosbridge at {self.url} {said}: does it require authentication (--auth-secret FILE)?"
+
     def pose(self, timeout_s: float | None = None) -> tuple[float, float, float]:
-        """The latest pose; waits up to ``timeout_s`` for a first one, then raises RobotError."""
+        """The latest pose (map → base frame from /tf where published, else amcl's); waits up to
+        ``timeout_s`` for a first one, then raises RobotError."""
         timeout_s = self.pose_timeout_s if timeout_s is None else timeout_s
         with self._lock:
-            if not self._lock.wait_for(lambda: self._pose is not None, timeout=timeout_s):
-                raise RobotError(f"no pose on {self.topics.pose} within {timeout_s:g} s")
+            if not self._lock.wait_for(lambda: self._pose is not None or self._auth_wanted(), timeout=timeout_s):
+                raise RobotError(f"no pose on {self.topics.pose} (or /tf) within {timeout_s:g} s{self._auth_hint()}")
+            if self._pose is None:
+                raise RobotError(f"no pose{self._auth_hint()}")
             return self._pose
 
     def _wait_connected(self):
         with self._lock:
-            if not self._lock.wait_for(lambda: self._connected, timeout=self.reconnect_timeout_s):
-                raise RobotError(f"rosbridge connection lost and not back within {self.reconnect_timeout_s:g} s")
+            if not self._lock.wait_for(lambda: self._connected or self._auth_wanted(), timeout=self.reconnect_timeout_s):
+                raise RobotError(f"rosbridge connection lost and not back within {self.reconnect_timeout_s:g} s"
+                                 f"{self._auth_hint()}")
+            if self._auth_wanted():
+                raise RobotError(f"rosbridge at {self.url} keeps closing the connection{self._auth_hint()}")
+            if self._reconnects > self.max_reconnects:
+                raise RobotError(f"rosbridge connection lost {self._reconnects} times (more than --max-reconnects "
+                                 f"{self.max_reconnects}){self._auth_hint()}")
 
     def go_to(self, x: float, y: float, yaw: float) -> NavResult:
         """Send a move_base goal and wait for its result.
 
-        A lost connection is waited out (roslibpy reconnects with back-off) and the goal re-sent;
-        no pose for ``pose_timeout_s`` while the goal is active cancels it and raises RobotError.
+        Liveness during a goal is move_base's status stream (5 Hz) or a pose: amcl does not
+        republish while the robot stands still. Neither for ``pose_timeout_s`` cancels the goal and
+        raises RobotError. A lost connection is waited out (roslibpy reconnects with back-off, at
+        most ``max_reconnects`` times); a goal that move_base still reports is waited for, one it
+        does not know is sent again.
         """
         import roslibpy
 
+        self._goal_seq += 1
+        gid = f"objsearch-{os.getpid()}-{self._goal_seq}"
+        msg = roslibpy.Message(rosmsg.move_base_goal(gid, x, y, yaw, self.topics.frame))
+        sends = 0
         while True:
             self._wait_connected()
-            self._goal_seq += 1
-            gid = f"objsearch-{os.getpid()}-{self._goal_seq}"
             with self._lock:
-                self.active_goal = gid
-                start_pose_t = self._pose_t
-            self._goal_pub.publish(roslibpy.Message(rosmsg.move_base_goal(gid, x, y, yaw, self.topics.frame)))
-            self.on_event("goal_sent", goal_id=gid, x=x, y=y, yaw=yaw)
+                known = gid in self._goal_status
+            if sends and known:
+                self.on_event("goal_resumed", goal_id=gid)
+            else:
+                if sends:
+                    time.sleep(min(4.0, 0.5 * 2 ** (sends - 1)))  # back off before sending again
+                with self._lock:
+                    self.active_goal = gid
+                    self._results.pop(gid, None)
+                self._goal_pub.publish(msg)
+                self.on_event("goal_sent", goal_id=gid, x=x, y=y, yaw=yaw)
+            sends += 1
             t_sent = time.monotonic()
             with self._lock:
                 while True:
@@ -243,28 +533,64 @@ class RosbridgeRobot:
                         self.active_goal = None
                         return _STATUS.get(status, NavResult.LOST)
                     if not self._connected:
-                        break  # re-send after reconnecting
-                    last = max(self._pose_t, start_pose_t, t_sent)
-                    if time.monotonic() - last > self.pose_timeout_s:
+                        break  # wait for the connection, then resume or re-send
+                    now = time.monotonic()
+                    last = max(self._pose_t, self._status_t, t_sent)
+                    if now - last > self.pose_timeout_s:
                         self.active_goal = None
                         self._lock.release()
                         try:
                             self.cancel(gid)
                         finally:
                             self._lock.acquire()
-                        raise RobotError(f"no pose on {self.topics.pose} for {self.pose_timeout_s:g} s during a goal: canceled it")
+                        raise RobotError(f"no pose on {self.topics.pose} and no status on {self.topics.action('status')} "
+                                         f"for {self.pose_timeout_s:g} s during a goal: canceled it")
+                    if (now - t_sent > self.STATUS_GRACE_S and self._status_t > t_sent
+                            and gid not in self._goal_status):
+                        if sends >= 3:
+                            self.active_goal = None
+                            return NavResult.LOST
+                        break  # move_base never saw it: send it again
                     self._lock.wait(timeout=0.1)
-            self.on_event("goal_interrupted", goal_id=gid)
+            if not self._connected:
+                self.on_event("goal_interrupted", goal_id=gid)
 
     def cancel(self, goal_id: str | None = None) -> None:
+        """Cancel one goal by its id. The stamp stays zero: actionlib reads a non-zero stamp as
+        "also cancel every goal stamped at or before it", other clients' goals included."""
         import roslibpy
 
         gid = goal_id or self.active_goal
         if gid is None or not self.ros.is_connected:
             return
-        self._cancel_pub.publish(roslibpy.Message({"stamp": rosmsg.stamp(), "id": gid}))
+        self._cancel_pub.publish(roslibpy.Message(rosmsg.cancel_goal(gid)))
         self.on_event("goal_canceled", goal_id=gid)
         time.sleep(0.2)  # let the message leave before a teardown
+
+    def check_detection_topic(self, timeout_s=3.0) -> str | None:
+        """Ask rosapi (when the bridge runs it) for the detection topic's type: a type other than
+        --detection-type, or one the bridge cannot load, would never deliver a detection (rosbridge
+        0.11 only logs it). Returns a problem as one line, or None."""
+        import roslibpy
+
+        tp = self.topics
+
+        def call(service, srv_type, args):
+            return roslibpy.Service(self.ros, service, srv_type).call(roslibpy.ServiceRequest(args), timeout=timeout_s)
+
+        try:
+            published = call("/rosapi/topic_type", "rosapi/TopicType", {"topic": tp.detections}).get("type", "")
+        except Exception:  # no rosapi on this bridge: nothing to check against
+            return None
+        if published and published != tp.detections_type:
+            return f"{tp.detections} has type {published}, not {tp.detections_type} (--detection-type)"
+        try:
+            call("/rosapi/message_details", "rosapi/MessageDetails", {"type": tp.detections_type})
+        except Exception as exc:
+            return f"the bridge cannot load {tp.detections_type} for {tp.detections} ({str(exc)[:120] or type(exc).__name__})"
+        if not published:
+            self.on_event("warning", msg=f"nothing publishes {tp.detections} yet")
+        return None
 
     def detections(self, window_s: float) -> list:
         """Every detection received during the next ``window_s`` seconds."""
@@ -291,7 +617,7 @@ class RosbridgeRobot:
         try:
             data = base64.b64decode(msg["data"])
         except (KeyError, TypeError, ValueError):
-            self.malformed += 1
+            self._malformed(self.topics.camera)
             return None
         return cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
 
@@ -327,13 +653,49 @@ def save_state(path, loop, extra) -> None:
         json.dump({"format": "objsearch-search-state", "loop": loop.state(), **extra}, fh)
 
 
-def load_state(path) -> dict:
+def state_identity(world, target) -> dict:
+    """What a saved search belongs to: a state is resumed only on the same world, map and target."""
+    import hashlib
+
+    import numpy as np
+
+    info = world.map.info
+    grid = hashlib.sha256(np.ascontiguousarray(world.map.data).tobytes()).hexdigest()[:16]
+    return {"target": target, "world": str(world.path), "rooms": [r.id for r in world.rooms],
+            "map": {"sha256_16": grid, "resolution": info.resolution, "width": info.width, "height": info.height,
+                    "origin": [info.origin_x, info.origin_y]}}
+
+
+# What SearchLoop.restore reads, and the JSON kind of each (search.py's SearchLoop.state()).
+_LOOP_FIELDS = {"room_order": list, "room_index": int, "prob": dict, "explored": dict, "looks": int,
+                "rooms_searched": list, "found": bool, "rng": dict}
+_KIND_NAMES = {list: "a list", int: "an integer", dict: "an object", bool: "true or false"}
+
+
+def load_state(path, identity: dict | None = None) -> dict:
+    """A saved search, checked: readable JSON of the right format, for the same target, world and
+    map as ``identity`` (each refused by name), with the fields a resume needs."""
     try:
         doc = json.loads(open(path, encoding="utf-8").read())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise InputError(f"{path}: not a readable search state ({exc})") from None
-    if doc.get("format") != "objsearch-search-state":
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the search state ({exc.strerror})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: not a readable search state (not JSON: {exc})") from None
+    if not isinstance(doc, dict) or doc.get("format") != "objsearch-search-state":
         raise InputError(f"{path}: format: not an objsearch search state")
+    if not isinstance(doc.get("loop"), dict):
+        raise InputError(f"{path}: loop: missing or not an object (a corrupt search state)")
+    for key, kind in _LOOP_FIELDS.items():
+        if not isinstance(doc["loop"].get(key), kind) or isinstance(doc["loop"].get(key), bool) and kind is int:
+            raise InputError(f"{path}: loop.{key}: missing or not {_KIND_NAMES[kind]} (a corrupt search state)")
+    if identity is not None:
+        if doc.get("target") != identity["target"]:
+            raise InputError(f"{path}: target: the saved search is for {doc.get('target')!r}, not {identity['target']!r}")
+        if "rooms" in doc and doc["rooms"] != identity["rooms"]:
+            raise InputError(f"{path}: world: the saved search is for {doc.get('world')} (rooms {doc['rooms']}), "
+                             f"not {identity['world']} (rooms {identity['rooms']})")
+        if "map" in doc and doc["map"] != identity["map"]:
+            raise InputError(f"{path}: map: the saved search was made on another map than {identity['world']}'s")
     return doc
 
 
@@ -350,17 +712,26 @@ def serve(world, priors, target, config, robot, emit, state_path=None, look_s=1.
     from .probmap import build_probmap
     from .search import SearchLoop
 
+    from .vocabulary import normalise
+
     loop = SearchLoop(world, priors, target, config, rng=seed, robot=timing)
+    identity = state_identity(world, target)
+    found_at = None
     if state_path and os.path.exists(state_path):
-        doc = load_state(state_path)
-        if doc.get("target") != target:
-            raise InputError(f"{state_path}: the saved search is for {doc.get('target')!r}, not {target!r}")
-        loop.restore(doc["loop"])
+        doc = load_state(state_path, identity)
+        try:
+            loop.restore(doc["loop"])
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
+            raise InputError(f"{state_path}: loop: a corrupt search state ({type(exc).__name__}: {exc})") from None
+        if loop.found:  # a finished search: say what it found, move nothing
+            found_at = doc.get("found_at") or {}
+            emit("found", resumed=True, looks=loop.s.looks, **found_at)
+            return Exit.FOUND
         emit("resumed", looks=loop.s.looks, room=loop.room)
 
     def checkpoint():
         if state_path:
-            save_state(state_path, loop, {"target": target, "world": str(world.path)})
+            save_state(state_path, loop, {**identity, **({"found_at": found_at} if found_at else {})})
 
     def handler(signum, frame):
         raise Interrupted(signum)
@@ -418,10 +789,11 @@ def serve(world, priors, target, config, robot, emit, state_path=None, look_s=1.
                     dets = detect_fn(robot)
                 else:
                     dets = robot.detections(look_s)
-                hits = [d for d in dets if d.cls == target and d.score >= threshold]
+                hits = [d for d in dets if normalise(d.cls) == target and d.score >= threshold]
                 emit("looked", viewpoint=v.id, segment=seg.q, detections=len(dets), detected=bool(hits))
                 if hits:
                     loop.looked(step, seg, True)
+                    found_at = {"x": v.x, "y": v.y, "yaw": round(seg.yaw, 6)}
                     checkpoint()
                     update(v, seg, True)
                     best = max(hits, key=lambda d: d.score)

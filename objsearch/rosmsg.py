@@ -74,6 +74,12 @@ def move_base_goal(goal_id: str, x, y, yaw, frame="map", t=None) -> dict:
             "goal": {"target_pose": {"header": header(frame, 0, t), "pose": pose_msg(x, y, yaw)}}}
 
 
+def cancel_goal(goal_id: str) -> dict:
+    """actionlib_msgs/GoalID cancelling one goal: zero stamp, since actionlib also cancels every
+    goal stamped at or before a non-zero stamp (other clients' goals too)."""
+    return {"stamp": {"secs": 0, "nsecs": 0}, "id": goal_id}
+
+
 def goal_status(goal_id: str, status: int, text="") -> dict:
     return {"goal_id": {"stamp": stamp(), "id": goal_id}, "status": status, "text": text}
 
@@ -85,25 +91,47 @@ class Detection:
     box: tuple = ()
 
 
+def _score(v) -> float:
+    s = float(v)
+    if not math.isfinite(s):
+        raise ValueError(f"detection score {v!r} is not a finite number")
+    return s
+
+
+def coco_names() -> tuple[str, ...]:
+    """The 80 COCO class names by contiguous id (0 = person, 41 = cup): what YOLO-family ROS nodes
+    put in vision_msgs' integer ids."""
+    from .detector import COCO_CLASSES
+
+    return COCO_CLASSES
+
+
 def parse_detections(msg: dict, msg_type: str, class_names: list[str] | None = None) -> list[Detection]:
     """Detections from std_msgs/String (JSON), vision_msgs/Detection2DArray or darknet BoundingBoxes.
 
-    Raises ValueError on a malformed message.
+    vision_msgs carries integer class ids: ``class_names`` maps them (COCO's by default; an id
+    outside the list stays its number). Raises ValueError on a malformed message or a score that
+    is not a finite number.
     """
     if msg_type == "std_msgs/String":
         doc = json.loads(msg["data"])
         items = doc.get("detections", doc) if isinstance(doc, dict) else doc
-        return [Detection(str(d["class"]), float(d.get("score", 1.0)), tuple(d.get("box", ()))) for d in items]
+        return [Detection(str(d["class"]), _score(d.get("score", 1.0)), tuple(d.get("box", ()))) for d in items]
     if msg_type == "vision_msgs/Detection2DArray":
+        names = coco_names() if class_names is None else class_names
         out = []
         for det in msg["detections"]:
             for hyp in det.get("results", []):
                 cid = hyp.get("id")
-                name = class_names[int(cid)] if class_names and isinstance(cid, int) and 0 <= cid < len(class_names) else str(cid)
-                out.append(Detection(name, float(hyp.get("score", 0.0))))
+                if isinstance(cid, str) and not cid.lstrip("-").isdigit():
+                    name = cid  # vision_msgs 3+ (ROS 2) carries class names as strings
+                else:
+                    i = int(cid)
+                    name = names[i] if 0 <= i < len(names) else str(i)
+                out.append(Detection(name, _score(hyp.get("score", 0.0))))
         return out
     if msg_type == "darknet_ros_msgs/BoundingBoxes":
-        return [Detection(str(b["Class"]), float(b.get("probability", 0.0)),
+        return [Detection(str(b["Class"]), _score(b.get("probability", 0.0)),
                           (b.get("xmin"), b.get("ymin"), b.get("xmax"), b.get("ymax"))) for b in msg["bounding_boxes"]]
     raise ValueError(f"unsupported detection type {msg_type}")
 
@@ -112,7 +140,7 @@ def detections_msg(dets: list[Detection], msg_type="std_msgs/String", class_name
     if msg_type == "std_msgs/String":
         return {"data": json.dumps({"detections": [{"class": d.cls, "score": d.score, "box": list(d.box)} for d in dets]})}
     if msg_type == "vision_msgs/Detection2DArray":
-        ids = {n: i for i, n in enumerate(class_names or [])}
+        ids = {n: i for i, n in enumerate(coco_names() if class_names is None else class_names)}
         return {"header": header(), "detections": [{"header": header(), "results": [{"id": ids.get(d.cls, -1), "score": d.score}],
                                                     "bbox": {"center": {"x": 320.0, "y": 240.0, "theta": 0.0}, "size_x": 50.0, "size_y": 50.0}}
                                                    for d in dets]}
@@ -120,6 +148,11 @@ def detections_msg(dets: list[Detection], msg_type="std_msgs/String", class_name
         return {"header": header(), "image_header": header(), "bounding_boxes": [
             {"probability": d.score, "xmin": 300, "ymin": 220, "xmax": 340, "ymax": 260, "id": 0, "Class": d.cls} for d in dets]}
     raise ValueError(f"unsupported detection type {msg_type}")
+
+
+def _map_info(info, t=None) -> dict:
+    return {"map_load_time": stamp(t), "resolution": info.resolution, "width": info.width, "height": info.height,
+            "origin": {"position": {"x": info.origin_x, "y": info.origin_y, "z": 0.0}, "orientation": quaternion(info.origin_yaw)}}
 
 
 def occupancy_grid(values, info, frame="map", t=None) -> dict:
@@ -131,9 +164,19 @@ def occupancy_grid(values, info, frame="map", t=None) -> dict:
     data = np.rint(100 * v / top).astype(np.int16)
     data[v <= 0] = 0
     return {"header": header(frame, 0, t),
-            "info": {"map_load_time": stamp(t), "resolution": info.resolution, "width": info.width, "height": info.height,
-                     "origin": {"position": {"x": info.origin_x, "y": info.origin_y, "z": 0.0}, "orientation": quaternion(info.origin_yaw)}},
+            "info": _map_info(info, t),
             "data": data[::-1].ravel().tolist()}
+
+
+def map_grid(data, info, frame="map", t=None) -> dict:
+    """nav_msgs/OccupancyGrid of a map as map_server publishes it (0 free, 100 occupied, -1 unknown;
+    ``data`` in image order, row 0 at the top: ROS's row 0 is the bottom)."""
+    import numpy as np
+
+    d = np.asarray(data, dtype=np.int8)
+    return {"header": header(frame, 0, t),
+            "info": _map_info(info, t),
+            "data": d[::-1].ravel().tolist()}
 
 
 def marker_array(viewpoints, best_id=None, segments=(), d_max=3.5, frame="map") -> dict:

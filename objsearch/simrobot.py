@@ -4,9 +4,11 @@ It offers what amcl, move_base and a detector node offer on a real robot: ``/amc
 (PoseWithCovarianceStamped, latched, published while moving), the move_base action topics
 (``/move_base/goal``, ``/status``, ``/feedback``, ``/result``, ``/cancel``) with realistic timing
 on the simulated clock (``time_scale`` times faster than real time), and detections of the hidden
-target whenever it is in view. Only the rosbridge operations a client needs are implemented:
-``subscribe``, ``unsubscribe``, ``advertise``, ``unadvertise``, ``publish``, ``auth`` (rosauth MAC),
-and ``call_service`` (answered with an error). Faults can be injected for tests.
+target whenever it is in view, and map_server's latched ``/map``. Only the rosbridge operations a
+client needs are implemented: ``subscribe``/``unsubscribe`` (by id), ``advertise``,
+``unadvertise``, ``publish`` (types checked as rosbridge checks them, with its wording), ``auth``
+(rosauth's MAC and time checks) and ``call_service`` (the rosapi basics; any other service gets
+rosbridge's error). Faults can be injected for tests.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import asyncio
 import json
 import math
 import signal
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -27,6 +30,41 @@ from .utility import geodesic_distance
 from .visibility import SensorModel, wrap_angle
 
 
+OPS = {"auth", "subscribe", "unsubscribe", "advertise", "unadvertise", "publish", "call_service", "set_level"}
+# rosbridge_library/internal/topics.py's wording (topic, new type, established type)
+TYPE_CONFLICT = "Tried to register topic %s with type %s but it is already established with type %s"
+
+# The fields of the messages clients publish to sim-robot (rosbridge refuses a field the type lacks).
+_HEADER = {"seq": None, "stamp": None, "frame_id": None}
+_POSE = {"position": {"x": None, "y": None, "z": None}, "orientation": {"x": None, "y": None, "z": None, "w": None}}
+_FIELDS = {
+    "move_base_msgs/MoveBaseActionGoal": {"header": _HEADER, "goal_id": {"stamp": None, "id": None},
+                                          "goal": {"target_pose": {"header": _HEADER, "pose": _POSE}}},
+    "actionlib_msgs/GoalID": {"stamp": None, "id": None},
+}
+KNOWN_TYPES = {"geometry_msgs/PoseWithCovarianceStamped", "nav_msgs/OccupancyGrid", "actionlib_msgs/GoalStatusArray",
+               "move_base_msgs/MoveBaseActionFeedback", "move_base_msgs/MoveBaseActionResult",
+               "move_base_msgs/MoveBaseActionGoal", "actionlib_msgs/GoalID", "std_msgs/String",
+               "vision_msgs/Detection2DArray", "darknet_ros_msgs/BoundingBoxes", "sensor_msgs/CompressedImage",
+               "visualization_msgs/MarkerArray", "tf2_msgs/TFMessage"}
+
+
+def unknown_field(msg, msg_type, fields=None, path=()):
+    """The dotted name of the first field of ``msg`` that ``msg_type`` lacks, or None (unknown
+    types are not checked)."""
+    fields = _FIELDS.get(msg_type) if fields is None else fields
+    if fields is None or not isinstance(msg, dict):
+        return None
+    for k, v in msg.items():
+        if k not in fields:
+            return ".".join(path + (k,))
+        if isinstance(fields[k], dict):
+            bad = unknown_field(v, msg_type, fields[k], path + (k,))
+            if bad:
+                return bad
+    return None
+
+
 @dataclass
 class Faults:
     """Test faults, counted in goals received (1 = the first goal)."""
@@ -35,6 +73,7 @@ class Faults:
     abort_goal: int | None = None  # move_base aborts this goal
     stop_pose_after_goal: int | None = None  # no more poses (and no motion) after this goal starts
     malformed_at_goal: int | None = None  # send a malformed message when this goal starts
+    binary_at_goal: int | None = None  # send a binary frame and a text frame that is not JSON
 
 
 @dataclass
@@ -51,7 +90,8 @@ class SimState:
 class SimRobot:
     def __init__(self, world, placement: Placement, start, sensor: SensorModel | None = None,
                  robot: RobotModel | None = None, robot_radius_m=0.18, time_scale=1.0, topics=None,
-                 auth_secret: str | None = None, faults: Faults | None = None, seed=0, log=None, camera=False):
+                 auth_secret: str | None = None, faults: Faults | None = None, seed=0, log=None, camera=False,
+                 class_names=None):
         self.world, self.placement = world, placement
         self.sensor = sensor or SensorModel()
         self.robot = robot or RobotModel()
@@ -62,13 +102,18 @@ class SimRobot:
         self.rng = np.random.default_rng(seed)
         self.passable = passable_grid(world, robot_radius_m)
         self.state = SimState(*start)
-        self.clients: dict = {}  # websocket -> {"subs": set, "authed": bool}
+        self.clients: dict = {}  # websocket -> {"subs": {topic: subscription ids}, "authed": bool}
+        self.advertised: dict = {}  # topic -> type, as clients advertised them
+        self.used_macs: set = set()
         self.latched: dict = {}
         self.received: dict = {}  # topic -> last message published by a client
         self.log = log
         self.camera = camera
         self._goal_task = None
+        self._active_stamp = None
+        self.known_goals: set = set()
         self._stop_pose = False
+        self.class_names = class_names
         self.server = None
 
     # -- helpers ---------------------------------------------------------------------------
@@ -93,7 +138,7 @@ class SimRobot:
         if latch:
             self.latched[topic] = msg
         for ws, c in list(self.clients.items()):
-            if topic in c["subs"]:
+            if c["subs"].get(topic):
                 await self.send(ws, {"op": "publish", "topic": topic, "msg": msg})
 
     async def publish_pose(self):
@@ -104,15 +149,43 @@ class SimRobot:
 
     # -- the websocket protocol --------------------------------------------------------------
 
+    def topic_types(self) -> dict:
+        """What rosbridge's master would report: the types of the topics this robot publishes,
+        and of those clients advertised."""
+        tp = self.topics
+        types = {tp.pose: "geometry_msgs/PoseWithCovarianceStamped", "/map": "nav_msgs/OccupancyGrid",
+                 tp.action("status"): "actionlib_msgs/GoalStatusArray",
+                 tp.action("feedback"): "move_base_msgs/MoveBaseActionFeedback",
+                 tp.action("result"): "move_base_msgs/MoveBaseActionResult",
+                 tp.action("goal"): "move_base_msgs/MoveBaseActionGoal", tp.action("cancel"): "actionlib_msgs/GoalID",
+                 tp.detections: tp.detections_type}
+        if self.camera:
+            types[tp.camera] = "sensor_msgs/CompressedImage"
+        return {**types, **self.advertised}
+
+    async def status(self, ws, msg, mid=None):
+        """An error as rosbridge sends it (op status, level error)."""
+        doc = {"op": "status", "level": "error", "msg": msg}
+        if mid is not None:
+            doc["id"] = mid
+        await self.send(ws, doc)
+
     async def handler(self, ws):
-        self.clients[ws] = {"subs": set(), "authed": self.auth_secret is None}
+        self.clients[ws] = {"subs": {}, "authed": self.auth_secret is None}
         self.event("connected")
         try:
             async for raw in ws:
+                if isinstance(raw, bytes):  # rosbridge reads binary frames only in BSON mode
+                    await self.status(ws, "binary frame: this bridge reads JSON text frames only")
+                    continue
                 try:
                     doc = json.loads(raw)
-                except (json.JSONDecodeError, TypeError):
-                    await self.send(ws, {"op": "status", "level": "error", "msg": "malformed JSON"})
+                except ValueError:
+                    await self.status(ws, "malformed JSON")
+                    continue
+                if not isinstance(doc, dict) or "op" not in doc:
+                    await self.status(ws, "Received a message without an op.  All messages require 'op' field with "
+                                          f"value one of: {sorted(OPS)}.  Original message was: {raw[:200]}")
                     continue
                 await self.on_message(ws, doc)
         except Exception:
@@ -121,52 +194,135 @@ class SimRobot:
             self.clients.pop(ws, None)
             self.event("disconnected")
 
+    def check_auth(self, doc) -> str | None:
+        """rosauth's checks: the MAC over the fields, the request time within 5 s of now, the end time
+        in the future; and (stricter than rosauth) a MAC is accepted once only. None when accepted."""
+        try:
+            t, end = int(doc.get("t", 0)), int(doc.get("end", 0))
+        except (TypeError, ValueError):
+            return "malformed auth"
+        if self.auth_secret is None:
+            return "authentication not configured"
+        now = time.time()
+        if abs(now - t) >= 5 or end <= now:
+            return "expired"
+        mac = doc.get("mac")
+        if mac != rosmsg.auth_mac(self.auth_secret, doc.get("client", ""), doc.get("dest", ""), doc.get("rand", ""),
+                                  t, doc.get("level", ""), end):
+            return "wrong MAC"
+        if mac in self.used_macs:
+            return "replayed"
+        self.used_macs.add(mac)
+        return None
+
     async def on_message(self, ws, doc):
         op = doc.get("op")
         c = self.clients[ws]
+        mid = doc.get("id")
         if op == "auth":
-            ok = self.auth_secret is not None and doc.get("mac") == rosmsg.auth_mac(
-                self.auth_secret, doc.get("client", ""), doc.get("dest", ""), doc.get("rand", ""),
-                int(doc.get("t", 0)), doc.get("level", ""), int(doc.get("end", 0)))
-            self.event("auth", ok=bool(ok))
-            if ok:
+            why = self.check_auth(doc)
+            self.event("auth", ok=why is None, **({"why": why} if why else {}))
+            if why is None:
                 c["authed"] = True
             else:
-                await self.send(ws, {"op": "status", "level": "error", "msg": "authentication failed"})
+                await self.status(ws, f"authentication failed ({why})")
                 await ws.close(code=4001, reason="authentication failed")
             return
         if not c["authed"]:
-            await self.send(ws, {"op": "status", "level": "error", "msg": "not authenticated"})
+            await self.status(ws, "not authenticated")
             await ws.close(code=4001, reason="not authenticated")
             return
+        if op not in OPS:
+            await self.status(ws, f"Unknown operation: {op}.  Allowed operations: {sorted(OPS)}", mid)
+            return
         topic = doc.get("topic")
+        if op in ("subscribe", "unsubscribe", "advertise", "unadvertise", "publish") and not isinstance(topic, str):
+            await self.status(ws, f"{op}: Expected a topic field but none was found.", mid)
+            return
+        known = self.topic_types()
         if op == "subscribe":
-            c["subs"].add(topic)
+            want = doc.get("type")
+            if want and topic in known and known[topic] != want:
+                await self.status(ws, f"{op}: " + TYPE_CONFLICT % (topic, want, known[topic]), mid)
+                return
+            c["subs"].setdefault(topic, set()).add(mid)
             if topic in self.latched:
                 await self.send(ws, {"op": "publish", "topic": topic, "msg": self.latched[topic]})
         elif op == "unsubscribe":
-            c["subs"].discard(topic)
-        elif op in ("advertise", "unadvertise"):
+            ids = c["subs"].get(topic)
+            if ids is not None:
+                ids.discard(mid) if mid is not None else ids.clear()
+                if not ids:
+                    del c["subs"][topic]
+        elif op == "advertise":
+            want = doc.get("type")
+            if want and topic in known and known[topic] != want:
+                await self.status(ws, f"{op}: " + TYPE_CONFLICT % (topic, want, known[topic]), mid)
+                return
+            if want:
+                self.advertised.setdefault(topic, want)
+        elif op == "unadvertise":
             pass
         elif op == "publish":
             msg = doc.get("msg", {})
+            bad = unknown_field(msg, known.get(topic))
+            if bad:
+                await self.status(ws, f"{op}: Message type {known[topic]} does not have a field {bad}", mid)
+                return
             self.received[topic] = msg
             if topic == self.topics.action("goal"):
                 await self.on_goal(msg)
             elif topic == self.topics.action("cancel"):
                 await self.on_cancel(msg)
         elif op == "call_service":
-            await self.send(ws, {"op": "service_response", "service": doc.get("service"), "id": doc.get("id"),
-                                 "values": {}, "result": False})
+            await self.call_service(ws, doc)
+
+    async def call_service(self, ws, doc):
+        """The rosapi services a client asks first; any other service: rosbridge's error."""
+        service, args = doc.get("service"), doc.get("args") or {}
+        reply = {"op": "service_response", "service": service}
+        if doc.get("id") is not None:
+            reply["id"] = doc["id"]
+        types = self.topic_types()
+        values = None
+        if service == "/rosapi/topics":
+            names = sorted(types)
+            values = {"topics": names, "types": [types[n] for n in names]}
+        elif service == "/rosapi/topic_type":
+            values = {"type": types.get(args.get("topic", ""), "")}
+        elif service == "/rosapi/get_time":
+            values = {"time": rosmsg.stamp()}
+        elif service == "/rosapi/message_details" and args.get("type") in KNOWN_TYPES:
+            values = {"typedefs": [{"type": args["type"], "fieldnames": [], "fieldtypes": [], "fieldarraylen": [],
+                                    "examples": [], "constnames": [], "constvalues": []}]}
+        if values is None:
+            if service == "/rosapi/message_details":
+                err = f"Unable to load the manifest for package {str(args.get('type', '')).split('/')[0]}"
+            else:
+                err = f"Service {service} does not exist"
+            await self.status(ws, f"call_service ServiceNotFoundException: {err}", doc.get("id"))
+            await self.send(ws, {**reply, "values": err, "result": False})
+        else:
+            await self.send(ws, {**reply, "values": values, "result": True})
 
     # -- move_base -----------------------------------------------------------------------------
 
     async def on_goal(self, msg):
-        gid = msg.get("goal_id", {}).get("id") or f"sim-{self.state.goals + 1}"
+        gid = (msg.get("goal_id") or {}).get("id") or f"sim-{self.state.goals + 1}"
+        if gid == self.state.active and gid in self.known_goals:
+            return  # actionlib ignores a goal id it already tracks
+        self.known_goals.add(gid)
         try:
+            pose = msg["goal"]["target_pose"]["pose"]
+            q = [float(pose["orientation"][k]) for k in ("x", "y", "z", "w")]
             x, y, yaw = rosmsg.read_pose(msg["goal"]["target_pose"])
-        except (KeyError, TypeError, ValueError):
+        except (KeyError, TypeError, ValueError, AttributeError):
             await self.finish(gid, rosmsg.REJECTED, "malformed goal")
+            return
+        norm = math.sqrt(sum(v * v for v in q))
+        if not (math.isfinite(norm) and norm > 1e-6 and math.isfinite(x) and math.isfinite(y)):
+            # move_base: "Aborting on goal because it was sent with an invalid quaternion"
+            await self.finish(gid, rosmsg.REJECTED, "invalid quaternion or position")
             return
         if self._goal_task is not None and not self._goal_task.done():
             self._goal_task.cancel()
@@ -174,14 +330,27 @@ class SimRobot:
         self.state.goals += 1
         n = self.state.goals
         self.event("goal", id=gid, x=x, y=y, yaw=yaw, n=n)
+        self.state.active, self.state.status = gid, rosmsg.PENDING  # accepted, not yet executing
+        await self.publish_status()
+        st = (msg.get("goal_id") or {}).get("stamp") or {}
+        self._active_stamp = (st.get("secs", 0), st.get("nsecs", 0))
         self._goal_task = asyncio.ensure_future(self.execute(gid, x, y, yaw, n))
 
     async def on_cancel(self, msg):
+        """actionlib's cancel: by id, and a non-zero stamp also cancels every goal stamped at or before it."""
         gid = msg.get("id", "")
-        self.event("cancel", id=gid)
-        if self._goal_task is not None and not self._goal_task.done() and (gid in ("", self.state.active)):
+        st = msg.get("stamp") or {}
+        stamped = bool(st.get("secs") or st.get("nsecs"))
+        self.event("cancel", id=gid, stamped=stamped)
+        active = self.state.active
+        hit = gid == "" and not stamped or gid == active or (stamped and self._active_stamp is not None
+                                                                and self._active_stamp <= (st.get("secs", 0), st.get("nsecs", 0)))
+        if self._goal_task is not None and not self._goal_task.done() and hit:
             self._goal_task.cancel()
-            await self.finish(self.state.active, rosmsg.PREEMPTED, "canceled")
+            self.state.status = rosmsg.PREEMPTING
+            await self.publish_status()
+            await self.sleep(0.2)  # move_base stops the base before it reports the preemption
+            await self.finish(active, rosmsg.PREEMPTED, "canceled")
 
     async def finish(self, gid, status, text=""):
         self.state.status = status
@@ -192,15 +361,24 @@ class SimRobot:
 
     async def execute(self, gid, x, y, yaw, n):
         s, info, f = self.state, self.world.map.info, self.faults
+        await self.sleep(0.2)  # move_base's planner picks the goal up at its next cycle
         s.active, s.status = gid, rosmsg.ACTIVE
+        await self.publish_status()
         if f.malformed_at_goal == n:
             for ws in list(self.clients):
                 await self.send(ws, "{not json")
                 await self.send(ws, {"op": "publish", "topic": self.topics.detections, "msg": {"data": "not json either"}})
                 await self.send(ws, {"op": "publish", "topic": self.topics.pose, "msg": {"pose": "garbage"}})
+        if f.binary_at_goal == n:
+            for ws in list(self.clients):
+                try:
+                    await ws.send(b"\x00\x01binary")
+                    await ws.send("{not json")  # raw text, not JSON-encoded
+                except Exception:
+                    pass
         if f.stop_pose_after_goal is not None and n > f.stop_pose_after_goal:
             self._stop_pose = True
-            return  # the robot is lost: no pose, no result
+            return  # the navigation stack is gone: no pose, no status, no result
         gr, gc = world_to_cell(info, x, y)
         r, c = world_to_cell(info, s.x, s.y)
         field_m = geodesic_distance(self.passable, (int(r), int(c)), info.resolution)
@@ -243,14 +421,19 @@ class SimRobot:
 
     # -- background publishers -------------------------------------------------------------------
 
+    async def publish_status(self):
+        """move_base's GoalStatusArray: actionlib publishes it at every transition and at 5 Hz."""
+        status_list = []
+        if self.state.active is not None:
+            status_list = [rosmsg.goal_status(self.state.active, self.state.status)]
+        await self.publish(self.topics.action("status"), {"header": rosmsg.header(), "status_list": status_list})
+
     async def status_loop(self):
         """GoalStatusArray at 5 Hz, as move_base publishes it (empty while idle: actionlib clients
         wait for a first status before they consider the server up)."""
         while True:
-            status_list = []
-            if self.state.active is not None:
-                status_list = [rosmsg.goal_status(self.state.active, self.state.status)]
-            await self.publish(self.topics.action("status"), {"header": rosmsg.header(), "status_list": status_list})
+            if not self._stop_pose:
+                await self.publish_status()
             await asyncio.sleep(0.2)
 
     async def detector_loop(self):
@@ -265,7 +448,7 @@ class SimRobot:
                     dets.append(rosmsg.Detection(pl.target, 0.8 + 0.2 * float(self.rng.random())))
             if not moving and self.rng.random() < self.robot.p_false:
                 dets.append(rosmsg.Detection(pl.target, 0.55))
-            await self.publish(self.topics.detections, rosmsg.detections_msg(dets, self.topics.detections_type))
+            await self.publish(self.topics.detections, rosmsg.detections_msg(dets, self.topics.detections_type, self.class_names))
             await asyncio.sleep(0.2)
 
     async def camera_loop(self):
@@ -293,6 +476,7 @@ class SimRobot:
                 pass
         async with websockets.serve(self.handler, host, port, ssl=ssl_context, max_size=2**24) as server:
             self.server = server
+            self.latched["/map"] = rosmsg.map_grid(self.world.map.data, self.world.map.info, self.topics.frame)
             await self.publish_pose()
             tasks = [asyncio.ensure_future(self.status_loop()), asyncio.ensure_future(self.detector_loop())]
             if self.camera:

@@ -237,13 +237,295 @@ def test_in_process_detector_on_camera_images(sim, tmp_path):
     assert kinds(ev)[-2:] == ["detected", "found"] and ev[-2]["score"] == pytest.approx(0.9, abs=1e-5)
 
 
-@pytest.mark.skipif(not __import__("shutil").which("openssl"), reason="needs openssl to make a test certificate")
-def test_wss_with_tls(sim, tmp_path):
-    key, cert = tmp_path / "key.pem", tmp_path / "cert.pem"
-    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out", str(cert),
-                    "-days", "1", "-subj", "/CN=127.0.0.1"], check=True, capture_output=True)
+def _certs(tmp_path, cn):
+    """A private CA and a server certificate it signed for ``cn`` (an IP address or a host name)."""
+    def run(*a):
+        subprocess.run(["openssl", *a], check=True, capture_output=True)
+
+    ca_key, ca, key, csr, cert = (tmp_path / n for n in ("ca.key", "ca.pem", "key.pem", "srv.csr", "cert.pem"))
+    run("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(ca_key), "-out", str(ca), "-days", "1",
+        "-subj", "/CN=objsearch test CA")
+    run("req", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out", str(csr), "-subj", f"/CN={cn}")
+    san = tmp_path / "san.ext"
+    san.write_text(f"subjectAltName={'IP' if cn[0].isdigit() else 'DNS'}:{cn}\n")
+    run("x509", "-req", "-in", str(csr), "-CA", str(ca), "-CAkey", str(ca_key), "-CAcreateserial", "-out", str(cert),
+        "-days", "1", "-extfile", str(san))
+    return ca, cert, key
+
+
+needs_openssl = pytest.mark.skipif(not __import__("shutil").which("openssl"), reason="needs openssl to make test certificates")
+
+
+@needs_openssl
+def test_wss_verifies_the_certificate(sim, tmp_path):
+    ca, cert, key = _certs(tmp_path, "127.0.0.1")
     s = sim("--certfile", str(cert), "--keyfile", str(key))
     assert s.url.startswith("wss://")
-    code, ev, err = serve(s.url)
+    code, ev, err = serve(s.url, "--cafile", str(ca))
     assert code == 0, err
     assert kinds(ev)[-1] == "found"
+    # the same server without the private CA: not trusted, refused in one line naming the way out
+    code, ev, err = serve(s.url)
+    assert code == 4 and "certificate" in err and "--cafile" in err and err.count("\n") == 1, err
+
+
+@needs_openssl
+def test_wss_certificate_for_another_host_is_refused_unless_insecure(sim, tmp_path):
+    ca, cert, key = _certs(tmp_path, "robot.example.org")
+    s = sim("--certfile", str(cert), "--keyfile", str(key))
+    code, ev, err = serve(s.url, "--cafile", str(ca))  # trusted CA, wrong name
+    assert code == 4 and "certificate" in err, err
+    code, ev, err = serve(s.url, "--insecure")
+    assert code == 0 and kinds(ev)[-1] == "found", err
+
+
+# -- defects the real stack showed -----------------------------------------------------------------
+
+
+def test_vision_msgs_ids_are_coco_names_unless_told_otherwise(tmp_path):
+    msg = {"detections": [{"results": [{"id": 41, "score": 0.8}]}, {"results": [{"id": 0, "score": 0.6}]}]}
+    # COCO's contiguous ids: 41 = cup, 0 = person (the 80-name list of the YOLO models)
+    assert [d.cls for d in rosmsg.parse_detections(msg, "vision_msgs/Detection2DArray")] == ["cup", "person"]
+    assert [d.cls for d in rosmsg.parse_detections(msg, "vision_msgs/Detection2DArray", ["a"] * 41 + ["mug"])] == ["mug", "a"]
+    names = tmp_path / "names.txt"
+    names.write_text("")
+    r = subprocess.run(CLI + ["serve-robot", str(EXAMPLE), "--target", "cup", "--bridge", "ws://127.0.0.1:1",
+                              "--class-names", str(names)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1 and "names.txt: no class names" in r.stderr
+
+
+def test_vision_msgs_detections_find_the_cup(sim, tmp_path):
+    s = sim("--detection-type", "vision_msgs/Detection2DArray")
+    code, ev, err = serve(s.url, "--detection-type", "vision_msgs/Detection2DArray")
+    assert code == 0, err
+    assert kinds(ev)[-2:] == ["detected", "found"] and ev[-2]["cls"] == "cup"
+
+
+def test_cancel_is_by_id_with_a_zero_stamp():
+    # actionlib cancels every goal stamped at or before a non-zero stamp: ours must stay zero
+    assert rosmsg.cancel_goal("objsearch-1-2") == {"stamp": {"secs": 0, "nsecs": 0}, "id": "objsearch-1-2"}
+
+
+def test_reconnected_is_emitted_before_a_waiting_goal_can_go_on():
+    from objsearch.robot import RosbridgeRobot
+
+    r = RosbridgeRobot.__new__(RosbridgeRobot)
+    seen = []
+    r._init_state(on_event=lambda kind, **kw: seen.append((kind, r._connected)))
+    r._on_ready()  # first connection: no event
+    r._on_close()
+    r._on_ready()
+    # "reconnected" went out while the connection still read as down: no goal_sent can precede it
+    assert seen == [("connection_lost", False), ("reconnected", False)]
+
+
+def test_transform_tree_chains_map_odom_base():
+    from objsearch.robot import TransformTree
+
+    def tf(parent, child, x, y, yaw):
+        return {"header": {"frame_id": parent}, "child_frame_id": child,
+                "transform": {"translation": {"x": x, "y": y, "z": 0.0}, "rotation": rosmsg.quaternion(yaw)}}
+
+    import math
+
+    t = TransformTree()
+    t.update({"transforms": [tf("map", "odom", 1.0, 2.0, math.pi / 2), tf("odom", "base_footprint", 1.0, 0.0, 0.1)]}, 0.0)
+    # by hand: odom's x axis is map's y axis, so 1 m along odom x is (1, 2) + (0, 1); yaw pi/2 + 0.1
+    x, y, yaw = t.lookup("map", "base_footprint", 0.5, 1.0)
+    assert (x, y, yaw) == pytest.approx((1.0, 3.0, math.pi / 2 + 0.1))
+    assert t.lookup("map", "base_footprint", 2.0, 1.0) is None  # stale
+    assert t.lookup("map", "camera", 0.5, 1.0) is None  # not in the tree
+
+
+def test_detection_topic_of_another_type_is_refused_through_rosapi(sim):
+    s = sim()
+    code, ev, err = serve(s.url, "--detector", "topic:/amcl_pose")
+    assert code == 4, err
+    assert "/amcl_pose has type geometry_msgs/PoseWithCovarianceStamped, not std_msgs/String" in err
+    assert [e["event"] for e in ev][-2:] == ["detection_topic", "robot_failure"]
+
+
+def test_dry_run_without_a_pose_is_a_robot_failure_event(sim):
+    s = sim()
+    code, ev, err = serve(s.url, "--dry-run", "--pose-topic", "/nobody", "--pose-timeout-s", "1")
+    assert code == 4 and "no pose" in err, err
+    assert kinds(ev)[-1] == "robot_failure"
+
+
+def test_bridge_wanting_authentication_is_named(sim, tmp_path):
+    (tmp_path / "secret").write_text("0123456789abcdef\n")
+    s = sim("--auth-secret", str(tmp_path / "secret"))
+    code, ev, err = serve(s.url, timeout=60)
+    assert code == 4 and "--auth-secret" in err and "authentication" in err and err.count("\n") == 1, err
+    assert "Traceback" not in err
+
+
+# -- the fault campaign ----------------------------------------------------------------------------
+
+
+def test_binary_and_garbage_frames_are_events_not_a_reconnect_loop(sim, tmp_path):
+    s = sim("--fault", "binary:1")
+    code, ev, err = serve(s.url)
+    assert code == 0, err
+    assert "Traceback" not in err
+    bad = [e for e in ev if e["event"] == "malformed"]
+    assert {e.get("what") for e in bad} >= {"binary frame", "frame is not JSON"}
+    assert "connection_lost" not in kinds(ev)
+    assert sum(1 for e in s.events() if e["event"] == "connected") == 1
+
+
+def test_reconnects_are_bounded(sim, tmp_path):
+    s = sim("--fault", "drop-connection:1")
+    code, ev, err = serve(s.url, "--max-reconnects", "0", "--state", str(tmp_path / "s.json"))
+    assert code == 4 and "--max-reconnects 0" in err, err
+    assert (tmp_path / "s.json").exists()
+
+
+def test_events_are_strict_json():
+    from objsearch.robot import strict_json
+
+    assert strict_json({"score": float("inf"), "p": [1.0, float("nan")]}) == '{"score": null, "p": [1.0, null]}'
+    with pytest.raises(ValueError):  # an infinite score is a malformed detection, never a hit
+        rosmsg.parse_detections({"data": '{"detections": [{"class": "cup", "score": Infinity}]}'}, "std_msgs/String")
+
+
+@pytest.mark.parametrize("opt,value", [("--threshold", "nan"), ("--threshold", "5"), ("--pose-timeout-s", "nan"),
+                                       ("--look-s", "-1"), ("--look-s", "nan"), ("--look-s", "1e12"),
+                                       ("--reconnect-timeout-s", "0"), ("--max-reconnects", "-1")])
+def test_options_are_validated_before_connecting(opt, value):
+    # an unreachable bridge: had the option been accepted, this would be exit 4 after a timeout
+    r = subprocess.run(CLI + ["serve-robot", str(EXAMPLE), "--target", "cup", "--bridge", "ws://127.0.0.1:1", opt, value],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and opt in r.stderr, r.stderr
+
+
+def test_finished_state_reports_and_foreign_or_corrupt_states_are_refused(sim, tmp_path):
+    s = sim()
+    state = tmp_path / "s.json"
+    code, ev, err = serve(s.url, "--state", str(state))
+    assert code == 0, err
+    first = ev[-1]
+    code, ev, err = serve("ws://127.0.0.1:1", "--state", str(state))  # no robot needed to say so
+    assert code == 0, err
+    assert kinds(ev) == ["found"] and ev[0]["resumed"] is True
+    assert (ev[0]["x"], ev[0]["y"], ev[0]["looks"]) == (first["x"], first["y"], first["looks"])
+    doc = json.loads(state.read_text())
+    for change, field in [({"target": "laptop"}, "target"), ({"rooms": ["hall"]}, "world"),
+                          ({"map": {**doc["map"], "sha256_16": "0" * 16}}, "map")]:
+        other = tmp_path / f"{field}.json"
+        other.write_text(json.dumps({**doc, **change}))
+        code, ev, err = serve("ws://127.0.0.1:1", "--state", str(other))
+        assert code == 1 and f"{other}: {field}:" in err and err.count("\n") == 1, err
+    for text in ("{not json", json.dumps({"format": "objsearch-search-state"}),
+                 json.dumps({**doc, "loop": {**doc["loop"], "prob": 3, "found": False}})):
+        bad = tmp_path / "bad.json"
+        bad.write_text(text)
+        code, ev, err = serve("ws://127.0.0.1:1", "--state", str(bad))
+        assert code == 1 and str(bad) in err and "Traceback" not in err and err.count("\n") == 1, err
+
+
+# -- sim-robot ------------------------------------------------------------------------------------
+
+
+def test_sim_auth_refuses_expired_and_replayed_macs(tmp_path):
+    import time
+
+    from objsearch.robot import Auth
+    from objsearch.simrobot import SimRobot
+
+    sim = SimRobot.__new__(SimRobot)
+    sim.auth_secret, sim.used_macs = "0123456789abcdef", set()
+    good = Auth(sim.auth_secret).message_args()
+    assert sim.check_auth(good) is None
+    assert sim.check_auth(good) == "replayed"
+    old = Auth(sim.auth_secret).message_args()
+    old["t"] -= 10  # rosauth: the request time must lie within 5 s of now
+    old["mac"] = rosmsg.auth_mac(sim.auth_secret, old["client"], old["dest"], old["rand"], old["t"], old["level"], old["end"])
+    assert sim.check_auth(old) == "expired"
+    ended = dict(Auth(sim.auth_secret, valid_s=-1).message_args())
+    assert sim.check_auth(ended) == "expired"
+    assert sim.check_auth({**Auth("another secret 16").message_args()}) == "wrong MAC"
+    assert abs(good["t"] - time.time()) < 5
+
+
+@pytest.mark.parametrize("args,hint", [(["--keyfile", "k.pem"], "--keyfile"), (["--time-scale", "0"], "--time-scale"),
+                                       (["--time-scale", "nan"], "--time-scale"), (["--time-scale", "-2"], "--time-scale"),
+                                       (["--start", "100,100"], "--start")])
+def test_sim_robot_refuses_bad_options(args, hint):
+    r = subprocess.run(CLI + ["sim-robot", str(EXAMPLE), "--placements", str(PLACEMENTS), "--index", "0", "--port", "0", *args],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and hint in r.stderr, r.stderr
+
+
+def _ws(url):
+    from websockets.sync.client import connect
+
+    return connect(url, open_timeout=10)
+
+
+def _recv_until(ws, pred, n=200):
+    for _ in range(n):
+        doc = json.loads(ws.recv(timeout=10))
+        if pred(doc):
+            return doc
+    raise AssertionError("no such message")
+
+
+def test_sim_robot_speaks_like_rosbridge(sim):
+    s = sim()
+    with _ws(s.url) as ws:
+        # latched /map, as map_server: the example map, 500 x 500 cells, row 0 at the bottom
+        ws.send(json.dumps({"op": "subscribe", "id": "m1", "topic": "/map", "type": "nav_msgs/OccupancyGrid"}))
+        m = _recv_until(ws, lambda d: d.get("topic") == "/map")["msg"]
+        assert (m["info"]["width"], m["info"]["height"]) == (500, 500) and len(m["data"]) == 250000
+        assert set(m["data"]) <= {-1, 0, 100}
+        # a subscription with another type than the topic's: rosbridge's wording
+        ws.send(json.dumps({"op": "subscribe", "id": "x", "topic": "/amcl_pose", "type": "std_msgs/String"}))
+        st = _recv_until(ws, lambda d: d["op"] == "status")
+        assert st["msg"] == ("subscribe: Tried to register topic /amcl_pose with type std_msgs/String but it is already "
+                             "established with type geometry_msgs/PoseWithCovarianceStamped") and st["id"] == "x"
+        # a published message with a field its type lacks
+        ws.send(json.dumps({"op": "publish", "id": "p", "topic": "/move_base/cancel", "msg": {"id": "a", "colour": 1}}))
+        st = _recv_until(ws, lambda d: d["op"] == "status")
+        assert st["msg"] == "publish: Message type actionlib_msgs/GoalID does not have a field colour"
+        # services: the rosapi basics, and rosbridge's error for any other
+        ws.send(json.dumps({"op": "call_service", "id": "s1", "service": "/rosapi/topic_type", "args": {"topic": "/map"}}))
+        r = _recv_until(ws, lambda d: d["op"] == "service_response")
+        assert r["result"] is True and r["values"] == {"type": "nav_msgs/OccupancyGrid"}
+        ws.send(json.dumps({"op": "call_service", "id": "s2", "service": "/rosapi/topics"}))
+        r = _recv_until(ws, lambda d: d["op"] == "service_response")
+        assert "/amcl_pose" in r["values"]["topics"] and len(r["values"]["types"]) == len(r["values"]["topics"])
+        ws.send(json.dumps({"op": "call_service", "id": "s3", "service": "/rosapi/get_time"}))
+        assert set(_recv_until(ws, lambda d: d["op"] == "service_response")["values"]["time"]) == {"secs", "nsecs"}
+        ws.send(json.dumps({"op": "call_service", "id": "s4", "service": "/no/such"}))
+        r = _recv_until(ws, lambda d: d["op"] == "service_response")
+        assert r["result"] is False and r["values"] == "Service /no/such does not exist" and r["id"] == "s4"
+        # a binary frame: a status error, and the connection stays
+        ws.send(b"\x00\x01")
+        assert "binary frame" in _recv_until(ws, lambda d: d["op"] == "status")["msg"]
+
+
+def test_sim_robot_unsubscribe_by_id_and_goal_states(sim):
+    s = sim()
+    with _ws(s.url) as ws:
+        for sid in ("a", "b"):
+            ws.send(json.dumps({"op": "subscribe", "id": sid, "topic": "/move_base/status"}))
+        ws.send(json.dumps({"op": "unsubscribe", "id": "a", "topic": "/move_base/status"}))
+        _recv_until(ws, lambda d: d.get("topic") == "/move_base/status")  # "b" still gets it
+        # a goal with a zero quaternion is rejected, never executed
+        goal = rosmsg.move_base_goal("g0", 5.2, -3.5, 0.0)
+        goal["goal"]["target_pose"]["pose"]["orientation"] = {"x": 0, "y": 0, "z": 0, "w": 0}
+        ws.send(json.dumps({"op": "publish", "topic": "/move_base/goal", "msg": goal}))
+        seen = []
+        _recv_until(ws, lambda d: seen.extend(x["status"] for x in d["msg"]["status_list"] if x["goal_id"]["id"] == "g0")
+                    or rosmsg.REJECTED in seen)
+        # a goal far away: PENDING, ACTIVE, then a cancel: PREEMPTING, PREEMPTED
+        ws.send(json.dumps({"op": "publish", "topic": "/move_base/goal", "msg": rosmsg.move_base_goal("g1", -8.0, 2.0, 0.0)}))
+        seen = []
+        _recv_until(ws, lambda d: seen.extend(x["status"] for x in d["msg"]["status_list"] if x["goal_id"]["id"] == "g1")
+                    or rosmsg.ACTIVE in seen)
+        ws.send(json.dumps({"op": "publish", "topic": "/move_base/cancel", "msg": rosmsg.cancel_goal("g1")}))
+        _recv_until(ws, lambda d: seen.extend(x["status"] for x in d["msg"]["status_list"] if x["goal_id"]["id"] == "g1")
+                    or rosmsg.PREEMPTED in seen)
+    order = [st for i, st in enumerate(seen) if i == 0 or seen[i - 1] != st]
+    assert order == [rosmsg.PENDING, rosmsg.ACTIVE, rosmsg.PREEMPTING, rosmsg.PREEMPTED]

@@ -1,0 +1,172 @@
+"""Start and stop the real ROS 1 test stack (rosmaster, rosapi, rosbridge, rosauth, the stand-in
+TurtleBot) on 127.0.0.1 with free ports; every process is stopped by its PID.
+
+Needs the stack that tests/ros1/setup_ros1.sh builds (``OBJSEARCH_ROS1``, default /opt/objsearch-ros1).
+"""
+
+from __future__ import annotations
+
+import os
+import shlex
+import signal
+import socket
+import subprocess
+import time
+import xmlrpc.client
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+PREFIX = Path(os.environ.get("OBJSEARCH_ROS1", "/opt/objsearch-ros1"))
+ROS_PYTHON = "/usr/bin/python3"
+
+
+def missing() -> str | None:
+    """Why the stack cannot run here, or None."""
+    if not Path("/usr/bin/rosmaster").exists():
+        return "no /usr/bin/rosmaster (Debian's ros-core): run tests/ros1/setup_ros1.sh as root"
+    if not (PREFIX / "ready").exists() or not (PREFIX / "env.sh").exists():
+        return f"no ROS 1 test stack in {PREFIX}: run tests/ros1/setup_ros1.sh as root"
+    return None
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def stack_env(tmp: Path, master_port: int) -> dict:
+    """The environment of env.sh, plus loopback-only ROS settings and a private ROS_HOME."""
+    out = subprocess.run(["bash", "-c", f"source {shlex.quote(str(PREFIX / 'env.sh'))} && env -0"], capture_output=True,
+                         check=True, env={"PATH": "/usr/bin:/bin"}).stdout
+    env = dict(x.split("=", 1) for x in out.decode().split("\0") if "=" in x)
+    env.pop("ROS_HOSTNAME", None)
+    home = tmp / "ros_home"
+    home.mkdir(exist_ok=True)
+    env.update(ROS_MASTER_URI=f"http://127.0.0.1:{master_port}", ROS_IP="127.0.0.1", ROS_HOME=str(home),
+               ROS_LOG_DIR=str(home / "log"), PYTHONUNBUFFERED="1", LANG="C.UTF-8")
+    return env
+
+
+class Stack:
+    def __init__(self, tmp: Path):
+        self.tmp = Path(tmp)
+        self.master_port = free_port()
+        self.env = stack_env(self.tmp, self.master_port)
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.bridge_port = None
+        self.secret_file = None
+
+    # -- processes ------------------------------------------------------------------------------
+
+    def start(self, name, argv, ready=None, timeout=30.0):
+        with open(self.tmp / f"{name}.log", "ab") as log:  # the child keeps its own descriptor
+            p = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=self.env, cwd=self.tmp,
+                                 start_new_session=True)
+        self.procs[name] = p
+        if ready is not None:
+            t0 = time.monotonic()
+            while not ready():
+                if p.poll() is not None:
+                    raise RuntimeError(f"{name} exited with {p.returncode}: {self.log(name)[-2000:]}")
+                if time.monotonic() - t0 > timeout:
+                    raise RuntimeError(f"{name} not ready within {timeout:g} s: {self.log(name)[-2000:]}")
+                time.sleep(0.1)
+        return p
+
+    def log(self, name) -> str:
+        path = self.tmp / f"{name}.log"
+        return path.read_text(errors="replace") if path.exists() else ""
+
+    def stop(self, name, sig=signal.SIGINT, timeout=10.0):
+        p = self.procs.pop(name, None)
+        if p is None or p.poll() is not None:
+            return
+        p.send_signal(sig)
+        try:
+            p.wait(timeout)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(5)
+
+    def kill(self, name):
+        self.stop(name, signal.SIGKILL)
+
+    def close(self):
+        for name in reversed(list(self.procs)):
+            self.stop(name)
+
+    # -- the graph -----------------------------------------------------------------------------
+
+    def call_master(self, method, *args):
+        """One call of the master's XML-RPC API (the proxy's socket closed after it)."""
+        with xmlrpc.client.ServerProxy(f"http://127.0.0.1:{self.master_port}") as m:
+            return getattr(m, method)("/test", *args)
+
+    def _master_up(self):
+        try:
+            return self.call_master("getSystemState")[0] == 1
+        except OSError:
+            return False
+
+    def _has_service(self, name):
+        try:
+            code, _, uri = self.call_master("lookupService", name)
+            return code == 1
+        except OSError:
+            return False
+
+    def _has_topic_publisher(self, topic):
+        try:
+            _, _, state = self.call_master("getSystemState")
+        except OSError:
+            return False
+        return any(t == topic and nodes for t, nodes in state[0])
+
+    def up(self, robot_args=(), authenticate=False, secret="0123456789abcdef"):
+        self.start("rosmaster", ["/usr/bin/rosmaster", "--core", "-p", str(self.master_port)], ready=self._master_up)
+        if authenticate:
+            self.secret_file = self.tmp / "secret.txt"
+            self.secret_file.write_text(secret + "\n")  # rosauth: exactly 16 characters on one line
+            self.call_master("setParam", "/ros_mac_authentication/secret_file_location", str(self.secret_file))
+            self.start("rosauth", [str(PREFIX / "bin" / "ros_mac_authentication")],
+                       ready=lambda: self._has_service("/authenticate"))
+        self.start("rosapi", [ROS_PYTHON, str(PREFIX / "src/rosbridge_suite/rosapi/scripts/rosapi_node")],
+                   ready=lambda: self._has_service("/rosapi/topic_type"))
+        self.start("robot", [ROS_PYTHON, str(HERE / "fake_turtlebot.py"), "--log", str(self.tmp / "robot.jsonl"),
+                             *map(str, robot_args)], ready=lambda: "fake_turtlebot ready" in self.log("robot"))
+        self.start_bridge(authenticate)
+        return self
+
+    def start_bridge(self, authenticate=False, port=None):
+        self.bridge_port = port or self.bridge_port or free_port()
+        argv = [ROS_PYTHON, str(HERE / "rosbridge_loopback.py"), str(self.bridge_port)]
+        if authenticate:
+            argv.append("--authenticate")
+
+        def listening():
+            try:
+                with socket.create_connection(("127.0.0.1", self.bridge_port), timeout=0.2):
+                    return True
+            except OSError:
+                return False
+
+        self.start("rosbridge", argv, ready=listening)
+
+    @property
+    def url(self):
+        return f"ws://127.0.0.1:{self.bridge_port}"
+
+    def robot_events(self):
+        import json
+
+        path = self.tmp / "robot.jsonl"
+        return [json.loads(x) for x in path.read_text().splitlines()] if path.exists() else []
+
+    def ros_python(self, code, *args, timeout=60):
+        """Run a rospy snippet (Debian's python, this stack's environment); returns stdout."""
+        r = subprocess.run([ROS_PYTHON, "-c", code, *map(str, args)], capture_output=True, text=True, env=self.env,
+                           timeout=timeout, cwd=self.tmp)
+        if r.returncode != 0:
+            raise RuntimeError(f"rospy snippet failed ({r.returncode}): {r.stderr[-3000:]}")
+        return r.stdout

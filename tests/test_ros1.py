@@ -1,0 +1,249 @@
+"""serve-robot against a real ROS 1 stack: Debian's rosmaster, rospy and actionlib, rosbridge_suite
+0.11.17 and rosauth from the vendored sources (tests/ros1/setup_ros1.sh builds them; .ci/run does),
+and the project's stand-in TurtleBot node (tests/ros1/fake_turtlebot.py), all on 127.0.0.1.
+
+Skipped, with the reason, where the stack is not installed.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from .conftest import EXAMPLE
+from .ros1 import stack as ros1
+
+pytestmark = pytest.mark.skipif(ros1.missing() is not None, reason=str(ros1.missing()))
+pytest.importorskip("roslibpy")
+
+CLI = [sys.executable, "-m", "objsearch_cli.main"]
+HOME = ("6.0", "-4.9", "1.5708")  # the example world's home pose
+CUP = ("6.9", "0.85")  # placement 0 of examples/small_house/targets.yaml
+
+
+@pytest.fixture
+def stack(tmp_path):
+    s = ros1.Stack(tmp_path)
+    yield s
+    s.close()
+
+
+def robot_args(*extra):
+    return ["--map", str(EXAMPLE.parent / "map.yaml"), "--x", HOME[0], "--y", HOME[1], "--yaw", HOME[2],
+            "--target-x", CUP[0], "--target-y", CUP[1], *extra]
+
+
+def serve_cmd(url, *args):
+    return CLI + ["serve-robot", str(EXAMPLE), "--target", "cup", "--bridge", url, "--look-s", "0.6", *args]
+
+
+def serve(url, *args, timeout=150):
+    r = subprocess.run(serve_cmd(url, *args), capture_output=True, text=True, timeout=timeout)
+    return r.returncode, [json.loads(x) for x in r.stdout.splitlines() if x.startswith("{")], r.stderr
+
+
+def kinds(events):
+    return [e["event"] for e in events]
+
+
+def no_traceback(err):
+    assert "Traceback" not in err, err
+
+
+@pytest.mark.parametrize("dtype,topic", [("std_msgs/String", "/objsearch/detections"),
+                                         ("vision_msgs/Detection2DArray", "/detector/detections"),
+                                         ("darknet_ros_msgs/BoundingBoxes", "/darknet_ros/bounding_boxes")])
+def test_found_end_to_end(stack, tmp_path, dtype, topic):
+    stack.up(robot_args())
+    code, ev, err = serve(stack.url, "--detection-type", dtype, "--detector", f"topic:{topic}",
+                          "--state", str(tmp_path / "s.json"))
+    no_traceback(err)
+    assert code == 0, err
+    k = kinds(ev)
+    assert k[-2:] == ["detected", "found"] and "goal_sent" in k
+    goals = [e for e in stack.robot_events() if e["event"] == "goal"]
+    sent = [e for e in ev if e["event"] == "goal_sent"]
+    # every goal serve-robot sent reached actionlib's server, in the map frame, at the planned pose
+    assert len(goals) == len(sent)
+    for g, s in zip(goals, sent):
+        assert g["frame"] == "map" and abs(g["x"] - s["x"]) < 1e-9 and abs(g["y"] - s["y"]) < 1e-9
+    found = ev[-1]
+    assert ((found["x"] - float(CUP[0])) ** 2 + (found["y"] - float(CUP[1])) ** 2) ** 0.5 <= 3.0
+
+
+def test_aborted_goal_is_unreachable_and_search_goes_on(stack, tmp_path):
+    stack.up(robot_args("--abort", "1"))
+    code, ev, err = serve(stack.url, "--state", str(tmp_path / "s.json"))
+    no_traceback(err)
+    assert code == 0, err
+    bad = [e for e in ev if e["event"] == "unreachable"]
+    assert len(bad) == 1 and bad[0]["result"] == "aborted"
+    assert kinds(ev)[-1] == "found"
+
+
+def test_robot_standing_still_before_moving_is_not_a_failure(stack, tmp_path):
+    # amcl stays silent while move_base plans; the action status stream says the goal is alive
+    stack.up(robot_args("--delay-s", "4"))
+    code, ev, err = serve(stack.url, "--pose-timeout-s", "2", "--state", str(tmp_path / "s.json"))
+    no_traceback(err)
+    assert code == 0, err
+    assert "robot_failure" not in kinds(ev)
+
+
+def _start_and_wait(url, *args, until="goal_sent"):
+    p = subprocess.Popen(serve_cmd(url, *args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines = []
+    for line in p.stdout:
+        lines.append(json.loads(line))
+        if lines[-1]["event"] == until:
+            break
+    return p, lines
+
+
+def test_bridge_killed_and_restarted_mid_goal(stack, tmp_path):
+    stack.up(robot_args("--speed", "0.5"))
+    p, lines = _start_and_wait(stack.url, "--state", str(tmp_path / "s.json"))
+    stack.kill("rosbridge")
+    time.sleep(1.0)
+    stack.start_bridge()
+    out, err = p.communicate(timeout=150)
+    lines += [json.loads(x) for x in out.splitlines() if x.startswith("{")]
+    no_traceback(err)
+    assert p.returncode == 0, err
+    k = kinds(lines)
+    assert "connection_lost" in k and "reconnected" in k and k[-1] == "found"
+    assert k.index("connection_lost") < k.index("reconnected")
+    after = k[k.index("reconnected"):]
+    assert "goal_sent" in after or "goal_resumed" in after
+
+
+def test_sigint_mid_goal_preempts_saves_and_resumes(stack, tmp_path):
+    stack.up(robot_args("--speed", "0.3"))
+    state = tmp_path / "s.json"
+    p, lines = _start_and_wait(stack.url, "--state", str(state))
+    gid = lines[-1]["goal_id"]
+    time.sleep(0.5)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=30)
+    lines += [json.loads(x) for x in out.splitlines() if x.startswith("{")]
+    no_traceback(err)
+    assert p.returncode == 130, err
+    assert kinds(lines)[-1] == "interrupted"
+    time.sleep(0.5)
+    rec = stack.robot_events()
+    assert {"event": "cancel", "id": gid, "stamp": 0.0} in rec  # by id, zero stamp
+    assert rec[-1]["event"] == "result" and rec[-1]["status"] == "preempted"  # actionlib preempted it
+    saved = json.loads(state.read_text())
+    assert saved["target"] == "cup" and saved["loop"]["found"] is False
+    code, ev, err = serve(stack.url, "--state", str(state))
+    assert code == 0 and kinds(ev)[0] == "resumed" and kinds(ev)[-1] == "found", err
+
+
+SECOND_CLIENT = r"""
+import sys, rospy, actionlib
+from move_base_msgs.msg import MoveBaseAction, MoveBaseGoal
+rospy.init_node("second_client", anonymous=True)
+c = actionlib.SimpleActionClient("move_base", MoveBaseAction)
+assert c.wait_for_server(rospy.Duration(20))
+g = MoveBaseGoal()
+g.target_pose.header.frame_id = "map"
+g.target_pose.pose.position.x, g.target_pose.pose.position.y = 6.0, -2.9
+g.target_pose.pose.orientation.w = 1.0
+c.send_goal(g)
+print("sent", flush=True)
+sys.stdin.readline()
+c.wait_for_result(rospy.Duration(30))
+print(c.get_state(), flush=True)
+"""
+
+
+def test_second_clients_goal_survives_our_cancel(stack, tmp_path):
+    """serve-robot cancels its own goal only (zero stamp): another actionlib client's goal, sent
+    before the cancel, runs to the end. A cancel stamped "now" would preempt it (actionlib)."""
+    from objsearch.robot import RosbridgeRobot
+
+    stack.up(robot_args("--speed", "0.5"))
+    other = subprocess.Popen([ros1.ROS_PYTHON, "-c", SECOND_CLIENT], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True, env=stack.env, cwd=tmp_path)
+    try:
+        assert other.stdout.readline().strip() == "sent", other.stderr.read()
+        time.sleep(0.5)
+        robot = RosbridgeRobot(stack.url, connect_timeout_s=10)
+        try:
+            time.sleep(1.0)
+            robot.cancel("objsearch-0-1")  # a goal of ours that already ended
+            time.sleep(1.0)
+        finally:
+            robot.close()
+        out, err = other.communicate("\n", timeout=60)
+    finally:
+        if other.poll() is None:
+            other.kill()
+    assert out.split()[-1] == "3", err  # actionlib GoalStatus.SUCCEEDED
+    assert any(e["event"] == "cancel" and e["id"] == "objsearch-0-1" for e in stack.robot_events())
+
+
+def test_rosauth_right_and_wrong_secret(stack, tmp_path):
+    stack.up(robot_args(), authenticate=True, secret="0123456789abcdef")
+    (tmp_path / "bad").write_text("fedcba9876543210\n")
+    code, ev, err = serve(stack.url, "--auth-secret", str(tmp_path / "bad"), timeout=60)
+    no_traceback(err)
+    assert code == 4 and "refused the authentication" in err and err.count("\n") == 1, err
+    code, ev, err = serve(stack.url, timeout=60, *("--pose-timeout-s", "20"))
+    no_traceback(err)
+    assert code == 4 and "authentication" in err, err  # none given: the message names it
+    code, ev, err = serve(stack.url, "--auth-secret", str(stack.secret_file), "--state", str(tmp_path / "s.json"))
+    no_traceback(err)
+    assert code == 0 and kinds(ev)[-1] == "found", err
+
+
+LISTENER = r"""
+import json, sys, rospy
+from nav_msgs.msg import OccupancyGrid
+from visualization_msgs.msg import MarkerArray
+rospy.init_node("listener", anonymous=True)
+got = {}
+rospy.Subscriber("/objsearch/probability_map", OccupancyGrid, lambda m: got.setdefault("map", m))
+rospy.Subscriber("/objsearch/viewpoints", MarkerArray, lambda m: got.setdefault("markers", m))
+print("listening", flush=True)
+t0 = rospy.Time.now()
+while not rospy.is_shutdown() and len(got) < 2 and (rospy.Time.now() - t0).to_sec() < 60:
+    rospy.sleep(0.1)
+m, mk = got["map"], got["markers"]
+print(json.dumps({"width": m.info.width, "height": m.info.height, "resolution": m.info.resolution,
+                  "max": max(m.data), "min": min(m.data), "frame": m.header.frame_id,
+                  "types": sorted({k.type for k in mk.markers}), "actions": sorted({k.action for k in mk.markers})}))
+"""
+
+
+def test_probability_map_and_markers_arrive_as_ros_messages(stack, tmp_path):
+    stack.up(robot_args())
+    listener = subprocess.Popen([ros1.ROS_PYTHON, "-c", LISTENER], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True, env=stack.env, cwd=tmp_path)
+    try:
+        assert listener.stdout.readline().strip() == "listening", listener.stderr.read()
+        code, ev, err = serve(stack.url)
+        assert code == 0, err
+        out, lerr = listener.communicate(timeout=70)
+    finally:
+        if listener.poll() is None:
+            listener.kill()
+    got = json.loads(out.strip().splitlines()[-1])
+    # the example map: 500 x 500 cells of 0.05 m; values scaled to 0..100 (100 = the most likely cell)
+    assert (got["width"], got["height"], got["resolution"]) == (500, 500, pytest.approx(0.05))
+    assert got["max"] == 100 and got["min"] >= 0 and got["frame"] == "map"
+    assert {0, 2} <= set(got["types"]) and 3 in got["actions"]  # spheres and arrows after a DELETEALL
+
+
+def test_detection_topic_of_another_type_is_named(stack, tmp_path):
+    stack.up(robot_args())
+    code, ev, err = serve(stack.url, "--detector", "topic:/detector/detections", timeout=60)
+    no_traceback(err)
+    assert code == 4, err
+    assert "/detector/detections has type vision_msgs/Detection2DArray, not std_msgs/String" in err
+    assert ev[-2]["event"] == "detection_topic" and ev[-1]["event"] == "robot_failure"
