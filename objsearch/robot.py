@@ -208,6 +208,27 @@ class _QuietLog(logging.Handler):
         self.records = self.records[-30:] + [msg[:300]]
 
 
+_twisted_quiet = False
+
+
+def _quiet_twisted(handler: _QuietLog) -> None:
+    """Give Twisted's log a destination, so it stops printing errors (tracebacks of sends on a
+    connection the bridge just closed) to stderr; the records stay for error messages."""
+    global _twisted_quiet
+    if _twisted_quiet:
+        return
+    from twisted.logger import formatEvent, globalLogBeginner
+
+    def observer(event):
+        text = formatEvent(event) or ""
+        if event.get("log_failure") is not None:
+            text += f" {event['log_failure'].getErrorMessage()}"
+        handler.records = handler.records[-30:] + [text[:300]]
+
+    globalLogBeginner.beginLoggingTo([observer], discardBuffer=True, redirectStandardIO=False)
+    _twisted_quiet = True
+
+
 def _compose(a, b):
     """2D transform composition: pose b expressed in a's parent frame (x, y, yaw)."""
     ax, ay, ath = a
@@ -270,6 +291,7 @@ class RosbridgeRobot:
             lg = logging.getLogger(name)
             lg.addHandler(self._log)
             lg.propagate = False
+        _quiet_twisted(self._log)
         _Link.on_malformed = lambda what: self._malformed(None, what)
         _Link.on_status = self._on_bridge_status
         _install_transport(tls)

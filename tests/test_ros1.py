@@ -162,30 +162,53 @@ print(c.get_state(), flush=True)
 """
 
 
+def bridge_snippet(code, url, timeout=60):
+    """Run RosbridgeRobot code in a fresh process (roslibpy's reactor runs once per process)."""
+    r = subprocess.run([sys.executable, "-c", "import sys\nfrom objsearch.robot import RosbridgeRobot\n"
+                        "robot = RosbridgeRobot(sys.argv[1], connect_timeout_s=10)\ntry:\n"
+                        + "".join(f"    {x}\n" for x in code.strip().splitlines()) + "finally:\n    robot.close()\n", url],
+                       capture_output=True, text=True, timeout=timeout)
+    assert r.returncode == 0, r.stderr
+    return r.stdout
+
+
 def test_second_clients_goal_survives_our_cancel(stack, tmp_path):
     """serve-robot cancels its own goal only (zero stamp): another actionlib client's goal, sent
     before the cancel, runs to the end. A cancel stamped "now" would preempt it (actionlib)."""
-    from objsearch.robot import RosbridgeRobot
-
     stack.up(robot_args("--speed", "0.5"))
     other = subprocess.Popen([ros1.ROS_PYTHON, "-c", SECOND_CLIENT], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True, env=stack.env, cwd=tmp_path)
     try:
         assert other.stdout.readline().strip() == "sent", other.stderr.read()
         time.sleep(0.5)
-        robot = RosbridgeRobot(stack.url, connect_timeout_s=10)
-        try:
-            time.sleep(1.0)
-            robot.cancel("objsearch-0-1")  # a goal of ours that already ended
-            time.sleep(1.0)
-        finally:
-            robot.close()
+        # a goal of ours that already ended, canceled as serve-robot's teardown does
+        bridge_snippet("import time\ntime.sleep(1.0)\nrobot.cancel('objsearch-0-1')\ntime.sleep(1.0)", stack.url)
         out, err = other.communicate("\n", timeout=60)
     finally:
         if other.poll() is None:
             other.kill()
     assert out.split()[-1] == "3", err  # actionlib GoalStatus.SUCCEEDED
     assert any(e["event"] == "cancel" and e["id"] == "objsearch-0-1" for e in stack.robot_events())
+
+
+TURN = """
+import json, math
+print(robot.go_to(6.0, -4.9, 1.5708 + 0.4).value)
+import time
+time.sleep(0.5)
+print(json.dumps(robot.pose()))
+"""
+
+
+@pytest.mark.parametrize("tf", [True, False], ids=["tf", "amcl-only"])
+def test_pose_after_turning_in_place_comes_from_tf(stack, tf):
+    # a turn of 0.4 rad < pi/6: amcl does not republish, so only /tf knows the new heading
+    stack.up(robot_args(*([] if tf else ["--no-tf"])))
+    out = bridge_snippet(TURN, stack.url).split("\n")
+    assert out[0] == "succeeded"
+    x, y, yaw = json.loads(out[1])
+    assert (x, y) == (pytest.approx(6.0, abs=1e-6), pytest.approx(-4.9, abs=1e-6))
+    assert yaw == pytest.approx(1.5708 + 0.4 if tf else 1.5708, abs=1e-6)
 
 
 def test_rosauth_right_and_wrong_secret(stack, tmp_path):
