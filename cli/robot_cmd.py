@@ -192,9 +192,11 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
     """Run the search on a ROS 1 robot through rosbridge: one JSON line per event on stdout.
 
     Events: planned, goal_sent, reached, looked, detected, updated, room_covered, found, gave_up
-    (and unreachable, connection_lost, reconnected, malformed, interrupted). Exit codes:
-    0 found, 3 not found after covering every room, 4 robot failure, 1 error, 2 usage,
-    130 interrupted (state saved).
+    (and unreachable, connection_lost, reconnected, goal_resumed, malformed, bridge_status, warning,
+    detection_topic, interrupted, robot_failure). Exit codes: 0 found (also: --state holds a finished
+    search), 3 not found after covering every room, 4 robot failure (connection, TLS, authentication,
+    no pose, no move_base status, detection topic of the wrong type), 1 bad input, 2 usage,
+    130 interrupted (state saved). docs/robot.md has the details.
 
     \b
     Example:

@@ -8,7 +8,7 @@ Runs with Debian's /usr/bin/python3 against a real rosmaster (tests/test_ros1.py
   0.2 m or pi/6 since the last one (amcl's update_min_d / update_min_a);
 * ``/tf``: map -> odom (fixed) and odom -> base_footprint at 20 Hz, as amcl and odometry do;
 * ``move_base``: an actionlib SimpleActionServer (MoveBaseAction) that waits ``--delay-s``
-  standing still (planning), then drives straight to the goal at ``--speed`` and turns, publishing
+  standing still (planning) on goal ``--delay-goal``, then drives straight to the goal at ``--speed`` and turns, publishing
   feedback; ``--abort N`` aborts the Nth goal; a preempt or cancel stops it;
 * detections of ``--target`` at (``--target-x``, ``--target-y``) whenever the robot stands within
   ``--see-m`` of it, facing it (``--fov-deg``), on three topics in the three types serve-robot reads.
@@ -203,7 +203,7 @@ class FakeTurtleBot:
             self.record(event="result", n=n, status="aborted")
             self.server.set_aborted(MoveBaseResult(), "aborted (test)")
             return
-        t_end = rospy.Time.now() + rospy.Duration(a.delay_s)
+        t_end = rospy.Time.now() + rospy.Duration(a.delay_s if n == a.delay_goal else 0.0)
         while rospy.Time.now() < t_end:  # planning: standing still, amcl silent
             if self.server.is_preempt_requested() or rospy.is_shutdown():
                 return self.preempted(n)
@@ -251,7 +251,8 @@ def main():
     ap.add_argument("--y", type=float, default=0.0)
     ap.add_argument("--yaw", type=float, default=0.0)
     ap.add_argument("--speed", type=float, default=2.0, help="[m/s] (fast: the tests wait for it)")
-    ap.add_argument("--delay-s", type=float, default=0.0, help="stand still this long before moving")
+    ap.add_argument("--delay-s", type=float, default=0.0, help="stand still this long before moving ...")
+    ap.add_argument("--delay-goal", type=int, default=1, help="... on the Nth goal (1 = first)")
     ap.add_argument("--abort", type=int, default=0, help="abort the Nth goal (1 = first)")
     ap.add_argument("--target", default="cup")
     ap.add_argument("--target-x", type=float, default=0.0)
