@@ -270,3 +270,14 @@ def test_detection_topic_of_another_type_is_named(stack, tmp_path):
     assert code == 4, err
     assert "/detector/detections has type vision_msgs/Detection2DArray, not std_msgs/String" in err
     assert ev[-2]["event"] == "detection_topic" and ev[-1]["event"] == "robot_failure"
+
+
+def test_detection_type_the_bridge_cannot_load_is_named(stack, tmp_path):
+    # rosbridge 0.11 only logs a subscription whose type it cannot load: the search would run blind
+    stack.up(robot_args(), hide_vision_msgs=True)
+    code, ev, err = serve(stack.url, "--detection-type", "vision_msgs/Detection2DArray",
+                          "--detector", "topic:/detector/detections", timeout=60)
+    no_traceback(err)
+    assert code == 4, err
+    assert "the bridge cannot load vision_msgs/Detection2DArray for /detector/detections" in err
+    assert ev[-2]["event"] == "detection_topic"

@@ -123,7 +123,11 @@ class Stack:
             return False
         return any(t == topic and nodes for t, nodes in state[0])
 
-    def up(self, robot_args=(), authenticate=False, secret="0123456789abcdef"):
+    def up(self, robot_args=(), authenticate=False, secret="0123456789abcdef", hide_vision_msgs=False):
+        if hide_vision_msgs:
+            # the packages the bridge finds by manifest: rosbridge_suite's and rosauth, not vision_msgs
+            # (the Python classes stay importable, so the stand-in robot still publishes them)
+            self.env["ROS_PACKAGE_PATH"] = f"{PREFIX}/src/rosbridge_suite:{PREFIX}/src/rosauth:/usr/share"
         self.start("rosmaster", ["/usr/bin/rosmaster", "--core", "-p", str(self.master_port)], ready=self._master_up)
         if authenticate:
             self.secret_file = self.tmp / "secret.txt"
