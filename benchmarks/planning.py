@@ -5,7 +5,10 @@
 Times every SearchLoop.plan() call of whole simulated searches (18 placements x 3 seeds, house
 protocol, from the first room's entrance) and reports the mean time per look and per episode. The
 reference is `paper` (eq. 7-9, which plans once per viewpoint and looks at several segments); the
-ratios say what the rate selection's one-look-at-a-time planning costs on top, in the same run.
+ratios say what the rate selection's one-look-at-a-time planning costs on top, in the same run,
+and what the lookahead planner (`paper+ahead`, horizon 3, beam 8, 12 shortlisted looks) costs
+beside the rate selection it extends. A look costs 20 s of robot time: one decision may take 0.5 s
+(the max column).
 """
 
 import os
@@ -49,7 +52,7 @@ def main():
     SearchLoop.plan = timed
     rows = {}
     try:
-        for strategy in ("paper", "paper+rate", "paper+joint"):
+        for strategy in ("paper", "paper+rate", "paper+ahead", "paper+joint", "paper+ahead+joint"):
             base, cfg = parse_strategy(strategy, config)
             spent.clear()
             looks = episodes = 0
@@ -60,14 +63,16 @@ def main():
                     looks += rec["segments"]
                     episodes += 1
             wall = time.perf_counter() - t0
-            rows[strategy] = (sum(spent) / looks, sum(spent) / episodes, np.percentile(spent, 95), wall / episodes)
+            rows[strategy] = (sum(spent) / looks, sum(spent) / episodes, np.percentile(spent, 95), max(spent),
+                              wall / episodes)
     finally:
         SearchLoop.plan = plan
     ref = rows["paper"][0]
-    for strategy, (per_look, per_episode, p95, wall) in rows.items():
-        print(f"{strategy:12s} planning {per_look * 1000:6.1f} ms per look ({per_look / ref:4.1f}x paper's), "
-              f"{per_episode:5.2f} s per episode, p95 of one plan() {p95 * 1000:6.1f} ms; "
-              f"whole simulated episode {wall:5.2f} s")
+    rate = rows["paper+rate"][0]
+    for strategy, (per_look, per_episode, p95, worst, wall) in rows.items():
+        print(f"{strategy:18s} planning {per_look * 1000:6.1f} ms per look ({per_look / ref:4.1f}x paper's, "
+              f"{per_look / rate:4.1f}x paper+rate's), {per_episode:5.2f} s per episode, one plan(): p95 "
+              f"{p95 * 1000:6.1f} ms, max {worst * 1000:6.1f} ms; whole simulated episode {wall:5.2f} s")
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 

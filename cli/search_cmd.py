@@ -12,7 +12,8 @@ from .options import (fail, handle_errors, note, overwrite_opt, parse_xy, priors
                       sensor_options)
 
 STRATEGY_HELP = ("paper, greedy, shubina, nearest, random, oracle-prior, uniform-prior (simulation references); add switches: paper+occlusion, paper+path, paper+bayes, "
-                 "paper+here, paper+rate, paper+joint (rate with rooms: joint).")
+                 "paper+here, paper+rate, paper+joint (rate with rooms: joint), paper+ahead (lookahead), +support "
+                 "(calibrated eq. 2), +budget (go on past coverage).")
 
 
 def _start(ctx, param, value):
@@ -45,14 +46,17 @@ def search_options(f):
         click.option("--distance", type=click.Choice(["euclidean", "path"]), default=None, help="d(V) of eq. (7) [profile: euclidean]."),
         click.option("--update", type=click.Choice(["halve", "bayes"]), default=None,
                      help="halve: eq. (10); bayes: Bayes' rule with the miss rate [profile: halve]."),
-        click.option("--selection", type=click.Choice(["utility", "rate"]), default=None,
+        click.option("--selection", type=click.Choice(["utility", "rate", "ahead"]), default=None,
                      help="utility: eq. (7)-(9); rate: the segment with the most probability per second of robot "
-                          "time, one look at a time [profile: utility]."),
+                          "time, one look at a time; ahead: the first look of the sequence with the least expected time "
+                          "to find over --horizon looks [profile: utility]."),
         click.option("--rooms", type=click.Choice(["in_order", "joint"]), default=None,
                      help="in_order: one room at a time in eq. (1)'s order; joint: with --selection rate, every room "
                           "not yet covered competes at each look [profile: in_order]."),
         click.option("--background-scale", type=float, default=None, callback=profile_range("search.background_scale"),
                      help="lambda: eq. (2)'s room prior off objects is multiplied by it, in (0, 1] [profile: 1, the paper]."),
+        click.option("--horizon", type=click.IntRange(1, 10), default=None,
+                     help="With --selection ahead: looks planned ahead (E[T] over the sequence) [profile: 3]."),
         click.option("--stop", type=click.Choice(["covered", "budget"]), default=None,
                      help="covered: the paper's rule, the search ends when the rooms are covered; budget: go on with "
                           "the updated map until found or --max-time-s [profile: covered]."),
@@ -83,7 +87,7 @@ def config_from(kwargs):
 
 def _pop_search(kwargs):
     keys = ("profile", "beta", "sigma", "sigma_mode", "rho", "distance", "update", "selection", "rooms", "background_scale",
-            "calibration", "stop", "max_time_s", "p_detect",
+            "calibration", "stop", "max_time_s", "horizon", "p_detect",
             "detect_s",
             "d_min_m", "d_max_m", "fov_deg", "segments", "robot_radius_m", "occlusion")
     return {k: kwargs.pop(k) for k in keys if k in kwargs}

@@ -80,7 +80,7 @@ def tune_beta(worlds, priors, corpus_path, houses, placement_files, betas, seeds
     else:
         if not worlds and not corpus_path:
             raise click.UsageError("give WORLD files or --corpus to simulate, or --measurements FILE.csv")
-        if config.selection == "rate":
+        if config.selection in ("rate", "ahead"):
             raise InputError("search.selection: rate has no beta to tune (it weighs probability by the robot's "
                              "time, not by eq. (7)); tune with selection: utility")
         from objsearch.priors import load_priors

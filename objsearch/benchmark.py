@@ -22,7 +22,8 @@ SWITCHES = {
     "bayes": lambda c: replace(c, update="bayes"),
     "here": lambda c: replace(c, look_from_here=True),
     "rate": lambda c: replace(c, selection="rate"),
-    "joint": lambda c: replace(c, selection="rate", rooms="joint"),
+    "joint": lambda c: replace(c, selection="ahead" if c.selection == "ahead" else "rate", rooms="joint"),
+    "ahead": lambda c: replace(c, selection="ahead"),
     "support": lambda c: replace(c, calibration="support"),
     "budget": lambda c: replace(c, stop="budget", max_time_s=c.max_time_s or DEFAULT_BUDGET_S),
 }

@@ -54,6 +54,8 @@ RANGES: dict[str, tuple[str, float, float, bool, bool]] = {
     "search.background_scale": ("float", 0.0, 1.0, False, True),
     "search.max_looks": ("int", 1, 100_000, True, True),
     "search.max_time_s": ("float", 0.0, 1e7, False, True),
+    "search.horizon": ("int", 1, 10, True, True),
+    "search.beam": ("int", 1, 64, True, True),
 }
 FLAGS = {"sensor.occlusion", "search.look_from_here"}
 NULLABLE = {"search.max_time_s"}  # null: no budget

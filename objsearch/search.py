@@ -67,7 +67,7 @@ def decide(world, space: SearchSpace, start_xy, rho=DEFAULT_COVERAGE, beta=DEFAU
 
 
 UPDATES = ("halve", "bayes")
-SELECTIONS = ("utility", "rate")
+SELECTIONS = ("utility", "rate", "ahead")
 ROOM_MODES = ("in_order", "joint")
 STOPS = ("covered", "budget")
 
@@ -135,7 +135,10 @@ class SearchConfig:
     background_scale: float = 1.0
     calibration: str = "none"  # eq. (2) as written; [beyond] "support": both branches on one scale (probmap.py)
     look_from_here: bool = False  # [beyond] the robot's own cell is the first candidate viewpoint
-    selection: str = "utility"  # eq. (7)-(9); [beyond] "rate": probability mass per second, one segment a look
+    selection: str = "utility"  # eq. (7)-(9); [beyond] "rate": probability mass per second, one segment a look;
+    # [beyond] "ahead": the look that begins the sequence of ``horizon`` looks with the least E[T] (lookahead.py)
+    horizon: int = 3
+    beam: int = 8
     rooms: str = "in_order"  # eq. (1)'s order, one room at a time; [beyond] "joint": all rooms compete (rate only)
     max_looks: int = 200
     # the paper's rule: the search ends when the rooms are covered; [beyond] "budget": go on with the
@@ -161,6 +164,8 @@ class SearchConfig:
         if self.max_time_s is not None and not (isinstance(self.max_time_s, (int, float)) and self.max_time_s > 0
                                                 and math.isfinite(self.max_time_s)):
             raise InputError(f"max_time_s: must be a positive number of seconds or null, got {self.max_time_s!r}")
+        if not (isinstance(self.horizon, int) and self.horizon >= 1 and isinstance(self.beam, int) and self.beam >= 1):
+            raise InputError(f"horizon, beam: must be integers >= 1, got {self.horizon!r}, {self.beam!r}")
         if self.rooms not in ROOM_MODES:
             raise InputError(f"rooms: expected one of {', '.join(ROOM_MODES)}, got {self.rooms!r}")
         if self.sigma_mode not in SIGMA_MODES:
@@ -414,7 +419,7 @@ class SearchLoop:
                 continue
             for _ in range(self.PLAN_ATTEMPTS):
                 if rate:
-                    step = self._best_rate([self._rate_candidates(room, sp, x, y, yaw, here)])
+                    step = self._best_rate([self._rate_candidates(room, sp, x, y, yaw, here)], yaw)
                 else:
                     step = self._plan_room(room, sp, x, y, here)
                 if step is not None:
@@ -426,7 +431,7 @@ class SearchLoop:
     @property
     def rate(self) -> bool:
         """Whether the rate selection plans (it replaces eq. (7)-(9) for the prior-based strategies)."""
-        return self.config.selection == "rate" and self.chooser == "utility"
+        return self.config.selection in ("rate", "ahead") and self.chooser == "utility"
 
     @property
     def joint(self) -> bool:
@@ -466,7 +471,7 @@ class SearchLoop:
             for _ in range(self.PLAN_ATTEMPTS):
                 cands = [self._rate_candidates(r, self.space(r), x, y, yaw, here, self._room_p.get(r, 0.0) / total,
                                                field_m) for r in open_rooms]
-                step = self._best_rate(cands)
+                step = self._best_rate(cands, yaw)
                 if step is not None:
                     self.s.room_index = self.s.room_order.index(step.room)
                     return self._count_stop(step)
@@ -514,7 +519,7 @@ class SearchLoop:
         gen = generate(sp, rho=self.config.rho, rng=self.rng, first_cell=here)
         scored = score(sp, gen.viewpoints)
         if not scored:
-            return room, sp, scored, np.zeros((0, 0)), None
+            return room, sp, scored, np.zeros((0, 0)), None, np.zeros(0), weight
         if field_m is not None:
             d = path_distances(scored, field_m)
         else:
@@ -525,18 +530,62 @@ class SearchLoop:
                 rate[k] = -np.inf
         explored = np.zeros(sp.scene.searchable.shape, dtype=bool)
         explored[self.s.explored[room]] = True
-        return room, sp, scored, rate, explored
+        return room, sp, scored, rate, explored, d, weight
 
-    def _best_rate(self, candidates) -> Step | None:
+    def _best_rate(self, candidates, yaw=None) -> Step | None:
         """The highest rate over :meth:`_rate_candidates` results whose segment shows unexplored
-        cells; ties go to the earlier room, then the lower viewpoint id, then the lower segment."""
-        flat = [(-rate[k, q], i, k, q) for i, (_, _, _, rate, _) in enumerate(candidates)
+        cells; ties go to the earlier room, then the lower viewpoint id, then the lower segment.
+        With ``selection: ahead`` the best ``SHORTLIST`` of them go to :meth:`_best_ahead`."""
+        flat = [(-rate[k, q], i, k, q) for i, (_, _, _, rate, *_) in enumerate(candidates)
                 for k, q in zip(*np.nonzero(np.isfinite(rate)))]
+        short = []
         for _, i, k, q in sorted(flat):
-            room, sp, scored, _, explored = candidates[i]
+            room, sp, scored, _, explored, *_ = candidates[i]
             if self._new_cells(sp, scored[k], q, explored) > 0:
-                return Step(room, scored[k], [scored[k].segments[q]], len(scored))
-        return None
+                if self.config.selection != "ahead":
+                    return Step(room, scored[k], [scored[k].segments[q]], len(scored))
+                short.append((i, k, q))
+                if len(short) >= self.SHORTLIST:
+                    break
+        if not short:
+            return None
+        i, k, q = short[self._best_ahead(candidates, short, yaw)]
+        room, _, scored, *_ = candidates[i]
+        return Step(room, scored[k], [scored[k].segments[q]], len(scored))
+
+    #: single looks (the best by rate) that the lookahead planner sequences
+    SHORTLIST = 12
+
+    def _best_ahead(self, candidates, short, yaw) -> int:
+        """[beyond] ``selection: ahead`` (objsearch/lookahead.py): of the shortlisted looks (i, k, q),
+        the one that begins the sequence of up to ``horizon`` looks with the least E[T] / P,
+        P_j from the current maps (weighted by each room's share in ``rooms: joint``)."""
+        from . import lookahead
+        from .visibility import segment_cells
+
+        keys, values, sizes = [], [], []
+        for i, k, q in short:
+            _, sp, scored, _, _, _, weight = candidates[i]
+            v = scored[k]
+            cells = segment_cells(sp.scene, sp.stencil, int(sp.scene.flat(v.row, v.col)), q, sp.sensor.occlusion)
+            keys.append(cells.astype(np.int64) * len(candidates) + i)  # one index per (room's draw, cell)
+            values.append(weight * sp.scene.prob[cells])
+            sizes.append(len(cells))
+        uniq, first, inverse = np.unique(np.concatenate(keys), return_index=True, return_inverse=True)
+        mass = np.concatenate(values)[first]
+        bounds = np.cumsum([0] + sizes)
+        looks = []
+        for n, (i, k, q) in enumerate(short):
+            room, _, scored, _, _, d, _ = candidates[i]
+            v = scored[k]
+            looks.append(lookahead.Look(v.x, v.y, v.segments[q].yaw, inverse[bounds[n]:bounds[n + 1]], float(d[k]), room))
+        rooms = {}
+        for room, sp, _, _, _, _, weight in candidates:
+            rooms[room] = weight * float(self.s.prob[room].sum())
+        seq, _ = lookahead.plan(looks, mass, max(self.robot.p_detect, 1e-6), self.robot.speed_mps,
+                                self.robot.turn_radps, self.robot.detect_s, yaw, self.config.horizon, self.config.beam,
+                                total=sum(rooms.values()))
+        return seq[0] if seq else 0
 
     def _rank(self, scored, d):
         from .utility import utility

@@ -14,8 +14,10 @@ search:
   background_scale: 1.0  # eq. (2) as written
   calibration: none      # eq. (2) as written; [beyond] support: both lines on one scale
   look_from_here: false  # [beyond] paper+here
-  selection: utility     # eq. (7)-(9); [beyond] rate: paper+rate
+  selection: utility     # eq. (7)-(9); [beyond] rate: paper+rate; ahead: paper+ahead (lookahead)
   rooms: in_order        # eq. (1)'s order; [beyond] joint (with selection: rate): paper+joint
   max_looks: 200
   stop: covered          # the search ends when the rooms are covered; [beyond] budget: go on until max_time_s
   max_time_s: null       # [s] of robot time, null: no budget
+  horizon: 3             # selection: ahead only: looks planned ahead
+  beam: 8                # selection: ahead only: sequences kept at each depth
