@@ -20,7 +20,6 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
-import os
 import sys
 import tempfile
 import time
@@ -113,8 +112,7 @@ def main(argv=None):
     for n in names:
         vals = [rows[k][n] for k in ks]
         b = np.polyfit(cells, np.log(vals), 1)[0] if len(ks) > 1 else float("nan")
-        unit, scale = ("ms", 1e3) if max(vals) < 1 else ("s", 1.0)
-        cols = "".join(("%.1f %s (%.2fx)" % (v * scale, unit, v / vals[0])).rjust(22) for v in vals)
+        cols = "".join(("%s (%.2fx)" % (f"{v * 1e3:.1f} ms" if v < 1 else f"{v:.2f} s", v / vals[0])).rjust(22) for v in vals)
         print(f"{n:26s}{cols}   {b:5.2f}")
     print(f"same room episodes on every size: {'yes' if same else 'NO'}")
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
