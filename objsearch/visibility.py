@@ -202,7 +202,20 @@ def visible_mask(scene: Scene, st: Stencil, origins: np.ndarray) -> np.ndarray:
     return vis
 
 
-_ALL = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
+def _walk_rings(st: Stencil, through: np.ndarray) -> np.ndarray:
+    """Visibility over :attr:`Stencil.los_cells` from ``through`` (cells that do not block), ring
+    by ring: a cell is visible when its parent is, and its path is clear onward when it is visible
+    and does not block. ``through`` is (S, B) bool or (S,) uint64 (64 viewpoints per word); the
+    origin (index 0) is visible and clear."""
+    clear = np.empty_like(through)
+    vis = np.empty_like(through)
+    clear[0] = vis[0] = ~np.zeros((), dtype=through.dtype)
+    for k in range(1, st.radius + 1):
+        a, b = st.los_ring_starts[k], st.los_ring_starts[k + 1]
+        v = clear[st.los_parent[a:b]]
+        vis[a:b] = v
+        clear[a:b] = v & through[a:b]
+    return vis
 
 
 def visible_annulus(scene: Scene, st: Stencil, origins: np.ndarray) -> np.ndarray:
@@ -216,31 +229,15 @@ def visible_annulus(scene: Scene, st: Stencil, origins: np.ndarray) -> np.ndarra
     origins = np.asarray(origins, dtype=np.int64)
     off = (st.dr * scene.width + st.dc)[st.los_cells]
     if len(origins) < 8:  # a few viewpoints (one look's segment): bytes beat packing 64 bits
-        through = ~scene.opaque[off[:, None] + origins[None, :]]
-        clear = np.empty_like(through)
-        vis = np.empty_like(through)
-        clear[0] = vis[0] = True
-        for k in range(1, st.radius + 1):
-            a, b = st.los_ring_starts[k], st.los_ring_starts[k + 1]
-            v = clear[st.los_parent[a:b]]
-            vis[a:b] = v
-            clear[a:b] = v & through[a:b]
-        return vis[st.los_annulus].T
+        return _walk_rings(st, ~scene.opaque[off[:, None] + origins[None, :]])[st.los_annulus].T
     out = np.empty((len(origins), len(st.annulus)), dtype=bool)
-    clear = np.empty(len(off), dtype=np.uint64)
-    vis = np.empty(len(off), dtype=np.uint64)
     for s in range(0, len(origins), 64):
         o = origins[s : s + 64]
         B = len(o)
         opaque = np.zeros((len(off), 64), dtype=bool)
         opaque[:, :B] = scene.opaque[off[:, None] + o[None, :]]
         through = ~np.packbits(opaque, axis=1, bitorder="little").view("<u8").ravel()
-        clear[0] = vis[0] = _ALL
-        for k in range(1, st.radius + 1):
-            a, b = st.los_ring_starts[k], st.los_ring_starts[k + 1]
-            v = clear[st.los_parent[a:b]]
-            vis[a:b] = v
-            clear[a:b] = v & through[a:b]
+        vis = _walk_rings(st, through)
         bits = np.unpackbits(vis[st.los_annulus].view(np.uint8).reshape(-1, 8), axis=1, count=B, bitorder="little")
         out[s : s + B] = bits.T
     return out
