@@ -354,6 +354,13 @@ class SearchLoop:
                              d.get("pass_looks", 0))
         self.found = d["found"]
         self.rng.bit_generator.state = d["rng"]
+        from .viewpoints import space_window
+
+        for room, prob in self.s.prob.items():
+            rs, cs = space_window(self.world, room, self.config.sensor)
+            if prob.size != (rs.stop - rs.start) * (cs.stop - cs.start):
+                raise InputError(f"state: prob.{room}: {prob.size} values where the room's window has "
+                                 f"{(rs.stop - rs.start) * (cs.stop - cs.start)} (a state of another world, sensor or version)")
 
     # -- planning ------------------------------------------------------------------------------
 

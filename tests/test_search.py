@@ -398,3 +398,18 @@ def test_ratio_intervals_by_hand():
 def test_tune_beta_refuses_the_rate_selection(tmp_path):
     r = CliRunner().invoke(cli, ["tune-beta", str(EXAMPLE), "--selection", "rate", "-o", str(tmp_path / "p.yaml")])
     assert r.exit_code == 1 and "has no beta to tune" in r.stderr and not (tmp_path / "p.yaml").exists()
+
+
+def test_a_state_whose_maps_do_not_fit_the_rooms_windows_is_refused(hall):
+    import json
+
+    from objsearch.errors import InputError
+
+    world, pri, cfg = hall
+    loop = SearchLoop(world, pri, "cup", cfg, rng=0)
+    loop.plan(*world.room(loop.room).entrance)
+    saved = json.loads(json.dumps(loop.state()))
+    room = next(iter(saved["prob"]))
+    saved["prob"][room] = saved["prob"][room] + [0.0]  # e.g. a whole-map array from an older version
+    with pytest.raises(InputError, match=f"prob.{room}"):
+        SearchLoop(world, pri, "cup", cfg, rng=0).restore(saved)
