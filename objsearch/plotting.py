@@ -56,15 +56,16 @@ def draw_world(ax, world, labels=True, objects=True):
         if labels:
             pts = np.asarray(room.polygon)
             ax.text(pts[:, 0].mean(), pts[:, 1].max() - 0.25, room.id.replace("_", " "), ha="center", va="top",
-                    fontsize=7, color="#1f5fa8", zorder=5,
+                    fontsize=8, fontweight="bold", color="#1f5fa8", zorder=5,
                     bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.7})
     if objects:
         for obj in world.objects:
             ax.add_patch(Polygon(obj.footprint, closed=True, fc="#2e8b57", ec="#1b5e3a", alpha=0.35, lw=0.6, zorder=2))
             if labels:
                 pts = np.asarray(obj.footprint)
-                ax.text(pts[:, 0].mean(), pts[:, 1].mean(), obj.cls, ha="center", va="center", fontsize=4.5,
-                        color="#0b3d20", zorder=4)
+                # 6 pt is the smallest that stays legible at 150 dpi; drawn below the room names
+                ax.text(pts[:, 0].mean(), pts[:, 1].mean(), obj.cls, ha="center", va="center", fontsize=6,
+                        color="#0b3d20", zorder=4, clip_on=True)
     _frame(ax, world)
 
 
@@ -93,6 +94,9 @@ def draw_overlays(ax, records, sensor=None):
     if vps:
         ax.scatter([v["x"] for v in vps], [v["y"] for v in vps], s=14, c="#00bcd4", ec="k", lw=0.4, zorder=6, label="viewpoints")
     for r in records:
+        if "start_xy" in r:
+            ax.scatter([r["start_xy"][0]], [r["start_xy"][1]], s=70, marker="o", c="#76ff03", ec="k", lw=0.7, zorder=9,
+                       label="start")
         if "path" in r and r["path"]:
             p = np.asarray(r["path"], dtype=float)
             ax.plot(p[:, 0], p[:, 1], "-", color="#00e5ff", lw=1.4, zorder=7, label="path")
@@ -111,7 +115,8 @@ def draw_overlays(ax, records, sensor=None):
     handles, labels = ax.get_legend_handles_labels()
     if handles:
         uniq = dict(zip(labels, handles))
-        ax.legend(uniq.values(), uniq.keys(), fontsize=6, loc="lower right", framealpha=0.8)
+        # "best": the corner with the fewest markers, lines and footprints under it
+        ax.legend(uniq.values(), uniq.keys(), fontsize=6, loc="best", framealpha=0.85)
 
 
 def plot_world(world, path, dpi=150, overwrite=True):
@@ -139,7 +144,12 @@ def plot_probmap(pm, world, path, overlays=(), sensor=None, dpi=150, overwrite=T
     im = ax.imshow(values, cmap="inferno", extent=extent(pm.info, win), interpolation="nearest", alpha=0.85, zorder=1,
                    norm=norm)
     cb = fig.colorbar(im, ax=ax, shrink=0.8)
-    cb.set_label(f"p({pm.target} | cell)")
+    # probabilities per cell are ~1e-4: ticks as 2.0 with a x1e-4 offset, not 0.00020
+    if norm is None:
+        cb.formatter.set_powerlimits((-2, 3))
+        cb.update_ticks()
+    cb.set_label(f"p({pm.target} | cell): chance the target is in that cell\n"
+                 f"(sums to 1 over the map; cell {pm.info.resolution:g} m)", fontsize=8)
     if overlays:
         draw_overlays(ax, overlays, sensor)
     where = pm.room or "all rooms"
@@ -165,6 +175,8 @@ def _save(fig, path, dpi, overwrite):
 def episode_overlays(record, trace, placement):
     """Overlays of a finished episode: the path, each look, the ground truth, the detecting look."""
     ov = [{"path": record.get("path", [])}, {"target": placement.target, "x": placement.x, "y": placement.y, "kind": "ground-truth"}]
+    if record.get("path"):
+        ov.append({"start_xy": list(record["path"][0])})
     ov += [{"x": t["x"], "y": t["y"], "row": 0} for t in trace]
     if record.get("found") and trace:
         last = trace[-1]
