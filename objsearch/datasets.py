@@ -68,6 +68,41 @@ def _sections(buf, path: Path) -> dict[bytes, tuple[int, int]]:
     return spans
 
 
+_TOKEN = re.compile(rb'"(?:[^"\\]|\\.)*"\s*:?|[\[\]{}]')
+
+
+def _sections_exact(buf) -> dict[bytes, tuple[int, int]]:
+    """The spans of the top-level keys found by a scan that tracks strings and nesting: the slow
+    path, for a file whose key names also occur inside a value (``info: {images: ...}``)."""
+    depth, found = 0, []
+    for m in _TOKEN.finditer(buf):
+        t = m.group()
+        c = t[:1]
+        if c in b"[{":
+            depth += 1
+        elif c in b"]}":
+            depth -= 1
+        elif depth == 1 and t.endswith(b":"):
+            found.append((m.start(), m.end(), t[1:t.rindex(b'"')]))
+    spans = {}
+    for i, (_, value_start, key) in enumerate(found):
+        end = found[i + 1][0] if i + 1 < len(found) else len(buf)
+        if key in _TOP_KEYS and key not in spans:
+            spans[key] = (value_start, end)
+    return spans
+
+
+def _whole_value(buf, span) -> bool:
+    """Whether the span holds exactly one JSON value (then separators): false when a key name of
+    the fast scan was really nested inside another value."""
+    text = bytes(buf[span[0]:span[1]]).decode("utf-8", "replace").strip()
+    try:
+        _, end = json.JSONDecoder().raw_decode(text)
+    except (ValueError, RecursionError):
+        return False
+    return text[end:].strip(" \t\r\n,}") == ""
+
+
 def _array_section(buf, span, path, key) -> bytes:
     raw = bytes(buf[span[0] : span[1]]).strip()
     raw = raw.rstrip(b"}, \t\r\n")
@@ -142,15 +177,30 @@ def read_coco(path, vocab: Vocabulary, include_crowd: bool = True, progress: Pro
         if not head.startswith(b"{") or not tail.endswith(b"}"):
             raise InputError(f"{path}: not a COCO annotation file (expected a JSON object)")
         spans = _sections(buf, path)
+        # the small info and licenses are checked here; images and categories when they are parsed
+        exact = False
+        if not all(_whole_value(buf, spans[k]) for k in (b"info", b"licenses") if k in spans):
+            spans, exact = _sections_exact(buf), True
         for key in (b"images", b"annotations", b"categories"):
             if key not in spans:
                 raise InputError(f"{path}: {key.decode()}: missing (not a COCO instances file)")
         progress(f"{path.name}: reading categories and images")
         from .fileio import loads_json
 
-        categories = loads_json(_decode_section(_array_section(buf, spans[b"categories"], path, "categories"), path),
-                                f"{path}: categories")
-        images = loads_json(_decode_section(_array_section(buf, spans[b"images"], path, "images"), path), f"{path}: images")
+        def parse(key):
+            return loads_json(_decode_section(_array_section(buf, spans[key], path, key.decode()), path),
+                              f"{path}: {key.decode()}")
+
+        try:
+            categories, images = parse(b"categories"), parse(b"images")
+        except InputError:
+            if exact:
+                raise
+            spans = _sections_exact(buf)  # a key name nested in a value misled the fast scan
+            for key in (b"images", b"annotations", b"categories"):
+                if key not in spans:
+                    raise InputError(f"{path}: {key.decode()}: missing (not a COCO instances file)") from None
+            categories, images = parse(b"categories"), parse(b"images")
         if not isinstance(categories, list) or not isinstance(images, list):
             raise InputError(f"{path}: images and categories must be JSON arrays")
         if not categories:

@@ -757,3 +757,23 @@ def test_episode_figure_marks_the_start_and_the_colour_bar_uses_an_offset():
     fig.canvas.draw()
     assert cb.formatter.get_offset()  # e.g. 1e-4: ticks read 2.0, not 0.00020
     plt.close(fig)
+
+
+def test_coco_key_names_nested_in_values_do_not_mislead_the_scanner(run, tmp_path):
+    from .conftest import DATA
+
+    doc = json.loads((DATA / "coco" / "instances_val2014_100.json").read_text())
+
+    def build(d, name):
+        (tmp_path / f"{name}.json").write_text(json.dumps(d))
+        r = run("-q", "priors", "build", "--coco", tmp_path / f"{name}.json", "-o", tmp_path / f"{name}.out.json")
+        assert r.exit_code == 0, r.stderr
+        return json.loads((tmp_path / f"{name}.out.json").read_text())["sources"][0]
+
+    plain = build(doc, "plain")
+    first = {"info": {"images": [{"id": 5}], "annotations": [], "categories": "x"},
+             **{k: v for k, v in doc.items() if k != "info"}}
+    inner = {**doc, "images": [dict(im, categories=[1]) for im in doc["images"]]}
+    for name, d in (("first", first), ("inner", inner)):
+        s = build(d, name)
+        assert (s["givens"], s["pairs"]) == (plain["givens"], plain["pairs"]), name
