@@ -115,7 +115,11 @@ def handle_errors(f):
             os.dup2(devnull, sys.stdout.fileno())
             sys.exit(141)
         except OSError as exc:
+            import errno
+
             name = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+            if not name and exc.errno in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT, errno.EIO):
+                name = "stdout: "  # every file output names itself (atomic_path); what is left is the stream
             fail(f"{name}{exc.strerror or exc}")
         except KeyboardInterrupt:
             fail("interrupted", EXIT_INTERRUPTED)

@@ -173,7 +173,10 @@ def search(world_yaml, priors, target, placements, index, strategy, output, star
         cands = [pl for pl in load_placements(place_file) if pl.target == target]
         if cands:
             if index >= len(cands):
-                raise click.BadParameter(f"{place_file} has {len(cands)} placement(s) of {target}", param_hint="--index")
+                from objsearch.errors import InputError
+
+                raise InputError(f"{place_file}: placements: {len(cands)} placement(s) of {target}, so --index "
+                                 f"{index} is out of range (0..{len(cands) - 1})")
             pl = cands[index]
             trace = []
             record = run_episode(world, p, pl, config, strategy=base, seed=seed, start=start, robot=robot, trace=trace)
