@@ -68,6 +68,17 @@ def _run(job):
     return rec
 
 
+def _worker_signals():
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _terminated(signum, frame):
+    raise SystemExit(128 + signum)
+
+
 def iterate(worlds: dict, placements: dict, priors, config, robot, strategies, seeds, starts=("entrance",), jobs=1,
             keep_path=False, in_room=False, cameras: dict | None = None):
     """Episodes for every combination, yielded in job order as they finish (for streaming output).
@@ -86,8 +97,19 @@ def iterate(worlds: dict, placements: dict, priors, config, robot, strategies, s
     if jobs > 1:
         from multiprocessing import get_context
 
-        with get_context("fork").Pool(jobs) as pool:
-            yield from pool.imap(_run, job_list, chunksize=1)
+        import signal
+
+        # Ctrl-C and SIGTERM are the parent's to handle: it stops the pool (whose exit terminates
+        # the workers), so no worker prints a KeyboardInterrupt or BrokenPipeError traceback
+        previous = signal.getsignal(signal.SIGTERM)
+        if previous in (signal.SIG_DFL, None):
+            signal.signal(signal.SIGTERM, _terminated)
+        try:
+            with get_context("fork").Pool(jobs, initializer=_worker_signals) as pool:
+                yield from pool.imap(_run, job_list, chunksize=1)
+        finally:
+            if previous in (signal.SIG_DFL, None):
+                signal.signal(signal.SIGTERM, previous)
     else:
         yield from map(_run, job_list)
 

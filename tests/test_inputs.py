@@ -777,3 +777,24 @@ def test_coco_key_names_nested_in_values_do_not_mislead_the_scanner(run, tmp_pat
     for name, d in (("first", first), ("inner", inner)):
         s = build(d, name)
         assert (s["givens"], s["pairs"]) == (plain["givens"], plain["pairs"]), name
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig, code", [("SIGINT", 130), ("SIGTERM", 143)])
+def test_simulate_with_workers_stops_cleanly_on_ctrl_c_and_sigterm(sig, code):
+    import signal
+    import subprocess
+    import sys
+
+    sig = getattr(signal, sig)
+    p = subprocess.Popen([sys.executable, "-m", "objsearch_cli.main", "simulate", str(EXAMPLE), "--placements",
+                          str(EXAMPLE.parent / "targets.yaml"), "--seeds", "3", "--jobs", "2"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    first = p.stdout.readline()  # an episode has ended: the workers are busy
+    assert json.loads(first)["target"]
+    p.send_signal(sig)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == code, (p.returncode, err)
+    assert "Traceback" not in err and "BrokenPipeError" not in err and "KeyboardInterrupt" not in err, err
+    assert all(json.loads(line) for line in out.splitlines())  # whole records only
