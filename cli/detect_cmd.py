@@ -38,6 +38,10 @@ def detect(images, model, backend, device, threshold, iou, layout, input_size, p
     from objsearch.errors import InputError
     from objsearch.fileio import atomic_path, dumps_record
 
+    from .options import refuse_outputs
+
+    if plot_dir:
+        refuse_outputs([Path(plot_dir) / (Path(p).stem + ".png") for p in images], list(images) + [model], overwrite)
     det = load_detector(model, backend=backend, device=device, threshold=threshold, iou=iou, layout=layout,
                         input_size=input_size, threads=threads)
     for i, path in enumerate(images, 1):
@@ -53,9 +57,23 @@ def detect(images, model, backend, device, threshold, iou, layout, input_size, p
             for d in dets:
                 x1, y1, x2, y2 = (int(round(v)) for v in d.box)
                 cv2.rectangle(out, (x1, y1), (x2, y2), (0, 200, 255), 2)
-                cv2.putText(out, f"{d.cls} {d.score:.2f}", (x1, max(12, y1 - 4)), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 200, 255), 1)
+                text = f"{d.cls} {d.score:.2f}"
+                (tw, th), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, 0.5, 1)
+                x, y = label_origin((x1, y1, x2, y2), (tw, th + base), out.shape)
+                cv2.rectangle(out, (x, y - th - base), (x + tw, y), (0, 0, 0), -1)
+                cv2.putText(out, text, (x, y - base), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 200, 255), 1)
             dest = Path(plot_dir) / (Path(path).stem + ".png")
             dest.parent.mkdir(parents=True, exist_ok=True)
             with atomic_path(dest, overwrite=overwrite) as tmp:
                 cv2.imwrite(str(tmp), out)
         note(f"[{i}/{len(images)}] {path}: {len(dets)} detection(s)")
+
+
+def label_origin(box, size, shape):
+    """Bottom-left corner (x, y) [px] of a box's label: above the box, or just inside its top edge
+    when the box touches the image's top, and never past the right edge (labels were cut off)."""
+    x1, y1, _, _ = box
+    w, h = size
+    x = int(min(max(x1, 0), max(shape[1] - w, 0)))
+    y = int(y1 - 2 if y1 - 2 - h >= 0 else min(max(y1, 0) + h + 2, shape[0]))
+    return x, y

@@ -798,3 +798,14 @@ def test_simulate_with_workers_stops_cleanly_on_ctrl_c_and_sigterm(sig, code):
     assert p.returncode == code, (p.returncode, err)
     assert "Traceback" not in err and "BrokenPipeError" not in err and "KeyboardInterrupt" not in err, err
     assert all(json.loads(line) for line in out.splitlines())  # whole records only
+
+
+def test_detection_labels_stay_inside_the_image():
+    from objsearch_cli.detect_cmd import label_origin
+
+    shape = (100, 200, 3)
+    assert label_origin((50, 40, 90, 80), (60, 14), shape) == (50, 38)  # above the box
+    x, y = label_origin((10, 0, 90, 80), (60, 14), shape)  # box at the top edge: label inside it
+    assert y - 14 >= 0 and y <= 100
+    x, y = label_origin((180, 50, 199, 80), (60, 14), shape)  # near the right edge: shifted left
+    assert x + 60 <= 200
