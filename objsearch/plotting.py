@@ -184,8 +184,9 @@ def episode_overlays(record, trace, placement):
     return ov
 
 
-def plot_episode_steps(pm, world, record, trace, placement, folder, sensor, dpi=90):
-    """One PNG per look: the path so far and the segment being looked at."""
+def plot_episode_steps(pm, world, record, trace, placement, folder, sensor, dpi=130):
+    """One PNG per look: the path so far and the segment being looked at (130 dpi: ~1040 px wide,
+    the labels stay legible in the GIF)."""
     from pathlib import Path
 
     folder = Path(folder)

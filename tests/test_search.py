@@ -183,6 +183,10 @@ def test_trace_writes_a_png_per_look_and_a_gif(tmp_path):
     (folder,) = (tmp_path / "tr").iterdir()
     assert len(list(folder.glob("step_*.png"))) == rec["segments"]
     assert (folder / "episode.gif").read_bytes()[:6] == b"GIF89a"
+    from PIL import Image
+
+    with Image.open(folder / "episode.gif") as gif:
+        assert gif.size[0] >= 800  # 590 px wide made its labels illegible
 
 
 def test_look_from_here_switch_looks_before_moving(hall):
