@@ -1,8 +1,31 @@
 #!/usr/bin/env bash
-# Regenerate docs/tuning.md, docs/results.md, the tuned example profile and their figures (about 7 minutes on 2 cores).
+# Regenerate docs/tuning.md, docs/results.md, the tuned example profile and their figures (about 17 minutes on 2 cores).
+# `bash benchmarks/results.sh --corpus-only` redoes only the corpus section at the top of docs/results.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 W=examples/small_house/world.yaml
+# the corpus (docs/corpus.md): the test split of corpora/default.yaml, a subset of its generated
+# houses (--houses) and the example house, with the paper's profile (tuned on nothing), every
+# strategy beside the two references; about 10 minutes on 2 cores
+CORPUS_HOUSES=${CORPUS_HOUSES:-12}
+corpus_run() {
+  objsearch benchmark --corpus corpora/default.yaml --split test --houses "$CORPUS_HOUSES" \
+    --strategy paper --strategy paper+rate --strategy random --strategy oracle-prior --strategy uniform-prior \
+    --seeds 1 --starts home --jobs 2 -o docs/figures/benchmark_corpus --overwrite \
+    --title "whole-house searches from home, test split"
+}
+corpus_section() {
+  cat benchmarks/results_corpus_header.md
+  sed -e 's/^#/##/' -e "s|](distributions.png)|](figures/benchmark_corpus/distributions.png)|" \
+      -e "s|](per_house.png)|](figures/benchmark_corpus/per_house.png)|" docs/figures/benchmark_corpus/summary.md
+  echo
+}
+if [ "${1:-}" = "--corpus-only" ]; then  # only the corpus section, in front of the example house's results
+  corpus_run
+  { corpus_section; sed -n '/^# Results on the example house/,$p' docs/results.md; } > docs/results.md.tmp
+  mv docs/results.md.tmp docs/results.md
+  exit 0
+fi
 STRATS="--strategy paper --strategy paper+rate --strategy paper+here --strategy random --strategy greedy --strategy shubina --strategy nearest"
 # --force: when the fit is not usable (beta* outside the grid, no minimum, F-test p > 0.05) the profile gets
 # the grid's best beta, as docs/method.md says, and docs/tuning.md shows the warnings
@@ -23,7 +46,8 @@ objsearch benchmark $W --profile examples/small_house/profile.yaml --strategy pa
   --protocol room --detect-s 2 --seeds 10 --jobs 2 -o docs/figures/benchmark_room_fast_looks --overwrite \
   --title "the paper's protocol with cheap looks: 2 s per look instead of 20 s"
 # docs/results.md: the header, then each run (headings one level down) and the held-out beta evaluation
-cp benchmarks/results_header.md docs/results.md
+corpus_run
+{ corpus_section; cat benchmarks/results_header.md; } > docs/results.md
 for run in benchmark_room benchmark benchmark_paper_profile benchmark_room_fast_looks; do
   { echo; sed -e 's/^#/##/' -e "s|](distributions.png)|](figures/$run/distributions.png)|" docs/figures/$run/summary.md; } >> docs/results.md
 done

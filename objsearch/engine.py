@@ -149,8 +149,11 @@ def run(jobs: list[Job], settings: Settings, workers: int = 1, scheduler: str | 
     cluster = None
     if scheduler is None:
         # processes, one thread each: the search is pure Python + numpy, threads would share the GIL
+        # no dashboard, and the scheduler's small HTTP server on a free port: a fixed 8787 clashes with
+        # any other cluster on the machine (and warns)
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.ERROR)
+                               silence_logs=logging.ERROR, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                               host="127.0.0.1")
         client = Client(cluster)
     else:
         client = Client(scheduler, timeout=30)
