@@ -7,7 +7,7 @@ W=examples/small_house/world.yaml
 # the corpus (docs/corpus.md): the test split of corpora/default.yaml, a subset of its generated
 # houses (--houses) and the example house, with the paper's profile (tuned on nothing), every
 # strategy beside the two references; about 10 minutes on 2 cores
-CORPUS_HOUSES=${CORPUS_HOUSES:-12}
+CORPUS_HOUSES=${CORPUS_HOUSES:-24}
 corpus_run() {
   objsearch benchmark --corpus corpora/default.yaml --split test --houses "$CORPUS_HOUSES" \
     --strategy paper --strategy paper+rate --strategy random --strategy oracle-prior --strategy uniform-prior \

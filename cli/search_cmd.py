@@ -458,7 +458,7 @@ def benchmark_cmd(worlds, priors, corpus_path, split, houses, allow_tuned, place
     if len(pls) > 1 and "random" in strategies:
         per_house = out / "per_house.png"
         benchmark.plot_per_house(records, per_house)
-    cmd = " ".join(["objsearch"] + sys.argv[1:])
+    cmd = " ".join(["objsearch"] + [a for a in sys.argv[1:] if a != "--resume"])  # a resumed run equals this one
     where = f"{len(todo)} episodes run in {elapsed:.0f} s" + (f" ({len(done) - len(todo)} resumed)" if resume else "")
     where += f" on {'the Dask scheduler ' + scheduler if scheduler else f'{jobs} local worker process(es)'}"
     md = render_report(records, summ, cmd, elapsed, jobs, config, robot, out / "distributions.png", report, protocol, title,
@@ -549,7 +549,7 @@ def render_report(records, summ, cmd, elapsed, jobs, config, robot, plot_path, r
                       "The paper's Table I/III numbers are averages over searches in one room with the target in it "
                       "(Gazebo home, 12 m x 8 m)." + ("" if protocol == "room" else " Here the target may be in any room "
                       "and the search moves on when a room is covered, so distances include travel between rooms."), "",
-                      benchmark.paper_comparison(records, start), ""]
+                      benchmark.paper_comparison(records, start, where="these houses" if corpus else "this house"), ""]
             houses = {r.get("world") for r in records}
             if len(houses) > 1:
                 lines += [f"### Over houses (start: {start}): ratios to `random`, clustered bootstrap", "",
@@ -559,7 +559,9 @@ def render_report(records, summ, cmd, elapsed, jobs, config, robot, plot_path, r
                           benchmark.cluster_ratio_table(records, start), "",
                           "Success (target seen at the end, a true detection), SPL over all episodes and over those "
                           "whose target is not visible from the start (shortest path ℓ > 0):", "",
-                          benchmark.success_table(records, start), ""]
+                          benchmark.success_table(records, start), "",
+                          "Generated houses and each real house apart (ratios of means, same rows):", "",
+                          benchmark.by_world_kind(records, start), ""]
             bt = benchmark.between_table(records, start)
             if bt:
                 lines += [f"### Between the reference strategies (start: {start})", "",

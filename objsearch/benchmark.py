@@ -166,7 +166,7 @@ def _paper_variants(df) -> list[str]:
     return [s for s in dict.fromkeys(df.strategy) if s.split("+")[0] == "paper"] if len(df) else []
 
 
-def paper_comparison(records, start="entrance") -> str:
+def paper_comparison(records, start="entrance", where="this house") -> str:
     """Tables I and III side by side with the paper's averages, for episodes from ``start``: every
     ``paper`` variant of the run, ``random``, and each one's ratios to ``random`` next to the paper's."""
     import pandas as pd
@@ -179,9 +179,9 @@ def paper_comparison(records, start="entrance") -> str:
         sub = df[df.strategy == strategy] if len(df) else df
         return {k: sub[k].mean() if len(sub) else math.nan for k in keys}
 
-    rows = [{"": f"{s} (objsearch, this house)", **means(s)} for s in variants or ["paper"]]
+    rows = [{"": f"{s} (objsearch, {where})", **means(s)} for s in variants or ["paper"]]
     rows.append({"": "paper (paper, Table I)", **PAPER["paper"]})
-    rows.append({"": "random (objsearch, this house)", **means("random")})
+    rows.append({"": f"random (objsearch, {where})", **means("random")})
     rows.append({"": "random (paper, Table III)", **PAPER["random"]})
     base = means("random")
     for s in variants:
@@ -398,3 +398,30 @@ def between_table(records, start="entrance", keys=("distance_m", "time_s"), low=
             row[k] = f"{point:.2f} [{lo:.2f}, {hi:.2f}]"
         rows.append(row)
     return markdown_table(pd.DataFrame(rows)) if rows else ""
+
+
+def world_kind(key: str) -> str:
+    """``generated`` for a corpus's generated house (``s2002/house_007``), else the world's own key."""
+    import re
+
+    return "generated" if re.fullmatch(r"s\d+/house_\d+", str(key)) else str(key)
+
+
+def by_world_kind(records, start="entrance", reference="random") -> str:
+    """Means per strategy for the generated houses and for each real world, with distance and
+    segments relative to ``reference`` on the same rows: the real-house row beside the corpus."""
+    import pandas as pd
+
+    df = pd.DataFrame([r for r in records if r.get("start") == start])
+    if not len(df):
+        return ""
+    df["kind"] = df["world"].map(world_kind)
+    rows = []
+    for kind, sub in df.groupby("kind", sort=True):
+        ref = sub[sub.strategy == reference]
+        for s, g in sub.groupby("strategy", sort=False):
+            rows.append({"worlds": kind, "houses": g["world"].nunique(), "strategy": s, "n": len(g), "found": g["found"].mean(),
+                         "distance_m": g["distance_m"].mean(), "segments": g["segments"].mean(),
+                         f"distance / {reference}": g["distance_m"].mean() / ref["distance_m"].mean() if len(ref) else math.nan,
+                         f"segments / {reference}": g["segments"].mean() / ref["segments"].mean() if len(ref) else math.nan})
+    return markdown_table(pd.DataFrame(rows))
