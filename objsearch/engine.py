@@ -14,6 +14,7 @@ path on every worker (docs/performance.md has the multi-machine recipe).
 from __future__ import annotations
 
 from collections import OrderedDict
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterable
@@ -151,9 +152,10 @@ def run(jobs: list[Job], settings: Settings, workers: int = 1, scheduler: str | 
         # processes, one thread each: the search is pure Python + numpy, threads would share the GIL
         # no dashboard, and the scheduler's small HTTP server on a free port: a fixed 8787 clashes with
         # any other cluster on the machine (and warns)
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.ERROR, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                               host="127.0.0.1")
+        with _sigint_ignored():  # inherited by the worker processes: Ctrl-C reaches only this one, which stops them
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   silence_logs=logging.ERROR, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                                   host="127.0.0.1")
         client = Client(cluster)
     else:
         client = Client(scheduler, timeout=30)
@@ -170,6 +172,23 @@ def run(jobs: list[Job], settings: Settings, workers: int = 1, scheduler: str | 
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+@contextmanager
+def _sigint_ignored():
+    """SIGINT ignored while child processes start (a terminal's Ctrl-C goes to the whole process
+    group; workers that took it would each print a traceback)."""
+    import signal
+
+    try:
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread: nothing to do
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
 
 
 def read_done(path: Path, wanted: set[str]) -> dict[str, dict]:

@@ -145,3 +145,32 @@ def test_paired_house_sums_and_the_ratio_table_by_hand():
     table = benchmark.cluster_ratio_table(records, "home", keys=("distance_m",))
     # point estimate 8 / 12; resamples give 4/4, 8/8 ... : {1.0, 0.5, 8/12} -> interval [0.5, 1.0]
     assert "| paper / random | 2 | 3 | 0.67 [0.50, 1.00] |" in table
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("how", ["SIGINT to the process group (Ctrl-C)", "SIGTERM to the command"])
+def test_interrupt_leaves_one_line_no_worker_tracebacks_and_resume_finishes(corpus, tmp_path, how):
+    import signal
+
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "objsearch_cli.main", "benchmark", "--corpus", str(corpus), "--strategy", "random",
+           "--seeds", "15", "--starts", "home", "--jobs", "2", "-o", str(out)]
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    ep = out / "episodes.jsonl"
+    for _ in range(1200):
+        if ep.is_file() and ep.read_text().count("\n") >= 2:
+            break
+        time.sleep(0.05)
+    if how.startswith("SIGINT"):
+        os.killpg(p.pid, signal.SIGINT)
+    else:
+        p.send_signal(signal.SIGTERM)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err
+    assert "Traceback" not in err and "interrupted:" in err and "--resume" in err
+    kept = ep.read_text().count("\n")
+    r = CliRunner().invoke(cli, cmd[3:-4] + ["--jobs", "1", "-o", str(out), "--resume"])
+    assert r.exit_code == 0, r.output
+    assert f"resume: {kept} of" in r.output
+    ids = [json.loads(line)["episode"] for line in ep.read_text().splitlines()]
+    assert len(ids) == len(set(ids)) and len(ids) > kept
