@@ -512,13 +512,14 @@ def test_sim_robot_unsubscribe_by_id_and_goal_states(sim):
             ws.send(json.dumps({"op": "subscribe", "id": sid, "topic": "/move_base/status"}))
         ws.send(json.dumps({"op": "unsubscribe", "id": "a", "topic": "/move_base/status"}))
         _recv_until(ws, lambda d: d.get("topic") == "/move_base/status")  # "b" still gets it
-        # a goal with a zero quaternion is rejected, never executed
-        goal = rosmsg.move_base_goal("g0", 5.2, -3.5, 0.0)
-        goal["goal"]["target_pose"]["pose"]["orientation"] = {"x": 0, "y": 0, "z": 0, "w": 0}
-        ws.send(json.dumps({"op": "publish", "topic": "/move_base/goal", "msg": goal}))
-        seen = []
-        _recv_until(ws, lambda d: seen.extend(x["status"] for x in d["msg"]["status_list"] if x["goal_id"]["id"] == "g0")
-                    or rosmsg.REJECTED in seen)
+        # a goal with a zero or a NaN quaternion is rejected, never executed (no NaN pose follows)
+        for gid, q in (("g0", {"x": 0, "y": 0, "z": 0, "w": 0}), ("gnan", {"x": 0, "y": 0, "z": float("nan"), "w": 1})):
+            goal = rosmsg.move_base_goal(gid, 5.2, -3.5, 0.0)
+            goal["goal"]["target_pose"]["pose"]["orientation"] = q
+            ws.send(json.dumps({"op": "publish", "topic": "/move_base/goal", "msg": goal}))  # NaN as Python writes it
+            seen = []
+            _recv_until(ws, lambda d: seen.extend(x["status"] for x in d["msg"]["status_list"] if x["goal_id"]["id"] == gid)
+                        or rosmsg.REJECTED in seen)
         # a goal far away: PENDING, ACTIVE, then a cancel: PREEMPTING, PREEMPTED
         ws.send(json.dumps({"op": "publish", "topic": "/move_base/goal", "msg": rosmsg.move_base_goal("g1", -8.0, 2.0, 0.0)}))
         seen = []
