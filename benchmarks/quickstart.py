@@ -22,12 +22,13 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _reference import BEFORE_18, ROOT, reference_path  # noqa: E402
 
-QUICK = ["search", "examples/small_house/world.yaml", "--target", "cup", "--overwrite", "-o"]
+QUICK = ["search", str(ROOT / "examples/small_house/world.yaml"), "--target", "cup", "--overwrite", "-o"]
 
 
-def cpu_of(argv, env) -> float:
+def cpu_of(argv, env, cwd) -> float:
+    # cwd is not the checkout: its objsearch/ would come first on sys.path and hide the reference
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    subprocess.run(argv, cwd=ROOT, env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run(argv, cwd=cwd, env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
@@ -46,10 +47,11 @@ def main(argv=None):
     with tempfile.TemporaryDirectory() as out:
         for _ in range(args.repeat):
             for name, env in envs.items():
-                times[name]["quick start"].append(cpu_of(cli + QUICK + [out], env))
-                times[name]["--help"].append(cpu_of(cli + ["--help"], env))
-    probe = ("import sys; from objsearch_cli.main import cli; print(','.join(sorted({m.split('.')[0] for m in "
-             "sys.modules} & {'numpy', 'scipy', 'matplotlib', 'yaml', 'cv2', 'pandas', 'torch'})) or 'click only')")
+                times[name]["quick start"].append(cpu_of(cli + QUICK + [out], env, out))
+                times[name]["--help"].append(cpu_of(cli + ["--help"], env, out))
+    probe = ("import sys, objsearch; from objsearch_cli.main import cli; print(','.join(sorted({m.split('.')[0] for m in "
+             "sys.modules} & {'numpy', 'scipy', 'matplotlib', 'yaml', 'cv2', 'pandas', 'torch'})) or 'click only', "
+             "'from', objsearch.__file__)")
     for what in ("quick start", "--help"):
         ref = np.median(times[args.reference][what])
         for name in envs:
@@ -57,7 +59,8 @@ def main(argv=None):
             print(f"{what:12s} {name:8s} CPU median {np.median(t):.2f} s (min {min(t):.2f}, max {max(t):.2f}, "
                   f"{len(t)} runs), {np.median(t) / ref:.2f}x the reference")
     for name, env in envs.items():
-        mods = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, env=env, capture_output=True, text=True).stdout.strip()
+        with tempfile.TemporaryDirectory() as cwd:
+            mods = subprocess.run([sys.executable, "-c", probe], cwd=cwd, env=env, capture_output=True, text=True).stdout.strip()
         print(f"--help in {name} loads: {mods}")
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 

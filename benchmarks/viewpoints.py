@@ -40,18 +40,26 @@ from objsearch.probmap import build_probmap
 from objsearch.viewpoints import score_dense, search_space
 from objsearch.visibility import SensorModel
 from objsearch.world import load_world
-world = load_world("examples/small_house/world.yaml")
-pm, _ = build_probmap(world, load_priors("priors/default.json"), "cup", all_rooms=True)
+world = load_world(ROOT + "/examples/small_house/world.yaml")
+pm, _ = build_probmap(world, load_priors(ROOT + "/priors/default.json"), "cup", all_rooms=True)
 space = search_space(world, pm.values, None, SensorModel(occlusion=True))
 c, w = time.process_time(), time.perf_counter()
 rc, pv, ps = score_dense(space)
-print(time.process_time() - c, time.perf_counter() - w, len(rc))
+import objsearch
+print(time.process_time() - c, time.perf_counter() - w, len(rc), objsearch.__file__)
 """
 
 
 def child(code, env):
-    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, check=True, capture_output=True, text=True)
-    cpu, wall, n = out.stdout.split()
+    """Run ``code`` in a fresh process; its cwd is not the checkout, whose objsearch/ would come
+    first on sys.path and hide the reference given by PYTHONPATH."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as cwd:
+        out = subprocess.run([sys.executable, "-c", f"ROOT = {str(ROOT)!r}\n" + code], cwd=cwd, env=env, check=True,
+                             capture_output=True, text=True)
+    cpu, wall, n, where = out.stdout.split()
+    assert ("PYTHONPATH" in env) == (not where.startswith(str(ROOT))), where  # the code we meant to time
     return float(cpu), float(wall), int(n)
 
 
