@@ -50,13 +50,14 @@ print(time.process_time() - c, time.perf_counter() - w, len(rc), objsearch.__fil
 """
 
 
-def child(code, env):
-    """Run ``code`` in a fresh process; its cwd is not the checkout, whose objsearch/ would come
-    first on sys.path and hide the reference given by PYTHONPATH."""
+def child(code, env, root=ROOT):
+    """Run ``code`` in a fresh process on the example files under ``root`` (the reference reads its
+    own: their formats moved on); its cwd is not the checkout, whose objsearch/ would come first on
+    sys.path and hide the reference given by PYTHONPATH."""
     import tempfile
 
     with tempfile.TemporaryDirectory() as cwd:
-        out = subprocess.run([sys.executable, "-c", f"ROOT = {str(ROOT)!r}\n" + code], cwd=cwd, env=env, check=True,
+        out = subprocess.run([sys.executable, "-c", f"ROOT = {str(root)!r}\n" + code], cwd=cwd, env=env, check=True,
                              capture_output=True, text=True)
     cpu, wall, n, where = out.stdout.split()
     assert ("PYTHONPATH" in env) == (not where.startswith(str(ROOT))), where  # the code we meant to time
@@ -99,14 +100,15 @@ def main(argv=None):
           f"~{t_ref:.0f} s extrapolated ({t_ref / fft_cpu:.0f}x the FFT)")
 
     env_today = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
-    ref_lib = str(reference_path(args.reference))
+    ref_lib = reference_path(args.reference)
+    ref_root = ref_lib.parent / "tree"
     env_ref = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
-    env_ref["PYTHONPATH"] = ref_lib
+    env_ref["PYTHONPATH"] = str(ref_lib)
     env_ref1 = {**env_ref, "OPENBLAS_NUM_THREADS": "1"}
     runs = {"today (1 BLAS thread)": [], f"{args.reference} as shipped": [], f"{args.reference}, 1 BLAS thread": []}
     for _ in range(2):
-        for name, env in zip(runs, (env_today, env_ref, env_ref1)):
-            runs[name].append(child(DENSE_OCCLUSION, env))
+        for name, env, root in zip(runs, (env_today, env_ref, env_ref1), (ROOT, ref_root, ref_root)):
+            runs[name].append(child(DENSE_OCCLUSION, env, root))
     today = min(r[0] for r in runs["today (1 BLAS thread)"])
     for name, rs in runs.items():
         cpu, wall = min(r[0] for r in rs), min(r[1] for r in rs)
