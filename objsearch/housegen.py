@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -344,6 +344,8 @@ class _RoomFurnisher:
             self.keepout[zone.slices(self.o)] = True
         self.anchors = [(e[0] - self.o[0], e[1] - self.o[1]) for _, e, _ in room.doors]
         self.items: list[Item] = []
+        self.interior = np.zeros_like(self.free)
+        self.interior[room.rect.inner().slices(self.o)] = True
 
     def _ok(self, rect: Rect) -> bool:
         inner = self.room.rect.inner()
@@ -351,17 +353,11 @@ class _RoomFurnisher:
             return False
         s = rect.slices(self.o)
         g = rect.grow(GAP).slices(self.o)
-        if self.keepout[s].any() or not self.free[g][self.interior_mask()[g]].all():
+        if self.keepout[s].any() or not self.free[g][self.interior[g]].all():
             return False
         trial = self.free.copy()
         trial[s] = False
         return self._reachable(trial, self.items + [rect])
-
-    def interior_mask(self):
-        if not hasattr(self, "_interior"):
-            self._interior = np.zeros_like(self.free)
-            self._interior[self.room.rect.inner().slices(self.o)] = True
-        return self._interior
 
     def _reachable(self, free, rects) -> bool:
         from scipy.ndimage import label
@@ -680,5 +676,3 @@ def materialise(seed: int, index: int, options: HouseOptions, cache_dir) -> Path
     return world
 
 
-__all__ = ["HouseOptions", "House", "generate", "generate_house", "write_house", "materialise", "parse_rooms",
-           "DEFAULT_TARGETS", "replace"]
