@@ -145,8 +145,10 @@ def run(jobs: list[Job], settings: Settings, workers: int = 1, scheduler: str | 
 
     from dask.distributed import Client, LocalCluster, as_completed
 
-    for name in ("distributed", "dask"):  # their INFO lines would drown the progress bar
-        logging.getLogger(name).setLevel(logging.ERROR)
+    # their log lines would drown the progress bar, and a stopped run's shutdown makes workers log
+    # lost heartbeats with tracebacks; a task's own failure still reaches us as its exception
+    for name in ("distributed", "dask"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
     cluster = None
     if scheduler is None:
         # processes, one thread each: the search is pure Python + numpy, threads would share the GIL
@@ -154,7 +156,7 @@ def run(jobs: list[Job], settings: Settings, workers: int = 1, scheduler: str | 
         # any other cluster on the machine (and warns)
         with _sigint_ignored():  # inherited by the worker processes: Ctrl-C reaches only this one, which stops them
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                                   silence_logs=logging.ERROR, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                                   silence_logs=logging.CRITICAL, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
                                    host="127.0.0.1")
         client = Client(cluster)
     else:
