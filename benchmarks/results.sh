@@ -31,18 +31,19 @@ STRATS="--strategy paper --strategy paper+rate --strategy paper+here --strategy 
 # the grid's best beta, as docs/method.md says, and docs/tuning.md shows the warnings
 objsearch tune-beta $W --profile examples/small_house/base_profile.yaml --betas 0:4:0.25 --seeds 1 --holdout-seeds 3 \
   --jobs 2 --force -o examples/small_house/profile.yaml --plot docs/figures/beta_fit.png --report docs/tuning.md --overwrite
-# the paper's protocol (Tables I and III): in the target's room, from its entrance
-objsearch benchmark $W --profile examples/small_house/profile.yaml $STRATS --protocol room --seeds 10 --jobs 2 \
+# the paper's protocol (Tables I and III): in the target's room, from its entrance. --allow-tuned: the example
+# house is the world beta was tuned on (the reports say so); held-out worlds come from the corpus (#13)
+objsearch benchmark $W --profile examples/small_house/profile.yaml --allow-tuned $STRATS --protocol room --seeds 10 --jobs 2 \
   -o docs/figures/benchmark_room --overwrite
 # whole-house searches from the first room's entrance and from home
-objsearch benchmark $W --profile examples/small_house/profile.yaml $STRATS --strategy paper+joint --seeds 5 \
+objsearch benchmark $W --profile examples/small_house/profile.yaml --allow-tuned $STRATS --strategy paper+joint --seeds 5 \
   --starts entrance,home --jobs 2 \
   -o docs/figures/benchmark --overwrite
 # the paper's settings unchanged (background scale 1, beta 1)
 objsearch benchmark $W --strategy paper --strategy paper+rate --strategy random --seeds 5 --starts entrance --jobs 2 \
   -o docs/figures/benchmark_paper_profile --overwrite --title "whole-house searches with the paper's settings unchanged: lambda 1, beta 1"
 # the time per look: a robot whose looks are cheap (2 s instead of the paper's 20 s)
-objsearch benchmark $W --profile examples/small_house/profile.yaml --strategy paper --strategy paper+rate --strategy random \
+objsearch benchmark $W --profile examples/small_house/profile.yaml --allow-tuned --strategy paper --strategy paper+rate --strategy random \
   --protocol room --detect-s 2 --seeds 10 --jobs 2 -o docs/figures/benchmark_room_fast_looks --overwrite \
   --title "the paper's protocol with cheap looks: 2 s per look instead of 20 s"
 # docs/results.md: the header, then each run (headings one level down) and the held-out beta evaluation
