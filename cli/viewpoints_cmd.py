@@ -170,8 +170,7 @@ def select_cmd(scored, start, profile, selection, beta, sigma, sigma_mode, dista
                              distance=distance, robot_radius_m=robot_radius_m, selection=selection)
     beta, sigma, sigma_mode, distance, robot_radius_m = (config.beta, config.sigma, config.sigma_mode, config.distance,
                                                          config.robot_radius_m)
-    if beta < 0 or not math.isfinite(beta):
-        raise click.BadParameter(f"must be non-negative, got {beta}", param_hint="--beta")
+    # beta's range is checked by override (profile.RANGES) and again by select: no third copy here
     from objsearch.errors import InputError
 
     recs = read_jsonl(scored, "scored viewpoints")
@@ -219,12 +218,10 @@ def _select_rate(vps, d, start, robot, pm, distance) -> dict:
     """The rate selection's record for ``viewpoints select --selection rate``."""
     import numpy as np
 
-    from objsearch.utility import segment_rates
+    from objsearch.utility import rate_order, segment_rates
 
     rate = segment_rates(vps, d, robot.speed_mps, robot.turn_radps, robot.detect_s, start[2] if len(start) > 2 else None)
-    best_q = rate.argmax(axis=1)
-    best_r = rate[np.arange(len(vps)), best_q]
-    order = sorted(range(len(vps)), key=lambda k: (-best_r[k], vps[k].id))
+    order, best_q, best_r = rate_order(vps, rate)
     k = order[0]
     if not np.isfinite(best_r[k]):
         fail("no viewpoint is reachable from --from, or none shows any probability")

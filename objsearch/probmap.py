@@ -94,14 +94,14 @@ def prior_gaps(world: World, priors: Priors) -> list[str]:
     return lines
 
 
-def object_weights(world: World, priors: Priors, target: str, room_prior: float,
+def object_weights(world: World, priors: Priors, target: str, background: float,
                    indices=None) -> list[tuple[float, Estimate | None]]:
-    """p(o_τ | o_s) for each mapped object, or those at ``indices`` (the room prior where the
-    priors know nothing of c_s)."""
+    """p(o_τ | o_s) for each mapped object, or those at ``indices``; ``background`` (eq. (2)'s
+    second line, λ · p(o_τ | r*)) where the priors know nothing of c_s."""
     out = []
     for obj in (world.objects if indices is None else [world.objects[i] for i in indices]):
         e = priors.object_object(target, obj.cls)
-        out.append((e.probability if e is not None else room_prior, e))
+        out.append((e.probability if e is not None else background, e))
     return out
 
 

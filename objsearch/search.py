@@ -198,6 +198,21 @@ class Step:
     candidates: int
 
 
+@dataclass(frozen=True)
+class RateCandidates:
+    """One fresh draw of a room for the rate selection: its scored viewpoints, their rates (V, Q)
+    (−inf where a viewpoint is blocked or a segment empty), the room's explored cells, d(V) [m]
+    and the room's weight (its share of eq. (1) in ``rooms: joint``, else 1)."""
+
+    room: str
+    space: object  # SearchSpace
+    scored: list
+    rate: np.ndarray
+    explored: np.ndarray | None
+    d: np.ndarray
+    weight: float
+
+
 @dataclass
 class SearchState:
     """The part of a search that changes: saved and resumed by :meth:`SearchLoop.state`."""
@@ -497,8 +512,7 @@ class SearchLoop:
 
         gen = generate(sp, rho=self.config.rho, rng=self.rng, first_cell=here)
         scored = score(sp, gen.viewpoints)
-        explored = np.zeros(sp.scene.searchable.shape, dtype=bool)
-        explored[self.s.explored[room]] = True
+        explored = self._explored_mask(room, sp)
         d = distances_from(self.world, scored, x, y, self.config.distance, self.config.robot_radius_m)
         for v in self._rank(scored, d):
             # eq. (9), then the best segments that would show nothing new are dropped
@@ -519,46 +533,44 @@ class SearchLoop:
         unit cost) rather than eq. (7)'s mean probability with a β / d(V) bonus that is unbounded at
         d → 0. Only segments that show unexplored cells compete (see :meth:`_best_rate`).
 
-        Returns (room, space, scored viewpoints, rates (V, Q), explored mask); M is multiplied by
-        ``weight`` (a room's share, for ``rooms: joint``), and ``field_m`` (a geodesic distance
-        field) gives d(V) as path lengths when given.
+        Returns a :class:`RateCandidates`; M is multiplied by ``weight`` (a room's share, for
+        ``rooms: joint``), and ``field_m`` (a geodesic distance field) gives d(V) as path lengths
+        when given.
         """
         gen = generate(sp, rho=self.config.rho, rng=self.rng, first_cell=here)
         scored = score(sp, gen.viewpoints)
         if not scored:
-            return room, sp, scored, np.zeros((0, 0)), None, np.zeros(0), weight
+            return RateCandidates(room, sp, scored, np.zeros((0, 0)), None, np.zeros(0), weight)
         if field_m is not None:
             d = path_distances(scored, field_m)
         else:
             d = distances_from(self.world, scored, x, y, self.config.distance, self.config.robot_radius_m)
         rate = segment_rates(scored, d, self.robot.speed_mps, self.robot.turn_radps, self.robot.detect_s, yaw, weight)
         for k, v in enumerate(scored):
-            if any(math.hypot(v.x - bx, v.y - by) <= self.BLOCK_RADIUS_M for bx, by in self.s.blocked):
+            if self._blocked(v):
                 rate[k] = -np.inf
-        explored = np.zeros(sp.scene.searchable.shape, dtype=bool)
-        explored[self.s.explored[room]] = True
-        return room, sp, scored, rate, explored, d, weight
+        return RateCandidates(room, sp, scored, rate, self._explored_mask(room, sp), d, weight)
 
     def _best_rate(self, candidates, yaw=None) -> Step | None:
         """The highest rate over :meth:`_rate_candidates` results whose segment shows unexplored
         cells; ties go to the earlier room, then the lower viewpoint id, then the lower segment.
         With ``selection: ahead`` the best ``SHORTLIST`` of them go to :meth:`_best_ahead`."""
-        flat = [(-rate[k, q], i, k, q) for i, (_, _, _, rate, *_) in enumerate(candidates)
-                for k, q in zip(*np.nonzero(np.isfinite(rate)))]
+        flat = [(-c.rate[k, q], i, k, q) for i, c in enumerate(candidates)
+                for k, q in zip(*np.nonzero(np.isfinite(c.rate)))]
         short = []
         for _, i, k, q in sorted(flat):
-            room, sp, scored, _, explored, *_ = candidates[i]
-            if self._new_cells(sp, scored[k], q, explored) > 0:
+            c = candidates[i]
+            if self._new_cells(c.space, c.scored[k], q, c.explored) > 0:
                 if self.config.selection != "ahead":
-                    return Step(room, scored[k], [scored[k].segments[q]], len(scored))
+                    return Step(c.room, c.scored[k], [c.scored[k].segments[q]], len(c.scored))
                 short.append((i, k, q))
                 if len(short) >= self.SHORTLIST:
                     break
         if not short:
             return None
         i, k, q = short[self._best_ahead(candidates, short, yaw)]
-        room, _, scored, *_ = candidates[i]
-        return Step(room, scored[k], [scored[k].segments[q]], len(scored))
+        c = candidates[i]
+        return Step(c.room, c.scored[k], [c.scored[k].segments[q]], len(c.scored))
 
     #: single looks (the best by rate) that the lookahead planner sequences
     SHORTLIST = 12
@@ -572,40 +584,50 @@ class SearchLoop:
 
         keys, values, sizes = [], [], []
         for i, k, q in short:
-            _, sp, scored, _, _, _, weight = candidates[i]
-            v = scored[k]
+            c = candidates[i]
+            v, sp = c.scored[k], c.space
             cells = segment_cells(sp.scene, sp.stencil, int(sp.scene.flat(v.row, v.col)), q, sp.sensor.occlusion)
             keys.append(cells.astype(np.int64) * len(candidates) + i)  # one index per (room's draw, cell)
-            values.append(weight * sp.scene.prob[cells])
+            values.append(c.weight * sp.scene.prob[cells])
             sizes.append(len(cells))
         uniq, first, inverse = np.unique(np.concatenate(keys), return_index=True, return_inverse=True)
         mass = np.concatenate(values)[first]
         bounds = np.cumsum([0] + sizes)
         looks = []
         for n, (i, k, q) in enumerate(short):
-            room, _, scored, _, _, d, _ = candidates[i]
-            v = scored[k]
-            looks.append(lookahead.Look(v.x, v.y, v.segments[q].yaw, inverse[bounds[n]:bounds[n + 1]], float(d[k]), room))
+            c = candidates[i]
+            v = c.scored[k]
+            looks.append(lookahead.Look(v.x, v.y, v.segments[q].yaw, inverse[bounds[n]:bounds[n + 1]], float(c.d[k]), c.room))
         rooms = {}
-        for room, sp, _, _, _, _, weight in candidates:
-            rooms[room] = weight * float(self.s.prob[room].sum())
+        for c in candidates:
+            rooms[c.room] = c.weight * float(self.s.prob[c.room].sum())
         seq, _ = lookahead.plan(looks, mass, max(self.robot.p_detect, 1e-6), self.robot.speed_mps,
                                 self.robot.turn_radps, self.robot.detect_s, yaw, self.config.horizon, self.config.beam,
                                 total=sum(rooms.values()))
         return seq[0] if seq else 0
 
-    def _rank(self, scored, d):
-        from .utility import utility
+    def _blocked(self, v) -> bool:
+        """Whether viewpoint ``v`` lies within BLOCK_RADIUS_M of one the robot could not reach."""
+        return any(math.hypot(v.x - bx, v.y - by) <= self.BLOCK_RADIUS_M for bx, by in self.s.blocked)
 
-        ok = [k for k in range(len(scored)) if np.isfinite(d[k])
-              and all(math.hypot(scored[k].x - bx, scored[k].y - by) > self.BLOCK_RADIUS_M for bx, by in self.s.blocked)]
+    def _explored_mask(self, room, sp) -> np.ndarray:
+        explored = np.zeros(sp.scene.searchable.shape, dtype=bool)
+        explored[self.s.explored[room]] = True
+        return explored
+
+    def _rank(self, scored, d):
+        """The reachable, unblocked viewpoints in the chooser's order: eq. (7)-(8)'s ranking
+        (:func:`~objsearch.utility.utility_order`, as ``select``), nearest first, or at random."""
+        from .utility import utility_order
+
+        ok = [k for k in range(len(scored)) if np.isfinite(d[k]) and not self._blocked(scored[k])]
         if self.chooser == "random":
             order = list(self.rng.permutation(ok))
         elif self.chooser == "nearest":
             order = sorted(ok, key=lambda k: (d[k], scored[k].id))
         else:
-            u = utility([v.p for v in scored], d, self.beta, self.world.map.info.resolution)
-            order = sorted(ok, key=lambda k: (-u[k], scored[k].id))
+            keep = set(ok)
+            order = [k for k in utility_order(scored, d, self.beta, self.world.map.info.resolution)[0] if k in keep]
         return [scored[k] for k in order]
 
     def _new_cells(self, sp, v, q, explored) -> int:

@@ -9,10 +9,11 @@ to the cloud of measured points (β_i, d_i) of many episodes::
 
 with ``scipy.optimize.least_squares(method='lm')``. a_j is one offset per group (a placement of a
 target): the distance to a cup on the far side of the house dwarfs what β changes, so without the
-offsets the curve would be fitted to the spread between placements rather than to β's effect. β* and its standard error come from the
-Jacobian at the solution (cov = s² (JᵀJ)⁻¹, s² = RSS / (n − 3)). The fit is checked: β* must lie
-inside the sampled range, b must be positive, and the model must explain the data better than a
-constant (an F-test of the quadratic against the mean).
+offsets the curve would be fitted to the spread between placements rather than to β's effect.
+β* and its standard error come from the Jacobian at the solution (cov = s² (JᵀJ)⁻¹,
+s² = RSS / (n − J − 2) for J groups). The fit is checked: β* must lie inside the sampled range,
+b must be positive, and the curve must explain the data better than the offsets alone (an F-test
+with (2, n − J − 2) degrees of freedom against the group means); each failed check is a warning.
 """
 
 from __future__ import annotations

@@ -54,6 +54,14 @@ def segment_rates(viewpoints: list[Viewpoint], distances_m: np.ndarray, speed_mp
         return np.where(np.isfinite(seconds) & (mass > 0), mass / seconds, -np.inf)
 
 
+def rate_order(viewpoints: list[Viewpoint], rate: np.ndarray) -> tuple[list[int], np.ndarray, np.ndarray]:
+    """Viewpoints by their best segment's rate (:func:`segment_rates`), highest first, ties to the
+    lower id: ``(order, best q per viewpoint, its rate)``."""
+    best_q = rate.argmax(axis=1)
+    best_r = rate[np.arange(len(viewpoints)), best_q]
+    return sorted(range(len(viewpoints)), key=lambda k: (-best_r[k], viewpoints[k].id)), best_q, best_r
+
+
 def euclidean_distances(viewpoints: list[Viewpoint], x: float, y: float) -> np.ndarray:
     return np.array([math.hypot(v.x - x, v.y - y) for v in viewpoints])
 
@@ -232,6 +240,16 @@ def check_sigma_can_pass(sigma: float, mode: str, p_max: float, where: str) -> N
                          f"sigma below {p_max:.3g}")
 
 
+def utility_order(viewpoints: list[Viewpoint], distances_m: np.ndarray, beta: float,
+                  d_floor_m: float) -> tuple[list[int], np.ndarray]:
+    """Eq. (7)-(8): indices of ``viewpoints`` by decreasing U(V), ties to the lower id, and U.
+
+    The one ranking behind :func:`select` and the search loop's choice of V*.
+    """
+    u = utility([v.p for v in viewpoints], distances_m, beta, d_floor_m)
+    return sorted(range(len(viewpoints)), key=lambda k: (-u[k], viewpoints[k].id)), u
+
+
 def select(viewpoints: list[Viewpoint], distances_m: np.ndarray, beta: float = DEFAULT_BETA,
            sigma: float = DEFAULT_SIGMA, sigma_mode: str = "relative", d_floor_m: float = 0.05) -> Selection:
     """Eq. (7)–(9) over scored viewpoints; ties broken by lower viewpoint id."""
@@ -241,8 +259,7 @@ def select(viewpoints: list[Viewpoint], distances_m: np.ndarray, beta: float = D
         raise InputError("viewpoints: not scored (run `objsearch viewpoints score` first)")
     if not viewpoints:
         return Selection((), None, ())
-    u = utility([v.p for v in viewpoints], distances_m, beta, d_floor_m)
-    order = sorted(range(len(viewpoints)), key=lambda k: (-u[k], viewpoints[k].id))
+    order, u = utility_order(viewpoints, distances_m, beta, d_floor_m)
     ranking = tuple((viewpoints[k], float(distances_m[k]), float(u[k])) for k in order)
     best = ranking[0][0] if np.isfinite(ranking[0][2]) else None
     segs = best_segments(best, sigma, sigma_mode) if best is not None else ()

@@ -85,10 +85,10 @@ class SearchSpace:
 
     def with_prob(self, prob: np.ndarray) -> "SearchSpace":
         """The same space over another probability map (after an eq.-(10) update); grids are shared."""
+        import copy
         from dataclasses import replace as dc_replace
 
-        s = object.__new__(SearchSpace)
-        s.__dict__.update(self.__dict__)
+        s = copy.copy(self)  # a shallow copy: the stencil and the grids are not rebuilt
         s.prob = prob
         s.scene = dc_replace(self.scene, prob=Scene.padded(prob, self.scene.pad, 0.0, np.float64))
         return s

@@ -271,24 +271,21 @@ def look(scene: Scene, st: Stencil, origins: np.ndarray, occlusion: bool, chunk:
     return p_sum, n_sum, sp, sn
 
 
-def covered_cells(scene: Scene, st: Stencil, origin: int, occlusion: bool) -> np.ndarray:
-    """Padded flat indices of A(V) ∩ R(r): the searchable cells viewpoint ``origin`` covers."""
-    off_a = (st.dr * scene.width + st.dc)[st.annulus]
-    cells = origin + off_a
+def covered_cells(scene: Scene, st: Stencil, origin: int, occlusion: bool, q: int | None = None) -> np.ndarray:
+    """Padded flat indices of A(V) ∩ R(r), the searchable cells viewpoint ``origin`` covers; with
+    ``q``, only those of segment S(θ_q)."""
+    cells = origin + (st.dr * scene.width + st.dc)[st.annulus]
     keep = scene.searchable[cells] > 0
+    if q is not None:
+        keep &= st.sectors[:, q] > 0
     if occlusion:
         keep &= visible_annulus(scene, st, np.array([origin]))[0]
     return cells[keep]
 
 
 def segment_cells(scene: Scene, st: Stencil, origin: int, q: int, occlusion: bool) -> np.ndarray:
-    """Padded flat indices of the searchable cells of segment q of a viewpoint."""
-    off_a = (st.dr * scene.width + st.dc)[st.annulus]
-    cells = origin + off_a
-    keep = (scene.searchable[cells] > 0) & (st.sectors[:, q] > 0)
-    if occlusion:
-        keep &= visible_annulus(scene, st, np.array([origin]))[0]
-    return cells[keep]
+    """Padded flat indices of the searchable cells of segment q of a viewpoint (:func:`covered_cells`)."""
+    return covered_cells(scene, st, origin, occlusion, q)
 
 
 # ---------------------------------------------------------------------------------------------
