@@ -103,6 +103,17 @@ def test_pipeline_probmap_viewpoints_goals(run, tmp_path):
     scored = run("viewpoints", "score", pm, "-", input=gen.stdout)
     recs = [json.loads(line) for line in scored.stdout.splitlines()]
     assert all(len(r["segments"]) == 8 and r["p"] > 0 for r in recs)
+    # eq. (5)-(6) recounted cell by cell from the written map by the reference implementation
+    from objsearch.probmap import load_probmap
+    from objsearch.visibility import SensorModel, reference_look
+    from objsearch.world import load_world
+
+    pmap, world = load_probmap(pm), load_world(EXAMPLE)
+    for rec in recs[:3]:
+        p_sum, n, sp, sn = reference_look(pmap.values, world.searchable(meta["room"]), world.opaque,
+                                          world.map.info.resolution, SensorModel(), rec["row"], rec["col"])
+        assert rec["cells"] == n and rec["p"] == pytest.approx(p_sum / n, rel=1e-9)
+        assert [s["p"] for s in rec["segments"]] == pytest.approx([a / b if b else 0.0 for a, b in zip(sp, sn)], rel=1e-9)
     sel = run("viewpoints", "select", "-", "--from", "5.2,-3.5", "--distance", "path", input=scored.stdout)
     assert sel.exit_code == 0
     chosen = json.loads(sel.stdout)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -60,6 +61,14 @@ def never_firing(world, pri, cfg, start, rng, split_after=None):
     return looks, loop
 
 
+def _spl(rec):
+    """SPL by its definition: success x l / max(p, l), 1 when seen from the start (l = p = 0)."""
+    if not rec["success"]:
+        return 0.0
+    longest = max(rec["distance_m"], rec["shortest_m"])
+    return pytest.approx(rec["shortest_m"] / longest if longest > 0 else 1.0, abs=1e-4)
+
+
 def test_eq10_and_bayes_by_hand():
     p = np.array([[0.4, 0.6]])
     np.testing.assert_allclose(update_halve(p, np.array([0])), [[0.2, 0.6]])
@@ -89,7 +98,8 @@ def test_found_in_the_first_room(hall):
     world, pri, cfg = hall
     rec = run_episode(world, pri, Placement("cup", 2.0, 1.5), cfg, seed=1, start=(1.0, 1.5, 0.0))
     assert rec["found"] and rec["rooms_searched"] == 1 and rec["segments"] >= 1
-    assert 0 < rec["spl"] <= 1 and rec["first_room"] == "west"
+    assert rec["first_room"] == "west"
+    assert rec["spl"] == _spl(rec)
 
 
 def test_resume_gives_the_same_result(hall):
@@ -114,8 +124,11 @@ def test_simulate_command_records(tmp_path):
     for rec in recs:
         assert {"target", "x", "y", "strategy", "seed", "found", "distance_m", "time_s", "coverage", "viewpoints",
                 "segments", "rooms_searched", "spl"} <= set(rec)
-        assert rec["time_s"] >= rec["distance_m"] / 0.2
-
+        # the paper profile's clock: 0.2 m/s, 20 s per look, and a turn of at most pi at 0.5 rad/s per look
+        fixed = rec["distance_m"] / 0.2 + 20.0 * rec["segments"]
+        assert fixed - 1e-2 <= rec["time_s"] <= fixed + rec["segments"] * math.pi / 0.5 + 1e-2
+        assert 1 <= rec["viewpoints"] <= rec["segments"] and rec["rooms_searched"] >= 1
+        assert rec["spl"] == _spl(rec)
 
 def test_search_main_command(tmp_path):
     r = CliRunner().invoke(cli, ["search", str(EXAMPLE), "--target", "cup", "-o", str(tmp_path / "out")], catch_exceptions=False)
@@ -123,6 +136,14 @@ def test_search_main_command(tmp_path):
     for f in ("cup.yaml", "cup.npy", "heatmap.png", "goals.yaml", "episode.png", "episode.json"):
         assert (tmp_path / "out" / f).exists(), f
     rec = json.loads(r.stdout)
+    written = json.loads((tmp_path / "out" / "episode.json").read_text())
+    assert {k: v for k, v in written.items() if k != "path"} == rec and len(written["path"]) >= 1
+    assert np.load(tmp_path / "out" / "cup.npy").sum() == pytest.approx(1.0)
+    import yaml
+
+    goals = yaml.safe_load((tmp_path / "out" / "goals.yaml").read_text())["goals"]
+    assert goals and [g["seq"] for g in goals] == list(range(len(goals)))
+    assert len({(g["x"], g["y"]) for g in goals}) == 1  # one viewpoint, one pose per best segment
     assert rec["target"] == "cup" and rec["first_room"] == "dining_room"
 
 
@@ -149,6 +170,12 @@ def test_benchmark_command_writes_tables(tmp_path):
     assert len(recs) == 4 and all(x["first_room"] == x["target_room"] for x in recs)
     md = (tmp_path / "results.md").read_text()
     assert "Table I" in md and "paper (paper, Table I) | 157.87 | 1.44" in md
+    # the ratio row, recomputed from the episodes: mean over paper's / mean over random's
+    row = next(line for line in md.splitlines() if line.startswith("| paper / random (objsearch) |"))
+    got = [float(x) for x in row.strip("|").split("|")[1:]]
+    for value, key in zip(got, ("time_s", "distance_m", "coverage", "viewpoints", "segments")):
+        mean = lambda s: np.mean([x[key] for x in recs if x["strategy"] == s])
+        assert value == pytest.approx(mean("paper") / mean("random"), abs=0.006), key
     assert (out / "summary.csv").read_text().startswith("start,strategy,n,found")
     assert (out / "distributions.png").exists()
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from objsearch.errors import InputError
@@ -93,3 +94,20 @@ def test_box_footprint(tmp_path):
                     objects=[{"id": "t", "class": "tv", "box": {"x": 3, "y": 3, "yaw": 0, "length": 2, "width": 2}}])
     world = load_world(w)
     assert world.object_mask.sum() == 4
+    # the 2 x 2 box at (3, 3): x, y in [2, 4] -> cell centres x 2.5, 3.5 (columns 2, 3) and y 2.5,
+    # 3.5 (image rows 6 - 1 - 3 = 2 and 3 on this 6-row map)
+    assert sorted(map(tuple, np.argwhere(world.object_mask).tolist())) == [(2, 2), (2, 3), (3, 2), (3, 3)]
+
+
+@pytest.mark.parametrize("yaw, cells", [
+    # 4 m long along x, 2 m wide: x in [1, 5], y in [2, 4] -> columns 1-4, image rows 2-3
+    (0.0, [(r, c) for r in (2, 3) for c in (1, 2, 3, 4)]),
+    # turned 90 degrees the length runs along y: x in [2, 4], y in [1, 5] -> columns 2-3, rows 1-4
+    (1.5707963267948966, [(r, c) for r in (1, 2, 3, 4) for c in (2, 3)]),
+])
+def test_box_footprint_yaw_by_hand(tmp_path, yaw, cells):
+    m = write_ascii_map(tmp_path, ART, resolution=1.0)
+    w = write_world(tmp_path, m, rooms=[{"id": "a", "type": "kitchen", "polygon": box(1, 1, 5, 5)}],
+                    objects=[{"id": "t", "class": "tv", "box": {"x": 3, "y": 3, "yaw": yaw, "length": 4, "width": 2}}])
+    world = load_world(w)
+    assert sorted(map(tuple, np.argwhere(world.object_mask).tolist())) == cells
