@@ -16,37 +16,15 @@ from click.testing import CliRunner
 
 from objsearch.errors import InputError
 from objsearch.priors import load_priors
-from objsearch.search import SearchConfig, SearchLoop, Step, update_bayes
+from objsearch.search import SearchLoop, Step, update_bayes
 from objsearch.simulation import Placement, run_episode
 from objsearch.viewpoints import Segment, Viewpoint
-from objsearch.visibility import SensorModel
-from objsearch.world import load_world
 from objsearch_cli.main import cli
 
-from .conftest import EXAMPLE, PRIORS, box, write_ascii_map, write_priors, write_world
-
-# 12 x 4 free cells at 0.5 m: west is columns 1-6, east columns 7-12 (image rows 1-4 both)
-ART = """
-    ##############
-    #............#
-    #............#
-    #............#
-    #............#
-    ##############
-"""
-SENSOR = SensorModel(0.6, 2.0, 58.0, 8)
-
-
-@pytest.fixture
-def hall(tmp_path):
-    m = write_ascii_map(tmp_path, ART, resolution=0.5)
-    rooms = [{"id": "west", "type": "kitchen", "polygon": box(0.5, 0.5, 3.5, 2.5), "entrance": [1.0, 1.5]},
-             {"id": "east", "type": "bedroom", "polygon": box(3.5, 0.5, 6.5, 2.5), "entrance": [6.0, 1.5]}]
-    world = load_world(write_world(tmp_path, m, rooms))
-    pri = load_priors(write_priors(tmp_path / "p.json", room_pairs={("cup", "kitchen"): 9, ("cup", "bedroom"): 1},
-                                   room_givens={"kitchen": 10, "bedroom": 10}, obj_pairs={}, obj_givens={},
-                                   classes_room={"cup"}, classes_obj={"cup"}))
-    return world, pri, SearchConfig(sensor=SENSOR, robot_radius_m=0.1, rho=0.85)
+from .conftest import EXAMPLE, PRIORS
+# the hall of tests/test_search.py: 12 x 4 free cells at 0.5 m, west is columns 1-6, east
+# columns 7-12 (image rows 1-4 both); no objects, p(cup | kitchen) = 10/12, p(cup | bedroom) = 2/12
+from .test_search import hall  # noqa: F401  (a fixture)
 
 
 def sector_cells(row, col, q, rows=range(1, 5), cols=range(1, 7)):
