@@ -117,3 +117,39 @@ def test_geodesic_distance_by_hand():
     assert np.isinf(d[2, 2])  # in the wall
     open_ = geodesic_distance(np.ones((3, 3), bool), (0, 0), 1.0)
     assert open_[2, 2] == pytest.approx(2 * math.sqrt(2)) and open_[2, 1] == pytest.approx(math.sqrt(2) + 1)
+
+
+def test_segment_cells_are_the_sector_by_hand():
+    """test_empty_square_room_by_hand's viewpoint: segment 0 (east, ±45°) holds the offsets (0, 2)
+    and (∓1, 2); segment 1 (north) holds (-2, 0) and (-2, ±1)."""
+    from objsearch.visibility import covered_cells, segment_cells
+
+    space = open_space()
+    origin = int(space.scene.flat(4, 4))
+
+    def cells(idx):
+        r, c = space.scene.unflat(idx)
+        return sorted(zip((r - 4).tolist(), (c - 4).tolist()))
+
+    assert cells(segment_cells(space.scene, space.stencil, origin, 0, False)) == [(-1, 2), (0, 2), (1, 2)]
+    assert cells(segment_cells(space.scene, space.stencil, origin, 1, False)) == [(-2, -1), (-2, 0), (-2, 1)]
+    assert len(covered_cells(space.scene, space.stencil, origin, False)) == 12
+
+
+def test_segment_rates_by_hand():
+    """rate = p * cells / (d / v + |psi_q - psi| / omega + t_look): v = 0.5 m/s, omega = 0.25 rad/s,
+    t_look = 2 s, the robot facing psi = 0."""
+    from objsearch.utility import segment_rates
+
+    segs = (Segment(0, 0.0, 0.01, 10), Segment(1, math.pi / 2, 0.02, 4), Segment(2, math.pi, 0.0, 0),
+            Segment(3, -math.pi / 2, 0.005, 8))
+    vps = [Viewpoint(0, 1.0, 0.0, 0, 0, 22, 0.01, segs), Viewpoint(1, 0.0, 0.0, 0, 0, 22, 0.01, segs)]
+    rate = segment_rates(vps, np.array([1.0, np.inf]), 0.5, 0.25, 2.0, yaw=0.0)
+    turn = [0.0, (math.pi / 2) / 0.25, math.pi / 0.25, (math.pi / 2) / 0.25]
+    mass = [0.1, 0.08, 0.0, 0.04]
+    for q in range(4):
+        want = mass[q] / (2.0 + turn[q] + 2.0) if mass[q] > 0 else -np.inf
+        assert rate[0, q] == pytest.approx(want, rel=1e-12)
+    assert (rate[1] == -np.inf).all()  # unreachable
+    # without a heading there is no turning cost
+    assert segment_rates(vps, np.array([1.0, 1.0]), 0.5, 0.25, 2.0)[0, 1] == pytest.approx(0.08 / 4.0)
