@@ -188,3 +188,48 @@ def test_the_priors_facts_docs_method_states():
         assert e.count_given == nyu.givens["kitchen"] + ithor.givens["kitchen"] == 106 + 20
         n = nyu.pairs.get((target, "kitchen"), 0) + ithor.pairs.get((target, "kitchen"), 0)
         assert e.probability == pytest.approx((n + 1) / (126 + 2))
+
+
+def _draw(loop, room, seed):
+    """The draw the loop's first plan makes: the same generator, seeded alike."""
+    from objsearch.viewpoints import generate, score
+
+    sp = loop.space(room)
+    return score(sp, generate(sp, rho=loop.config.rho, rng=np.random.default_rng(seed)).viewpoints)
+
+
+@pytest.mark.parametrize("strategy", ["nearest", "greedy", "paper"])
+def test_each_chooser_picks_from_the_draw_by_its_own_rule(hall, strategy):
+    """From (1.0, 1.5): nearest takes the closest viewpoint, greedy (beta 0) the highest p(V), paper
+    (beta 1) the highest p(V) (1 + 1 / d), d straight-line [m] (ties: lower id)."""
+    world, pri, cfg = hall
+    seed, x, y = 5, 1.0, 1.5
+    loop = SearchLoop(world, pri, "cup", cfg, strategy, rng=seed)
+    step = loop.plan(x, y)
+    draw = _draw(SearchLoop(world, pri, "cup", cfg, strategy, rng=seed), "west", seed)
+    d = {v.id: max(math.hypot(v.x - x, v.y - y), 0.5) for v in draw}  # clamped at one 0.5 m cell
+    rules = {"nearest": lambda v: (d[v.id], v.id), "greedy": lambda v: (-v.p, v.id),
+             "paper": lambda v: (-v.p * (1 + 1 / d[v.id]), v.id)}
+    assert len(draw) > 1 and step.viewpoint.id == min(draw, key=rules[strategy]).id
+    # the draw tells the rules apart: greedy's choice is not paper's, the nearest is not the farthest
+    assert min(draw, key=rules["greedy"]).id != min(draw, key=rules["paper"]).id
+    assert min(draw, key=rules["nearest"]).id != max(draw, key=lambda v: (d[v.id], -v.id)).id
+
+
+def test_every_look_shows_something_new(hall):
+    """A segment whose cells were all looked at already is never planned (so the loop progresses)."""
+    from objsearch.visibility import segment_cells
+
+    world, pri, cfg = hall
+    loop = SearchLoop(world, pri, "cup", cfg, rng=2)
+    x, y, looks = 1.0, 1.5, 0
+    while (step := loop.plan(x, y)) is not None:
+        sp = loop.space(step.room)
+        for seg in step.segments:
+            cells = segment_cells(sp.scene, sp.stencil, int(sp.scene.flat(step.viewpoint.row, step.viewpoint.col)),
+                                  seg.q, sp.sensor.occlusion)
+            assert len(np.setdiff1d(cells, loop.s.explored[step.room])) > 0
+            loop.looked(step, seg, False)
+            looks += 1
+        x, y = step.viewpoint.x, step.viewpoint.y
+    assert looks > 5 and loop.coverage("west") > 0.85
