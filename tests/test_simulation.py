@@ -105,17 +105,19 @@ def test_spl_is_the_shortest_path_over_the_path_driven(tmp_path):
     assert near["success"] and near["shortest_m"] == 0.0 and near["distance_m"] == 0.0 and near["spl"] == 1.0
 
 
-def test_detector_probabilities_decide_the_outcome(room):
-    world, pri, cfg = room
-    never = run_episode(world, pri, Placement("cup", *TARGET), cfg, seed=0, start=(1.25, 1.25, 0.0),
-                        robot=RobotModel(p_detect=0.0))
+def test_detector_probabilities_decide_the_outcome(tmp_path):
+    """The open room, d_max 2 m: the search sees the target (found with p_detect 1); with
+    p_detect 0 the same search never reports it, and with p_false 1 its first look does."""
+    world, pri = _world(tmp_path)
+    cfg = SearchConfig(sensor=SensorModel(0.6, 2.0, 58.0, 8), robot_radius_m=0.1, rho=0.85)
+    episode = lambda **kw: run_episode(world, pri, Placement("cup", *TARGET), cfg, seed=0, start=(1.25, 1.25, 0.0),
+                                       robot=RobotModel(**kw))
+    assert episode(p_detect=1.0)["success"]
+    never = episode(p_detect=0.0)
     assert not never["found"] and not never["success"] and never["spl"] == 0.0 and never["coverage"] > 0.85
-    trace = []
-    false = run_episode(world, pri, Placement("cup", *TARGET), cfg, seed=0, start=(1.25, 1.25, 0.0),
-                        robot=RobotModel(p_detect=0.0, p_false=1.0), trace=trace)
+    false = episode(p_detect=0.0, p_false=1.0)
     # the first look "detects": found, but a false positive is no success
-    assert false["found"] and not false["success"] and false["segments"] == 1 and len(trace) == 1
-    assert false["spl"] == 0.0
+    assert false["found"] and not false["success"] and false["segments"] == 1 and false["spl"] == 0.0
 
 
 def test_clock_is_driving_plus_turning_plus_looking(room):
