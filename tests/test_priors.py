@@ -217,3 +217,16 @@ def test_object_proxies_stand_in_for_classes_coco_lacks():
     assert pri.object_object("cup", "dining table").fallback is None
     assert pri.object_object("cup", "sofa") is None  # no proxy, no source: the caller uses the room prior
     assert Priors([s], alpha=1.0).object_object("cup", "coffee table") is None
+
+
+def test_room_proxies_stand_in_for_room_types_no_source_covers():
+    """`dining room` (in no source) is looked up as `kitchen`: p = (n + 1) / (N + 2) of the kitchen."""
+    from objsearch.priors import Priors, Source
+
+    s = Source("hand", "object-room", "rooms", {"cup"}, {"kitchen": 8, "bedroom": 10}, {("cup", "kitchen"): 6})
+    pri = Priors([s], alpha=1.0, proxies={"dining room": "kitchen"})
+    e = pri.object_room("cup", "dining room")
+    assert e.probability == pytest.approx(7 / 10) and e.fallback == "room type in no source: proxy 'kitchen'"
+    # without the proxy: the marginal over all 18 rooms, (6 + 1) / (18 + 2)
+    m = Priors([s], alpha=1.0).object_room("cup", "dining room")
+    assert m.probability == pytest.approx(7 / 20) and "marginal" in m.fallback

@@ -121,3 +121,11 @@ def test_profiles_round_trip_and_reject_unknown_keys(tmp_path):
     (tmp_path / "bad2.yaml").write_text("planner: {}\n")
     with pytest.raises(InputError, match="unknown section"):
         load_profile(tmp_path / "bad2.yaml")
+
+
+def test_f_test_warning_at_a_p_value_between_5_and_50_percent():
+    rng = np.random.default_rng(5)
+    beta = np.repeat(parse_grid("0:4:0.5"), 5)
+    fit = fit_beta(beta, 10 + 0.08 * (beta - 2) ** 2 + rng.normal(0, 1, len(beta)))
+    assert 0.1 < fit.f_pvalue < 0.4
+    assert [w for w in fit.warnings if "better than a constant (F-test p = 0.16)" in w]
