@@ -233,3 +233,25 @@ def test_every_look_shows_something_new(hall):
             looks += 1
         x, y = step.viewpoint.x, step.viewpoint.y
     assert looks > 5 and loop.coverage("west") > 0.85
+
+
+def test_segments_that_show_nothing_new_are_not_planned(hall):
+    """Two thirds of the west room (columns 1-4) marked as looked at: every segment planned, from
+    any of several draws, covers a cell of columns 5-6; a plain eq. (9) would pick segments that
+    face the explored part as readily (the map is still uniform)."""
+    from objsearch.visibility import segment_cells
+
+    world, pri, cfg = hall
+    for seed in range(4):
+        loop = SearchLoop(world, pri, "cup", cfg, rng=seed)
+        sp = loop.space("west")
+        rows, cols = np.nonzero(world.searchable("west"))
+        done = [(r, c) for r, c in zip(rows, cols) if c <= 4]
+        loop.s.explored["west"] = np.sort(sp.scene.flat([r for r, _ in done], [c for _, c in done]).astype(np.int64))
+        assert loop.coverage("west") == pytest.approx(16 / 24)
+        step = loop.plan(1.0, 1.5)
+        for seg in step.segments:
+            cells = segment_cells(sp.scene, sp.stencil, int(sp.scene.flat(step.viewpoint.row, step.viewpoint.col)),
+                                  seg.q, False)
+            _, c = sp.scene.unflat(cells)
+            assert (c >= 5).any(), (seed, seg.q)
