@@ -81,9 +81,7 @@ MUTANTS = [
       "pv = np.where(n > 0, p_sum, 0.0)\n        ps", "eq. (5): sum instead of mean"),
     M("V5", "viewpoints", "ps = np.where(sn > 0, sp / np.maximum(sn, 1), 0.0)\n    for k",
       "ps = np.where(sn > 0, sp, 0.0)\n    for k", "eq. (6): sum instead of mean"),
-    M("V6", "viewpoints", "while n_cov / total <= rho", "while n_cov / total < rho", "generation stops at C = ρ",
-      equivalent="differs only when a draw ends exactly on C(r) = ρ, a ratio of cell counts that the "
-                 "tests' ρ (0.85, 0.99) never hits; the doc's rule is C > ρ, so `<=` is the right side"),
+    M("V6", "viewpoints", "while n_cov / total <= rho", "while n_cov / total < rho", "generation stops at C = ρ"),
     # camera model
     M("Vi1", "visibility", "return np.sign(x) * np.floor(np.abs(x) + 0.5)", "return np.round(x)",
       "line of sight rounds half to even"),

@@ -153,3 +153,13 @@ def test_segment_rates_by_hand():
     assert (rate[1] == -np.inf).all()  # unreachable
     # without a heading there is no turning cost
     assert segment_rates(vps, np.array([1.0, 1.0]), 0.5, 0.25, 2.0)[0, 1] == pytest.approx(0.08 / 4.0)
+
+
+def test_generation_goes_on_while_coverage_equals_rho():
+    """Eq. (4)'s rule is C(r) > rho: one viewpoint at (4, 4) covers 12 of 81 cells, exactly rho = 12/81,
+    so a second one is drawn."""
+    space = open_space()
+    gen = generate(space, rho=12 / 81, rng=0, first_cell=(4, 4))
+    assert gen.viewpoints[0].cells == 12 and len(gen.viewpoints) >= 2 and gen.reached
+    assert generate(space, rho=11 / 81, rng=0, first_cell=(4, 4)).viewpoints[0].cells == 12
+    assert len(generate(space, rho=11 / 81, rng=0, first_cell=(4, 4)).viewpoints) == 1
