@@ -1,55 +1,54 @@
 #!/usr/bin/env bash
-# Regenerate docs/tuning.md, docs/results.md, the tuned example profile and their figures (about 17 minutes on 2 cores).
-# `bash benchmarks/results.sh --corpus-only` redoes only the corpus section at the top of docs/results.md.
+# Regenerate docs/results.md, its figures and the README's heat map from one command.
+# Sized for a shared 2-core machine (about 30 minutes there): a subset of the corpus's test split,
+# the example house's own placements, and the heat-map quality table. Not run in CI.
+#   HOUSES_ROOM / HOUSES_HOUSE: generated test houses used (of 200); SEEDS_*: seeds per placement.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+HOUSES_ROOM=${HOUSES_ROOM:-15}
+HOUSES_HOUSE=${HOUSES_HOUSE:-8}
+SEEDS_EXAMPLE=${SEEDS_EXAMPLE:-2}
+JOBS=${JOBS:-2}
 W=examples/small_house/world.yaml
-# the corpus (docs/corpus.md): the test split of corpora/default.yaml, a subset of its generated
-# houses (--houses) and the example house, with the paper's profile (tuned on nothing), every
-# strategy beside the two references; about 10 minutes on 2 cores
-CORPUS_HOUSES=${CORPUS_HOUSES:-24}
-corpus_run() {
-  objsearch benchmark --corpus corpora/default.yaml --split test --houses "$CORPUS_HOUSES" \
-    --strategy paper --strategy paper+rate --strategy random --strategy oracle-prior --strategy uniform-prior \
-    --seeds 1 --starts home --jobs 2 -o docs/figures/benchmark_corpus --overwrite \
-    --title "whole-house searches from home, test split"
-}
-corpus_section() {
-  cat benchmarks/results_corpus_header.md
-  sed -e 's/^#/##/' -e "s|](distributions.png)|](figures/benchmark_corpus/distributions.png)|" \
-      -e "s|](per_house.png)|](figures/benchmark_corpus/per_house.png)|" docs/figures/benchmark_corpus/summary.md
-  echo
-}
-if [ "${1:-}" = "--corpus-only" ]; then  # only the corpus section, in front of the example house's results
-  corpus_run
-  { corpus_section; sed -n '/^# Results on the example house/,$p' docs/results.md; } > docs/results.md.tmp
-  mv docs/results.md.tmp docs/results.md
-  exit 0
-fi
-STRATS="--strategy paper --strategy paper+rate --strategy paper+here --strategy random --strategy greedy --strategy shubina --strategy nearest"
-# --force: when the fit is not usable (beta* outside the grid, no minimum, F-test p > 0.05) the profile gets
-# the grid's best beta, as docs/method.md says, and docs/tuning.md shows the warnings
-objsearch tune-beta $W --profile examples/small_house/base_profile.yaml --betas 0:4:0.25 --seeds 1 --holdout-seeds 3 \
-  --jobs 2 --force -o examples/small_house/profile.yaml --plot docs/figures/beta_fit.png --report docs/tuning.md --overwrite
-# the paper's protocol (Tables I and III): in the target's room, from its entrance. --allow-tuned: the example
-# house is the world beta was tuned on (the reports say so); held-out worlds come from the corpus (#13)
-objsearch benchmark $W --profile examples/small_house/profile.yaml --allow-tuned $STRATS --protocol room --seeds 10 --jobs 2 \
-  -o docs/figures/benchmark_room --overwrite
-# whole-house searches from the first room's entrance and from home
-objsearch benchmark $W --profile examples/small_house/profile.yaml --allow-tuned $STRATS --strategy paper+joint --seeds 5 \
-  --starts entrance,home --jobs 2 \
-  -o docs/figures/benchmark --overwrite
-# the paper's settings unchanged (background scale 1, beta 1)
-objsearch benchmark $W --strategy paper --strategy paper+rate --strategy random --seeds 5 --starts entrance --jobs 2 \
-  -o docs/figures/benchmark_paper_profile --overwrite --title "whole-house searches with the paper's settings unchanged: lambda 1, beta 1"
-# the time per look: a robot whose looks are cheap (2 s instead of the paper's 20 s)
-objsearch benchmark $W --profile examples/small_house/profile.yaml --allow-tuned --strategy paper --strategy paper+rate --strategy random \
-  --protocol room --detect-s 2 --seeds 10 --jobs 2 -o docs/figures/benchmark_room_fast_looks --overwrite \
-  --title "the paper's protocol with cheap looks: 2 s per look instead of 20 s"
-# docs/results.md: the header, then each run (headings one level down) and the held-out beta evaluation
-corpus_run
-{ corpus_section; cat benchmarks/results_header.md; } > docs/results.md
-for run in benchmark_room benchmark benchmark_paper_profile benchmark_room_fast_looks; do
-  { echo; sed -e 's/^#/##/' -e "s|](distributions.png)|](figures/$run/distributions.png)|" docs/figures/$run/summary.md; } >> docs/results.md
+# The new default is objsearch/profiles/default.yaml = the paper profile + these switches (chosen on the
+# tune split, docs/results.md "How the defaults were chosen"); the references run with the same planner.
+DEF=${DEF:-paper+rate+support+budget}
+PLANNER=${DEF#paper}
+STRATS="--strategy paper --strategy paper+rate --strategy $DEF --strategy oracle-prior$PLANNER \
+  --strategy uniform-prior$PLANNER --strategy random"
+RUN="nice -n 10 objsearch -q benchmark --profile paper $STRATS --jobs $JOBS --overwrite"
+mkdir -p docs/figures
+# 1. the corpus's test split, the paper's protocol (in the target's room, from its entrance)
+$RUN --corpus corpora/default.yaml --split test --houses "$HOUSES_ROOM" --protocol room --seeds 1 \
+  -o docs/figures/corpus_room --title "corpus test split ($HOUSES_ROOM generated houses): the paper's protocol"
+# 2. the corpus's test split, whole-house searches from home
+$RUN --corpus corpora/default.yaml --split test --houses "$HOUSES_HOUSE" --protocol house --starts home --seeds 1 \
+  -o docs/figures/corpus_house --title "corpus test split ($HOUSES_HOUSE generated houses): whole-house searches from home"
+# 3. the example house (a real SLAM map), its own 18 hand-placed targets, both protocols
+$RUN $W --protocol room --seeds "$SEEDS_EXAMPLE" -o docs/figures/benchmark_room \
+  --title "the example house, its own placements: the paper's protocol"
+$RUN $W --protocol house --starts home --seeds "$SEEDS_EXAMPLE" -o docs/figures/benchmark \
+  --title "the example house, its own placements: whole-house searches from home"
+# 4. heat-map quality without driving: eq. (2) as written (before) and calibrated by the support model (after)
+for cal in none support; do
+  nice -n 10 objsearch -q probmap evaluate --corpus corpora/default.yaml --split test --houses "$HOUSES_ROOM" \
+    --calibration $cal -o docs/figures/quality_corpus_$cal.csv --summary docs/figures/quality_corpus_$cal.md --overwrite
+  nice -n 10 objsearch -q probmap evaluate $W --calibration $cal -o docs/figures/quality_example_$cal.csv \
+    --summary docs/figures/quality_example_$cal.md --overwrite
 done
-{ echo; sed 's/^#/##/' docs/tuning.md; } >> docs/results.md
+# 5. the README's quick start: its heat map (the default profile: the furniture a cup stands on is hot)
+objsearch -q search $W --target cup -o docs/figures/quickstart --overwrite > /dev/null
+# docs/results.md: the header, then each run (headings one level down) and the quality tables
+cp benchmarks/results_header.md docs/results.md
+for run in corpus_room corpus_house benchmark_room benchmark; do
+  { echo; sed -e 's/^#/##/' -e "s|](\([a-z_]*\.png\))|](figures/$run/\1)|g" docs/figures/$run/summary.md; } >> docs/results.md
+done
+{
+  echo; echo "## Heat-map quality (no driving): eq. (2) as written and calibrated"; echo
+  for cal in none support; do
+    echo "### corpus test split ($HOUSES_ROOM houses), calibration: $cal"; echo
+    sed 's/^#/###/' docs/figures/quality_corpus_$cal.md; echo
+    echo "### the example house, calibration: $cal"; echo
+    sed 's/^#/###/' docs/figures/quality_example_$cal.md; echo
+  done
+} >> docs/results.md

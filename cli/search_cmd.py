@@ -28,7 +28,8 @@ protocol_opt = click.option(
          "target's room from its entrance.")
 
 profile_opt = click.option("--profile", type=click.Path(dir_okay=False), default=None,
-                           help="Search profile YAML [default: the paper's settings]; options below override it.")
+                           help="Search profile YAML, or a shipped one by name: paper (the paper's settings), default "
+                                "(the best measured, docs/results.md) [default: default]; options below override it.")
 
 
 def search_options(f):
@@ -77,11 +78,12 @@ def search_options(f):
     return sensor_options(f)
 
 
-def config_from(kwargs):
-    """(SearchConfig, RobotModel) from --profile and the options that override it."""
+def config_from(kwargs, default_profile="default"):
+    """(SearchConfig, RobotModel) from --profile (a file, or a shipped name: paper, default) and the
+    options that override it; without --profile, the shipped ``default_profile``."""
     from objsearch.profile import load_profile, override
 
-    config, robot, _ = load_profile(kwargs.pop("profile", None))
+    config, robot, _ = load_profile(kwargs.pop("profile", None) or default_profile)
     return override(config, robot, **kwargs)
 
 

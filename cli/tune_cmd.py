@@ -71,7 +71,7 @@ def tune_beta(worlds, priors, corpus_path, houses, placement_files, betas, seeds
     if not measurements:
         episodes = Path(episodes_path) if episodes_path else Path(output).with_suffix(".episodes.jsonl")
         refuse_outputs([episodes], inputs + [output, plot_path, report], overwrite or resume)
-    config, robot = config_from(_pop_search(kwargs))
+    config, robot = config_from(_pop_search(kwargs), default_profile="paper")  # beta belongs to eq. (7)
     rows = None
     evaluation = None
     if measurements:

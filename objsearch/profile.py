@@ -136,12 +136,19 @@ def profile_from_dict(doc: dict, path="profile") -> tuple[SearchConfig, RobotMod
     return config, robot, meta
 
 
+#: profiles shipped in objsearch/profiles/, loadable by name: ``paper`` (the paper's settings, the
+#: library's defaults) and ``default`` (the command line's defaults: the best configuration measured
+#: on the corpus's tune split, docs/results.md)
+SHIPPED = ("paper", "default")
+
+
 def load_profile(path: str | os.PathLike | None = None) -> tuple[SearchConfig, RobotModel, dict]:
-    """Load a profile; ``None`` loads the shipped paper profile."""
-    if path is None:
-        ref = resources.files("objsearch").joinpath("profiles/paper.yaml")
+    """Load a profile file, or a shipped profile by name (``paper``, ``default``); ``None`` loads the
+    paper profile."""
+    if path is None or str(path) in SHIPPED:
+        ref = resources.files("objsearch").joinpath(f"profiles/{path or 'paper'}.yaml")
         with resources.as_file(ref) as p:
-            return load_profile(p)
+            return profile_from_dict(read_yaml_mapping(p, "profile"), f"{path or 'paper'} profile")
     return profile_from_dict(read_yaml_mapping(path, "profile"), path)
 
 

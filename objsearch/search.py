@@ -11,7 +11,7 @@ from .errors import InputError
 from .mapio import in_bounds, world_to_cell
 from .utility import (DEFAULT_BETA, DEFAULT_SIGMA, SIGMA_MODES, Selection, check_sigma_can_pass, euclidean_distances, geodesic_distance, path_distances,
                       segment_rates, select)
-from .viewpoints import DEFAULT_COVERAGE, Generation, SearchSpace, generate, score
+from .viewpoints import DEFAULT_COVERAGE, Generation, SearchSpace, Viewpoint, generate, score
 
 DISTANCES = ("euclidean", "path")
 
@@ -537,8 +537,21 @@ class SearchLoop:
         ``rooms: joint``), and ``field_m`` (a geodesic distance field) gives d(V) as path lengths
         when given.
         """
-        gen = generate(sp, rho=self.config.rho, rng=self.rng, first_cell=here)
-        scored = score(sp, gen.viewpoints)
+        # the first pass draws with the robot's own cell first; after coverage (stop: budget) the
+        # cell is a candidate beside the draw instead: counted in the draw's coverage, a look from
+        # the entrance of a small room covers ρ alone, the robot's cell is then the only candidate,
+        # and the cells within d_min of it would never be seen, pass after pass
+        later = self.s.passes > 1
+        gen = generate(sp, rho=self.config.rho, rng=self.rng, first_cell=None if later else here)
+        vps = list(gen.viewpoints)
+        lr, lc = (here[0] - sp.origin[0], here[1] - sp.origin[1]) if here is not None else (-1, -1)
+        H, W = sp.standable.shape
+        if later and 0 <= lr < H and 0 <= lc < W and sp.standable[lr, lc] and all((v.row, v.col) != here for v in vps):
+            from .mapio import cell_to_world
+
+            hx, hy = cell_to_world(sp.info, here[0], here[1])
+            vps.append(Viewpoint(len(vps), float(hx), float(hy), int(here[0]), int(here[1])))
+        scored = score(sp, vps)
         if not scored:
             return RateCandidates(room, sp, scored, np.zeros((0, 0)), None, np.zeros(0), weight)
         if field_m is not None:

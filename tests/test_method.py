@@ -154,7 +154,7 @@ def test_sigma_mode_is_offered_wherever_sigma_is(command):
 def test_simulate_refuses_an_absolute_sigma_in_one_line(tmp_path):
     pl = tmp_path / "pl.yaml"
     pl.write_text("placements:\n- {target: cup, x: 6.9, y: 0.85}\n")
-    r = CliRunner().invoke(cli, ["simulate", str(EXAMPLE), "--placements", str(pl), "--sigma-mode", "absolute"])
+    r = CliRunner().invoke(cli, ["simulate", str(EXAMPLE), "--placements", str(pl), "--profile", "paper", "--sigma-mode", "absolute"])
     assert r.exit_code == 1 and r.stdout == ""
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "sigma: 0.9 (absolute) is not below the highest cell probability" in lines[0]

@@ -57,7 +57,8 @@ def sim(tmp_path):
 
 
 def serve(url, *args, timeout=90):
-    r = subprocess.run(CLI + ["serve-robot", str(EXAMPLE), "--target", "cup", "--bridge", url, "--look-s", "0.6", *args],
+    r = subprocess.run(CLI + ["serve-robot", str(EXAMPLE), "--target", "cup", "--bridge", url, "--look-s", "0.6",
+                             "--profile", "paper", *args],
                        capture_output=True, text=True, timeout=timeout)
     events = [json.loads(x) for x in r.stdout.splitlines() if x.startswith("{")]
     return r.returncode, events, r.stderr
@@ -126,7 +127,8 @@ def test_pose_stops_cancels_and_stops_safely(sim, tmp_path):
 def test_sigterm_during_goal_cancels_saves_and_resumes(sim, tmp_path):
     s = sim()
     state = tmp_path / "s.json"
-    p = subprocess.Popen(CLI + ["serve-robot", str(EXAMPLE), "--target", "cup", "--bridge", s.url, "--state", str(state)],
+    p = subprocess.Popen(CLI + ["serve-robot", str(EXAMPLE), "--target", "cup", "--bridge", s.url, "--profile", "paper",
+                                "--state", str(state)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     lines = []
     for line in p.stdout:

@@ -39,7 +39,8 @@ def robot_args(*extra):
 
 
 def serve_cmd(url, *args):
-    return CLI + ["serve-robot", str(EXAMPLE), "--target", "cup", "--bridge", url, "--look-s", "0.6", *args]
+    return CLI + ["serve-robot", str(EXAMPLE), "--target", "cup", "--bridge", url, "--look-s", "0.6", "--profile", "paper",
+                  *args]
 
 
 def serve(url, *args, timeout=150):
