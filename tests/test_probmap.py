@@ -149,13 +149,19 @@ def test_priors_that_give_zero_fall_back_to_uniform(six_room, tmp_path):
     np.testing.assert_allclose(values[world.searchable("k")], 1 / 36)
 
 
-def test_background_scale_and_unknown_objects_by_hand(tmp_path):
+def table_and_corner_room(tmp_path, corner_class):
+    """A 6 x 3-cell kitchen at 1 m/cell: a dining table in cell (x 1..2, y 1..2) = image row 3, column 1,
+    and an object of ``corner_class`` in cell (x 6..7, y 3..4) = image row 1, column 6."""
     art = "########\n#......#\n#......#\n#......#\n########"
     m = write_ascii_map(tmp_path, art, resolution=1.0)
     w = write_world(tmp_path, m, rooms=[{"id": "k", "type": "kitchen", "polygon": box(1, 1, 7, 4)}],
                     objects=[{"id": "t", "class": "dining table", "confidence": 1.0, "footprint": box(1, 1, 2, 2)},
-                             {"id": "u", "class": "zorblax", "confidence": 1.0, "footprint": box(6, 3, 7, 4)}])
-    world = load_world(w)
+                             {"id": "u", "class": corner_class, "confidence": 1.0, "footprint": box(6, 3, 7, 4)}])
+    return load_world(w)
+
+
+def test_background_scale_and_unknown_objects_by_hand(tmp_path):
+    world = table_and_corner_room(tmp_path, "zorblax")
     pm, notices = build_probmap(world, hand_priors(tmp_path), "cup", sigma_m=0.0, background_scale=0.5)
     # 18 cells: the table cell 0.6, the unknown object and the 16 others the background 0.5 * 0.1 = 0.05
     total = 0.6 + 17 * 0.05
@@ -169,12 +175,7 @@ def test_support_calibration_by_hand_on_a_two_object_room(tmp_path):
     """Eq. (2) with ``calibration: support``: a table the support model knows, a tv only COCO knows."""
     from objsearch.priors import Priors, Source
 
-    art = "########\n#......#\n#......#\n#......#\n########"
-    m = write_ascii_map(tmp_path, art, resolution=1.0)
-    w = write_world(tmp_path, m, rooms=[{"id": "k", "type": "kitchen", "polygon": box(1, 1, 7, 4)}],
-                    objects=[{"id": "t", "class": "dining table", "confidence": 1.0, "footprint": box(1, 1, 2, 2)},
-                             {"id": "v", "class": "tv", "confidence": 1.0, "footprint": box(6, 3, 7, 4)}])
-    world = load_world(w)
+    world = table_and_corner_room(tmp_path, "tv")
     rooms = Source("r", "object-room", "rooms", {"cup"}, {"kitchen": 8, "bedroom": 8}, {("cup", "kitchen"): 4})
     coco = Source("c", "object-object", "images", {"cup"}, {"dining table": 8, "tv": 10},
                   {("cup", "dining table"): 5, ("cup", "tv"): 2})
