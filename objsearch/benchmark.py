@@ -249,23 +249,45 @@ def per_target(records, strategy="paper", start="entrance"):
     return _group_means(rows, "target", sort=True)
 
 
+def distribution_groups(records):
+    """Box-plot groups per (start, strategy), in first-seen order: ``(label, found, n_missed)``.
+
+    ``found`` holds the records of the episodes that found the target. A search that gave up ran
+    until its rooms were covered (or its budget ran out): mixing its distance into the same box
+    would blur what a found search costs, so misses are counted apart, not plotted.
+    """
+    groups: dict[tuple, list] = {}
+    for r in records:
+        groups.setdefault((r.get("start"), r.get("strategy")), []).append(r)
+    return [(f"{s}\n{st}", [r for r in rs if r.get("found")], sum(1 for r in rs if not r.get("found")))
+            for (st, s), rs in groups.items()]
+
+
 def plot_distributions(records, path, overwrite=True):
-    """Box plots of distance and time per strategy (and start)."""
-    import pandas as pd
+    """Box plots of distance and time per strategy (and start), found episodes only."""
+    from matplotlib.lines import Line2D
 
     from .plotting import _plt, _save
 
     plt = _plt()
-    df = pd.DataFrame(records)
-    groups = [(f"{s}\n{st}", sub) for (st, s), sub in df.groupby(["start", "strategy"], sort=False)]
-    fig, axes = plt.subplots(1, 2, figsize=(max(8, 1.3 * len(groups)), 4.2))
+    groups = distribution_groups(records)
+    fig, axes = plt.subplots(1, 2, sharey=True, figsize=(11, max(3.0, 0.45 * len(groups) + 1.2)))
+    names = [f"{n.replace(chr(10), ', ')}: {len(f)} of {len(f) + m} found" for n, f, m in groups]
+    import matplotlib
+
+    # `orientation` replaced `vert` in Matplotlib 3.10 (and `vert` warns from 3.11)
+    sideways = ({"orientation": "horizontal"} if tuple(map(int, matplotlib.__version__.split(".")[:2])) >= (3, 10)
+                else {"vert": False})
     for ax, metric, label in ((axes[0], "distance_m", "distance travelled [m]"), (axes[1], "time_s", "time [s]")):
-        ax.boxplot([g[metric].values for _, g in groups], showmeans=True)
-        ax.set_xticks(range(1, len(groups) + 1), [n for n, _ in groups], fontsize=7)
-        ax.set_ylabel(label)
-        ax.grid(axis="y", alpha=0.3)
-    fig.suptitle("objsearch benchmark: distributions per strategy and start", fontsize=10)
-    _save(fig, path, 130, overwrite)
+        ax.boxplot([[r[metric] for r in f] for _, f, _ in groups], showmeans=True, **sideways)
+        ax.set_xlabel(label)
+        ax.grid(axis="x", alpha=0.3)
+    axes[0].set_yticks(range(1, len(groups) + 1), names, fontsize=7)
+    axes[0].invert_yaxis()
+    axes[1].legend([Line2D([], [], color="C1"), Line2D([], [], marker="^", color="green", linestyle="none")],
+                   ["median", "mean"], fontsize=7, loc="lower right")
+    fig.suptitle("objsearch benchmark: episodes that found the target, per strategy and start", fontsize=10)
+    _save(fig, path, 130, overwrite, bottom=0.15, left=0.33)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -159,12 +159,12 @@ def plot_probmap(pm, world, path, overlays=(), sensor=None, dpi=150, overwrite=T
     _save(fig, path, dpi, overwrite)
 
 
-def _save(fig, path, dpi, overwrite):
+def _save(fig, path, dpi, overwrite, bottom=0.08, left=0.08):
     plt = _plt()
     try:
         # fixed margins, one draw: bbox_inches="tight" (and the tight layout engine) draw every
         # figure twice, once to measure it; that was 45 % of the quick start
-        fig.subplots_adjust(left=0.08, right=0.98, bottom=0.08, top=0.94)
+        fig.subplots_adjust(left=left, right=0.98, bottom=bottom, top=0.94)
         with atomic_path(path, overwrite=overwrite) as tmp:
             # zlib level 1: a third of level 6's time for files ~20 % larger
             fig.savefig(tmp, dpi=dpi, format="png", pil_kwargs={"compress_level": 1})

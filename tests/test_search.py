@@ -444,3 +444,17 @@ def test_a_state_whose_maps_do_not_fit_the_rooms_windows_is_refused(hall):
     saved["prob"][room] = saved["prob"][room] + [0.0]  # e.g. a whole-map array from an older version
     with pytest.raises(InputError, match=f"prob.{room}"):
         SearchLoop(world, pri, "cup", cfg, rng=0).restore(saved)
+
+
+def test_distribution_groups_plot_found_episodes_and_count_misses(tmp_path):
+    from objsearch.benchmark import distribution_groups, plot_distributions
+
+    recs = [{"start": "entrance", "strategy": "paper", "found": True, "distance_m": 1.0, "time_s": 30.0},
+            {"start": "entrance", "strategy": "paper", "found": False, "distance_m": 40.0, "time_s": 900.0},
+            {"start": "entrance", "strategy": "random", "found": False, "distance_m": 9.0, "time_s": 99.0},
+            {"start": "entrance", "strategy": "paper", "found": True, "distance_m": 3.0, "time_s": 50.0}]
+    groups = distribution_groups(recs)
+    assert [(n, [r["distance_m"] for r in f], m) for n, f, m in groups] == [
+        ("paper\nentrance", [1.0, 3.0], 1), ("random\nentrance", [], 1)]
+    plot_distributions(recs, tmp_path / "d.png")  # a strategy that never found draws an empty box
+    assert (tmp_path / "d.png").stat().st_size > 0
