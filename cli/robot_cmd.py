@@ -8,7 +8,7 @@ import time
 
 import click
 
-from .options import _non_negative, _positive, fail, handle_errors, parse_xy, priors_opt
+from .options import _non_negative, _positive, fail, handle_errors, parse_xy, priors_opt, profile_range
 from .search_cmd import _pop_search, _start, config_from, search_options
 
 DETECTION_TYPES = ["std_msgs/String", "vision_msgs/Detection2DArray", "darknet_ros_msgs/BoundingBoxes"]
@@ -78,9 +78,9 @@ def _topics(kw):
 @click.option("--auth-secret", type=click.Path(dir_okay=False), default=None, help="Require rosauth with this shared secret.")
 @click.option("--certfile", type=click.Path(dir_okay=False), default=None, help="TLS certificate: serve wss://.")
 @click.option("--keyfile", type=click.Path(dir_okay=False), default=None)
-@click.option("--p-detect", type=float, default=0.9, show_default=True, callback=_probability,
+@click.option("--p-detect", type=float, default=0.9, show_default=True, callback=profile_range("robot.p_detect"),
               help="Detection probability per frame when in view.")
-@click.option("--p-false", type=float, default=0.0, show_default=True, callback=_probability,
+@click.option("--p-false", type=float, default=0.0, show_default=True, callback=profile_range("robot.p_false"),
               help="False-positive probability per frame.")
 @click.option("--fault", "faults", multiple=True, help="Test faults: drop-connection:N, abort:N, stop-pose:N, malformed:N, binary:N (N = goal number).")
 @click.option("--camera", is_flag=True, help="Publish plain JPEG frames on the camera topic (for model: detectors).")
