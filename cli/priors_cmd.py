@@ -25,13 +25,19 @@ def priors_group():
 @click.option("--scene-objects", "scene_files", multiple=True, type=click.Path(dir_okay=False), help="CSV: image|room id, scene_type|room_type, object.")
 @click.option("--receptacles", "receptacle_files", multiple=True, type=click.Path(dir_okay=False),
               help="ProcTHOR receptacles.json: what stands on what (the support model of calibration: support).")
+@click.option("--receptacles-half", type=click.Choice(["all", "prior", "placement"]), default="all", show_default=True,
+              help="Count only one half of receptacles.json's binomial split (the shipped priors: prior; the corpus "
+                   "places targets with the other, docs/corpus.md).")
+# 14 = datasets.SPLIT_SEED, not imported here so that --help stays click only (a test checks they agree)
+@click.option("--split-seed", type=int, default=14, show_default=True, help="Seed of that split.")
 @click.option("--vocabulary", type=click.Path(dir_okay=False), default=None, help="Vocabulary YAML [default: priors/vocabulary.yaml].")
 @click.option("--smoothing", type=float, default=1.0, show_default=True, help="Additive smoothing alpha in p = (n_og + a) / (n_g + 2a).")
 @click.option("--crowd/--no-crowd", default=True, show_default=True, help="Count COCO crowd annotations as presence.")
 @output_opt
 @overwrite_opt
 @handle_errors
-def build(coco_files, coco_counts, nyu_files, scene_files, receptacle_files, vocabulary, smoothing, crowd, output, overwrite):
+def build(coco_files, coco_counts, nyu_files, scene_files, receptacle_files, receptacles_half, split_seed, vocabulary,
+          smoothing, crowd, output, overwrite):
     """Build priors from dataset annotations; counts are kept so builds can be merged.
 
     \b
@@ -39,7 +45,8 @@ def build(coco_files, coco_counts, nyu_files, scene_files, receptacle_files, voc
       objsearch priors build --coco-counts data/coco \\
         --scene-objects data/nyuv2/test654_scene_objects13.csv \\
         --scene-objects data/ithor/room_objects.csv \\
-        --receptacles data/procthor/receptacles.json -o priors/default.json
+        --receptacles data/procthor/receptacles.json --receptacles-half prior \\
+        -o priors/default.json
     """
     from objsearch import datasets
     from objsearch.priors import Priors, save_priors
@@ -62,7 +69,8 @@ def build(coco_files, coco_counts, nyu_files, scene_files, receptacle_files, voc
     for p in scene_files:
         sources.append(datasets.read_scene_objects(p, vocab))
     for p in receptacle_files:
-        sources.append(datasets.read_receptacles(p, vocab))
+        sources.append(datasets.read_receptacles(p, vocab, half=None if receptacles_half == "all" else receptacles_half,
+                                                 seed=split_seed))
     from objsearch.errors import InputError
 
     for s in sources:
@@ -72,9 +80,25 @@ def build(coco_files, coco_counts, nyu_files, scene_files, receptacle_files, voc
             raise InputError(f"{s.meta.get('file', s.name)}: no counts: no image or room with a known class "
                              "(check the room-type and object columns, and the vocabulary)")
     priors = Priors(sources, alpha=smoothing, proxies=vocab.proxies)
+    # what was counted, not where it was written: the same sources give the same bytes (MANIFEST.md's
+    # command rebuilds priors/default.json exactly, tests/test_priors.py)
+    args = [("--coco", coco_files), ("--coco-counts", coco_counts), ("--nyu", nyu_files), ("--scene-objects", scene_files),
+            ("--receptacles", receptacle_files)]
+    command = ["objsearch", "priors", "build"] + [a for opt, paths in args for p in paths for a in (opt, p)]
+    if receptacle_files and receptacles_half != "all":
+        command += ["--receptacles-half", receptacles_half, "--split-seed", str(split_seed)]
+    if vocabulary:
+        command += ["--vocabulary", vocabulary]
+    if smoothing != 1.0:
+        command += ["--smoothing", repr(smoothing)]
+    if not crowd:
+        command += ["--no-crowd"]
+    import hashlib
+
     manifest = {
-        "command": " ".join(["objsearch"] + [shlex.quote(a) for a in sys.argv[1:]]),
-        "vocabulary": vocab.path,
+        "command": " ".join(shlex.quote(a) for a in command),
+        "vocabulary": vocabulary or "priors/vocabulary.yaml (shipped)",
+        "vocabulary_sha256": hashlib.sha256(Path(vocab.path).read_bytes()).hexdigest(),
         "sources": [{"name": s.name, "kind": s.kind, "unit": s.unit, "classes": len(s.classes),
                      "givens": len(s.givens), "total": s.meta.get("images") if s.kind == "object-object" else sum(s.givens.values())}
                     for s in sources],

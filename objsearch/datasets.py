@@ -413,12 +413,58 @@ def read_scene_objects(path, vocab: Vocabulary) -> Source:
 # Support model: what stands on what (ProcTHOR's receptacles.json)
 
 
-def read_receptacles(path, vocab: Vocabulary) -> Source:
+#: seed of the shipped split of ``receptacles.json`` into a prior half and a placement half (issue #14)
+SPLIT_SEED = 14
+#: the two halves of :func:`split_receptacles`, in the order it returns them
+HALVES = ("prior", "placement")
+
+
+def split_receptacles(doc: dict, seed: int = SPLIT_SEED, where: str = "receptacles") -> tuple[dict, dict]:
+    """Binomial thinning of ProcTHOR's ``receptacles.json`` into two independent halves.
+
+    Each of the n(o on g) objects counted on a receptacle goes to the first half with probability
+    1/2, independently, so the halves' counts are Binomial(n, 1/2) and n − that. Read as Poisson
+    counts (the objects seen in a sample of scenes), thinning gives two independent samples of
+    the same distribution at half the rate: one half builds the support prior (``priors build
+    --receptacles-half prior``), the other places the corpus's targets (objsearch/data), so the
+    corpus measures the priors on placements they were not counted from. The coin of object i of
+    (g, o) is the lowest bit of SHA-256(``"{seed}|{g}|{o}|{i}"``): the split is the same on every
+    machine and numpy version. Returns (prior half, placement half) in the file's own layout,
+    each ``p`` the count over its receptacle's total in that half (0 when the half has none).
+    """
+    import hashlib
+
+    if not isinstance(doc, dict):
+        raise InputError(f"{where}: expected an object of receptacle type -> object type -> count")
+    halves: tuple[dict, dict] = ({}, {})
+    for rec in sorted(doc):
+        objs = doc[rec]
+        if not isinstance(objs, dict):
+            raise InputError(f"{where}: {rec}: expected an object of object type -> {{count, p}}")
+        kept: tuple[dict, dict] = ({}, {})
+        for obj in sorted(objs):
+            v = objs[obj]
+            n = _count(v.get("count") if isinstance(v, dict) else v, where, f"{rec}.{obj}.count")
+            if n != int(n):
+                raise InputError(f"{where}: {rec}.{obj}.count: splitting needs whole counts, got {n:g}")
+            first = sum(hashlib.sha256(f"{seed}|{rec}|{obj}|{i}".encode()).digest()[-1] & 1 for i in range(int(n)))
+            for half, k in zip(kept, (first, int(n) - first)):
+                if k:
+                    half[obj] = k
+        for half, counts in zip(halves, kept):
+            total = sum(counts.values())
+            half[rec] = {o: {"count": k, "p": k / total} for o, k in counts.items()}
+    return halves
+
+
+def read_receptacles(path, vocab: Vocabulary, half: str | None = None, seed: int = SPLIT_SEED) -> Source:
     """Object–support counts from ProcTHOR's ``receptacles.json`` (receptacle type → object type →
     {count, p}): n(g) = objects found on receptacles of type g, n(o, g) = those of type o.
 
     Names go through the vocabulary (``CounterTop`` → ``kitchen counter``, ``Mug`` → ``cup``; counts
     of names that meet add up). The classes the source observes are the objects found on anything.
+    ``half``: ``"prior"`` or ``"placement"`` counts only that half of :func:`split_receptacles`
+    (seed ``seed``); None counts the whole file.
     """
     path = _require(path)
     try:
@@ -427,6 +473,13 @@ def read_receptacles(path, vocab: Vocabulary) -> Source:
         raise InputError(f"{path}: not valid JSON ({exc})") from None
     if not isinstance(doc, dict):
         raise InputError(f"{path}: expected an object of receptacle type -> object type -> count")
+    name, meta = f"receptacles:{path.name}", {"file": str(path)}
+    if half is not None:
+        if half not in HALVES:
+            raise InputError(f"{path}: half: expected one of {', '.join(HALVES)}, got {half!r}")
+        doc = split_receptacles(doc, seed, str(path))[HALVES.index(half)]
+        name += f" ({half} half, seed {seed})"
+        meta["split"] = {"half": half, "seed": seed, "method": "binomial thinning, p = 1/2 (datasets.split_receptacles)"}
     givens: dict[str, float] = defaultdict(float)
     pairs: dict[tuple[str, str], float] = defaultdict(float)
     classes = set()
@@ -446,8 +499,8 @@ def read_receptacles(path, vocab: Vocabulary) -> Source:
                 continue
             classes.add(o)
             pairs[(o, g)] += n
-    return Source(f"receptacles:{path.name}", "object-support", "objects on receptacles", classes, dict(givens),
-                  dict(pairs), {"file": str(path), "placements": int(sum(givens.values()))})
+    meta["placements"] = int(sum(givens.values()))
+    return Source(name, "object-support", "objects on receptacles", classes, dict(givens), dict(pairs), meta)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -13,7 +13,8 @@ edges and the world file's polygons rasterise to exactly the cells the map shows
    in the open, never overlapping, never in front of a door, and only where the robot can still
    drive from the door to every piece (radius 0.18 m);
 5. targets on receptacles: a support of class c is drawn with probability
-   ∝ P(target | on c) · w(target, room type), from ``receptacles.json`` and the annotations' room
+   ∝ P(target | on c) · w(target, room type), from the placement half of ``receptacles.json``
+   (the shipped support prior counts the other half: docs/corpus.md) and the annotations' room
    weights, or on the floor for objects the annotations mark ``onFloor``.
 
 The data come from ``objsearch/data/procthor_houses.json`` (derived from ProcTHOR, Apache-2.0; see
@@ -641,7 +642,7 @@ def write_house(house: House, folder, overwrite: bool = False) -> Path:
     with atomic_text(world, overwrite=True) as fh:
         fh.write(header + yaml.safe_dump(world_doc(house), sort_keys=False, default_flow_style=None, width=120))
     with atomic_text(folder / "targets.yaml", overwrite=True) as fh:
-        fh.write("# Ground-truth placements on ProcTHOR receptacles (receptacles.json); see docs/corpus.md\n"
+        fh.write("# Ground-truth placements on ProcTHOR receptacles (the placement half of receptacles.json); see docs/corpus.md\n"
                  + yaml.safe_dump(targets_doc(house), sort_keys=False, default_flow_style=None, width=120))
     return world
 

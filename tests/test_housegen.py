@@ -65,11 +65,15 @@ def test_every_room_and_every_object_is_reachable_from_home(houses):
 
 def test_placements_stand_on_their_support_and_the_data_allow_it(houses):
     receptacles = json.loads((Path(housegen.__file__).parent / "data" / "procthor_houses.json").read_text())["receptacles"]
-    if SHARED.is_dir():  # cross-check the derived table against ProcTHOR's own file
+    if SHARED.is_dir():  # cross-check the derived table against the placement half of ProcTHOR's own file
+        from objsearch.datasets import split_receptacles
         from objsearch.simulation import load_receptacles
 
-        assert load_receptacles(SHARED / "receptacles.json") == {k: {o: float(n) for o, n in v.items()}
-                                                                 for k, v in receptacles.items()}
+        half = split_receptacles(json.loads((SHARED / "receptacles.json").read_text()))[1]
+        (houses[0].parent.parent / "placement_half.json").write_text(json.dumps(half))
+        loaded = load_receptacles(houses[0].parent.parent / "placement_half.json")
+        assert {k: v for k, v in loaded.items() if v} == {k: {o: float(n) for o, n in v.items()}
+                                                          for k, v in receptacles.items() if v}
     for wp in houses:
         w = load_world(wp)
         objects = {o.id: (o, fp) for o, fp in zip(w.objects, w.object_footprints)}

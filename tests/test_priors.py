@@ -230,3 +230,87 @@ def test_room_proxies_stand_in_for_room_types_no_source_covers():
     # without the proxy: the marginal over all 18 rooms, (6 + 1) / (18 + 2)
     m = Priors([s], alpha=1.0).object_room("cup", "dining room")
     assert m.probability == pytest.approx(7 / 20) and "marginal" in m.fallback
+
+
+# -- the split of receptacles.json into a prior half and a placement half (issue #14) ----------
+
+SHARED = PRIORS.parent.parent.parent / "shared" / "data"
+RECEPTACLES = SHARED / "procthor" / "receptacles.json"
+needs_shared = pytest.mark.skipif(not RECEPTACLES.is_file(), reason="needs ../shared/data (the project's data folder)")
+
+
+def _counts(doc):
+    return {(r, o): v["count"] for r, objs in doc.items() for o, v in objs.items()}
+
+
+def test_split_halves_sum_to_the_counts_and_are_reproducible():
+    doc = {"Bed": {"Book": {"count": 40, "p": 0.8}, "Pillow": {"count": 10, "p": 0.2}},
+           "Sink": {"Cup": {"count": 1, "p": 1.0}}, "Floor lamp": {}}
+    a, b = datasets.split_receptacles(doc, seed=14)
+    whole = _counts(doc)
+    both = {k: _counts(a).get(k, 0) + _counts(b).get(k, 0) for k in whole}
+    assert both == whole
+    assert set(a) == set(b) == set(doc)  # every receptacle type stays a support class in both halves
+    assert datasets.split_receptacles(doc, seed=14) == (a, b)
+    assert any(datasets.split_receptacles(doc, seed=s)[0] != a for s in range(15, 20))
+    for half in (a, b):  # p is the count over the receptacle's total in that half
+        for objs in half.values():
+            assert sum(v["p"] for v in objs.values()) == pytest.approx(1.0) if objs else True
+
+
+def test_split_is_a_fair_coin_per_object():
+    # 2,000 objects of one pair: the first half is Binomial(2000, 1/2), mean 1000, sd 22.4
+    a, _ = datasets.split_receptacles({"Desk": {"Laptop": {"count": 2000}}}, seed=3)
+    assert abs(a["Desk"]["Laptop"]["count"] - 1000) < 4 * 22.4
+    # different pairs get different coins: 200 pairs of one object each are not all in one half
+    doc = {"Desk": {f"T{i}": {"count": 1} for i in range(200)}}
+    n_first = len(datasets.split_receptacles(doc, seed=3)[0]["Desk"])
+    assert abs(n_first - 100) < 4 * 7.1
+
+
+def test_split_refuses_fractional_counts(tmp_path):
+    with pytest.raises(InputError, match=r"Bed\.Book\.count: splitting needs whole counts"):
+        datasets.split_receptacles({"Bed": {"Book": {"count": 2.5}}}, where="r.json")
+
+
+@needs_shared
+def test_shipped_prior_half_and_corpus_half_partition_receptacles_json(vocab):
+    from objsearch import housegen
+
+    whole = datasets.read_receptacles(RECEPTACLES, vocab)
+    prior = datasets.read_receptacles(RECEPTACLES, vocab, half="prior")
+    place = datasets.read_receptacles(RECEPTACLES, vocab, half="placement")
+    assert set(prior.givens) == set(place.givens) == set(whole.givens)
+    for g, n in whole.givens.items():
+        assert prior.givens[g] + place.givens[g] == n
+    for k, n in whole.pairs.items():
+        assert prior.pairs.get(k, 0) + place.pairs.get(k, 0) == n
+    assert 0.45 < sum(prior.givens.values()) / sum(whole.givens.values()) < 0.55
+    # the shipped support prior counts the prior half, the corpus generator the placement half
+    shipped = next(s for s in load_priors(PRIORS).sources if s.kind == "object-support")
+    assert shipped.pairs == prior.pairs and shipped.meta["split"]["half"] == "prior"
+    table = housegen.table()["receptacles"]
+    assert {(o, g): n for g, objs in table.items() for o, n in objs.items()} == {k: n for k, n in place.pairs.items() if n}
+
+
+def test_split_seed_default_is_the_library_s():
+    from objsearch_cli.priors_cmd import build
+
+    assert next(p.default for p in build.params if p.name == "split_seed") == datasets.SPLIT_SEED
+
+
+@needs_shared
+def test_shipped_priors_rebuild_byte_identically_from_the_manifest_command(tmp_path):
+    """priors/MANIFEST.md's command, run from the checkout's root, writes default.json again."""
+    import re
+    import shlex
+    import subprocess
+    import sys
+
+    text = (PRIORS.parent / "MANIFEST.md").read_text()
+    cmd = shlex.split(re.search(r"```bash\n(.*?)```", text, re.S).group(1).replace("\\\n", " "))
+    assert cmd[:3] == ["objsearch", "priors", "build"] and cmd[-2:] == ["-o", "priors/default.json"]
+    out = tmp_path / "default.json"
+    run = [sys.executable, "-c", "from objsearch_cli.main import cli; cli()", *cmd[1:-2], "-o", str(out)]
+    subprocess.run(run, cwd=PRIORS.parent.parent, check=True, capture_output=True, timeout=300)
+    assert out.read_bytes() == PRIORS.read_bytes()

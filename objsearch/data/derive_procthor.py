@@ -8,7 +8,9 @@ Run once, from the repository root, with the shared data beside it::
 Kept: for each furniture type that stands on the floor (``onFloor``, not pickupable, not structure)
 and that ProcTHOR puts in at least one of its four room types, the room weights (0, 1, 2), its
 placement flags and every asset's footprint and height (cm); for each receptacle, what stands on
-it (counts); for each pickupable object, its room weights and whether it goes on the floor.
+it (counts of the *placement* half of ``datasets.split_receptacles``, seed 14: the other half builds
+the shipped support prior, so the corpus's targets are not placed from the counts that prior was
+built from); for each pickupable object, its room weights and whether it goes on the floor.
 Names are mapped through objsearch's vocabulary (``Sofa`` → ``couch``, ``Mug`` → ``cup``).
 """
 
@@ -23,12 +25,13 @@ ROOMS = {"inKitchens": "kitchen", "inLivingRooms": "living room", "inBedrooms": 
 
 def derive(src: Path) -> dict:
     sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+    from objsearch.datasets import HALVES, SPLIT_SEED, split_receptacles
     from objsearch.vocabulary import load_vocabulary
 
     vocab = load_vocabulary()
     assets = json.loads((src / "asset-database.json").read_text())
     ann = json.loads((src / "placement-annotations.json").read_text())
-    rec = json.loads((src / "receptacles.json").read_text())
+    rec = split_receptacles(json.loads((src / "receptacles.json").read_text()), SPLIT_SEED)[HALVES.index("placement")]
 
     def rooms(t):
         return {name: int(ann[k].get(t) or 0) for k, name in ROOMS.items()}
@@ -71,8 +74,8 @@ def derive(src: Path) -> dict:
             o["rooms"][r] = max(o["rooms"][r], v)
         o["floor"] = o["floor"] or bool(ann["onFloor"].get(t))
     return {
-        "source": "allenai/procthor (Apache-2.0): asset-database.json, placement-annotations.json, receptacles.json; "
-                  "derived by objsearch/data/derive_procthor.py",
+        "source": "allenai/procthor (Apache-2.0): asset-database.json, placement-annotations.json, receptacles.json "
+                  f"(its placement half, binomial split seed {SPLIT_SEED}); derived by objsearch/data/derive_procthor.py",
         "furniture": furniture,
         "receptacles": receptacles,
         "objects": objects,
