@@ -210,6 +210,10 @@ def read_measurements(path):
     return df
 
 
+def _beta_seed(rec):
+    float(rec["beta"]), int(rec["seed"])
+
+
 class EpisodeStream:
     """tune-beta's episodes as JSON Lines, appended and flushed as each ends, so an interrupted run
     loses nothing; ``--resume`` reuses every complete (beta, seed) set. The file is a log, not a
@@ -218,22 +222,12 @@ class EpisodeStream:
     KEY = ("beta", "seed", "world", "target", "x", "y", "strategy")
 
     def __init__(self, path, resume, per_seed):
-        import json
-
-        from objsearch.errors import InputError
+        from objsearch.fileio import read_log
 
         self.path, self.per_seed = Path(path), per_seed
         self._done: dict[tuple, dict] = {}
         if resume and self.path.exists():
-            lines = self.path.read_text(encoding="utf-8", errors="replace").splitlines()
-            for i, line in enumerate(lines, 1):
-                try:
-                    rec = json.loads(line)
-                    key = (float(rec["beta"]), int(rec["seed"]))
-                except (ValueError, KeyError, TypeError):
-                    if i == len(lines):
-                        continue  # the last line, cut by the interruption
-                    raise InputError(f"{self.path}: line {i}: not an episode record (give another --episodes)") from None
+            for _, rec in read_log(self.path, _beta_seed):  # a cut last line dropped, damage refused
                 self._done[tuple(rec.get(k) for k in self.KEY)] = rec
             note(f"resuming from {self.path}: {len(self._done)} episodes")
         self.path.parent.mkdir(parents=True, exist_ok=True)

@@ -193,23 +193,17 @@ def _sigint_ignored():
         signal.signal(signal.SIGINT, old)
 
 
+def _episode_id(rec: dict) -> None:
+    if not isinstance(rec.get("episode"), str):
+        raise KeyError("episode")
+
+
 def read_done(path: Path, wanted: set[str]) -> dict[str, dict]:
-    """Episodes already in a (possibly interrupted) episodes.jsonl, by id; a cut last line is skipped."""
-    import json
+    """Episodes already in a (possibly interrupted) episodes.jsonl, by id, those in ``wanted`` only.
 
-    done = {}
-    if not path.is_file():
-        return done
-    with open(path, encoding="utf-8") as fh:
-        for line in fh:
-            line = line.strip()
-            if not line:
-                continue
-            try:
-                rec = json.loads(line)
-            except json.JSONDecodeError:  # the line being written when the run was stopped
-                continue
-            if isinstance(rec, dict) and rec.get("episode") in wanted:
-                done[rec["episode"]] = rec
-    return done
+    :func:`objsearch.fileio.read_log`'s rule, tune-beta's too: a cut last line is dropped, a damaged
+    line anywhere else is an InputError naming the file and line.
+    """
+    from .fileio import read_log
 
+    return {rec["episode"]: rec for _, rec in read_log(path, _episode_id) if rec["episode"] in wanted}

@@ -388,6 +388,48 @@ def read_jsonl(source: str | os.PathLike | IO[str], what: str = "records", requi
     return records
 
 
+def read_log(path: str | os.PathLike, check=None, what: str = "episode record") -> list[tuple[int, dict]]:
+    """The records of a JSON Lines log that a run appends to as each episode ends (benchmark's
+    ``episodes.jsonl``, tune-beta's ``--episodes``), for ``--resume``: ``(line number, record)`` in
+    file order; none when the file does not exist.
+
+    One rule for every such log: a last line with no newline after it is the one being written when
+    the run was stopped, and is dropped. Any other line that is not a JSON object, or that
+    ``check(record)`` refuses (by raising ValueError, KeyError or TypeError), is damage, not an
+    interruption: an :class:`InputError` naming the file and the line, so that a resumed run never
+    silently reruns, or loses, what the damaged lines held.
+    """
+    path = Path(path)
+    if not path.exists():
+        return []
+    if path.is_dir() or path.stat().st_size > MAX_JSONL_BYTES:
+        read_text(path, "JSON Lines log", MAX_JSONL_BYTES)  # its one-line refusal
+    lines = path.read_bytes().split(b"\n")
+    # a file that ends in a newline splits into a last empty piece: nothing was cut
+    cut = len(lines) - 1 if lines[-1] else None
+    out = []
+    for i, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        try:
+            rec = json.loads(line.decode("utf-8"), parse_constant=_reject_constant, parse_float=_finite_float)
+            if not isinstance(rec, dict):
+                raise TypeError(f"a JSON {type(rec).__name__}, not an object")
+            if check is not None:
+                check(rec)
+        except (ValueError, KeyError, TypeError, RecursionError) as exc:
+            if i - 1 == cut:
+                continue
+            why = "not valid JSON" if isinstance(exc, json.JSONDecodeError) else \
+                "not UTF-8 text" if isinstance(exc, UnicodeDecodeError) else str(exc) or type(exc).__name__
+            if isinstance(exc, KeyError):
+                why = f"no {exc.args[0]!r}"
+            raise InputError(f"{path}: line {i}: not an {what} ({why}); the log is damaged, not cut short: "
+                             "remove the line or start again without --resume"[:300]) from None
+        out.append((i, rec))
+    return out
+
+
 _MISSING = object()
 
 

@@ -75,6 +75,48 @@ def test_resume_runs_only_the_missing_episodes_and_equals_an_uninterrupted_run(c
     assert "12345.0" in (tmp_path / "episodes.jsonl").read_text()
 
 
+def test_resume_refuses_a_log_damaged_before_its_last_line(corpus, here, tmp_path):
+    lines = (here / "episodes.jsonl").read_text().splitlines(keepends=True)
+    damaged = "".join(lines[:2]) + lines[2][:30] + "\n" + "".join(lines[3:5])  # a cut line that is not the last
+    (tmp_path / "episodes.jsonl").write_text(damaged)
+    r = CliRunner().invoke(cli, ["benchmark", "--corpus", str(corpus), "--strategy", "paper", "--strategy", "random",
+                                 "--seeds", "2", "--starts", "home", "-o", str(tmp_path), "--jobs", "1", "--resume"])
+    assert r.exit_code == 1 and "Traceback" not in r.output, r.output
+    errors = [x for x in r.output.splitlines() if "error" in x]
+    assert len(errors) == 1 and f"{tmp_path / 'episodes.jsonl'}: line 3: not an episode record" in errors[0], r.output
+    assert (tmp_path / "episodes.jsonl").read_text() == damaged  # nothing rewritten
+
+
+def test_one_reader_for_both_episode_logs(tmp_path):
+    """benchmark's and tune-beta's --resume read their logs by the same rule (fileio.read_log)."""
+    from objsearch import engine
+    from objsearch.errors import InputError
+    from objsearch.fileio import read_log
+
+    log = tmp_path / "e.jsonl"
+    a, b = '{"episode": "a", "beta": 1, "seed": 0}', '{"episode": "b", "beta": 1, "seed": 1}'
+    for text, kept in [(f"{a}\n{b}\n", ["a", "b"]), (f"{a}\n\n{b}", ["a", "b"]), (f"{a}\n{b[:9]}", ["a"]),
+                       (f"{a}\n[1, 2", ["a"]), ("", [])]:
+        log.write_text(text)
+        assert [r["episode"] for _, r in read_log(log)] == kept, text
+        assert list(engine.read_done(log, {"a", "b"})) == kept, text
+    assert engine.read_done(tmp_path / "none.jsonl", {"a"}) == {}
+    log.write_text(f"{a}\n{b}\n")
+    assert list(engine.read_done(log, {"b"})) == ["b"]  # another run's episodes are not this one's
+    for text, line in [(f"{b[:9]}\n{a}\n", 1),  # cut, but not the last line
+                       (f"{a}\n{b[:9]}\n", 2),  # the last line, but ended: written whole and wrong
+                       (f"{a}\n[1, 2]\n{b}\n", 2), (f'{a}\n{{"episode": 3}}\n{b}\n', 2)]:
+        log.write_text(text)
+        with pytest.raises(InputError, match=rf"e\.jsonl: line {line}: not an episode record"):
+            engine.read_done(log, {"a", "b"})
+    log.write_text(f'{a}\n{{"episode": "c"}}\n{b}\n')  # tune-beta's records need beta and seed
+    with pytest.raises(InputError, match=r"line 2: not an episode record \(no 'beta'\)"):
+        read_log(log, lambda r: (float(r["beta"]), int(r["seed"])))
+    log.write_bytes(a.encode() + b"\n\xff\xfe\n" + b.encode())
+    with pytest.raises(InputError, match="line 2: not an episode record .not UTF-8"):
+        read_log(log)
+
+
 def test_without_resume_or_overwrite_an_existing_output_is_refused(corpus, here):
     r = CliRunner().invoke(cli, ["benchmark", "--corpus", str(corpus), "--seeds", "1", "-o", str(here)])
     assert r.exit_code == 1 and "exists" in r.output and "Traceback" not in r.output
