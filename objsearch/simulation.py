@@ -237,8 +237,8 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
             else:
                 detected = (visible and rng.random() < robot.p_detect) or (not visible and rng.random() < robot.p_false)
             if trace is not None:
-                trace.append({"room": step.room, "viewpoint": v.record(), "segment": seg.q, "yaw": seg.yaw,
-                              "detected": bool(detected), "x": x, "y": y})
+                trace.append(plain({"room": step.room, "viewpoint": v.record(), "segment": seg.q, "yaw": seg.yaw,
+                                    "detected": bool(detected), "x": x, "y": y}))
             if loop.looked(step, seg, detected):
                 found = True
                 break
@@ -252,7 +252,7 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
         spl = ell / max(dist, ell) if max(dist, ell) > 0 else 1.0  # seen from the start: optimal
     else:
         spl = 0.0
-    return {
+    return plain({
         "target": placement.target, "x": placement.x, "y": placement.y, "strategy": strategy, "seed": seed,
         "found": bool(loop.found), "success": bool(success), "distance_m": round(dist, 4), "time_s": round(t, 3),
         "coverage": round(loop.coverage(searched_first), 4), "viewpoints": loop.s.viewpoints, "segments": segments,
@@ -261,7 +261,20 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
         "shortest_m": round(ell, 4) if math.isfinite(ell) else None, "spl": round(spl, 4),
         "path": [[round(a, 3), round(b, 3)] for a, b in path],
         **({"passes": loop.s.passes} if config.stop == "budget" else {}),
-    }
+    })
+
+
+def plain(obj):
+    """``obj`` with numpy scalars as Python's own numbers (same values), through dicts and lists.
+
+    A record is data for any JSON tool: ``json.dumps`` with no hook must take it. np.float64's own
+    rounding is kept (``float(round(np.float64(x), 4))``): the written bytes stay those of before.
+    """
+    if isinstance(obj, dict):
+        return {k: plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [plain(v) for v in obj]
+    return obj.item() if isinstance(obj, np.generic) else obj
 
 
 def target_visible_any(world, sensor, x, y, placement, opaque) -> bool:

@@ -117,6 +117,43 @@ def test_one_reader_for_both_episode_logs(tmp_path):
         read_log(log)
 
 
+def _leaves(obj):
+    if isinstance(obj, dict):
+        for v in obj.values():
+            yield from _leaves(v)
+    elif isinstance(obj, list):
+        for v in obj:
+            yield from _leaves(v)
+    else:
+        yield obj
+
+
+def test_episode_records_hold_plain_python_numbers_with_the_pinned_bytes():
+    """Any JSON tool reads a record as it is (np.float64 is no int, float or bool to a strict
+    reader, np.int64 not even to json.dumps); the values, and so the written bytes, are the
+    pinned ones of tests/data/golden_episodes.jsonl."""
+    from objsearch.simulation import run_episode
+    from tests.golden import CASES, GOLDEN, episodes
+
+    picks = [0, 4, 13, 15]  # paper (house), random (room), paper+rate, paper+joint
+    pinned = GOLDEN.read_text().splitlines()
+    for k, rec in zip(picks, episodes(cases=[CASES[k] for k in picks])):
+        odd = {type(v).__name__ for v in _leaves(rec)} - {"int", "float", "bool", "str", "NoneType"}
+        assert not odd, (CASES[k], odd)
+        assert json.dumps(rec, sort_keys=True) == pinned[k]
+    from objsearch.priors import load_priors
+    from objsearch.profile import load_profile
+    from objsearch.simulation import load_placements
+    from objsearch.world import load_world
+    from tests.golden import ROOT
+
+    trace = []
+    config, robot, _ = load_profile(None)
+    run_episode(load_world(ROOT / "examples/small_house/world.yaml"), load_priors(None),
+                load_placements(ROOT / "examples/small_house/targets.yaml")[3], config, seed=1, robot=robot, trace=trace)
+    assert trace and {type(v).__name__ for t in trace for v in _leaves(t)} <= {"int", "float", "bool", "str", "NoneType"}
+
+
 def test_without_resume_or_overwrite_an_existing_output_is_refused(corpus, here):
     r = CliRunner().invoke(cli, ["benchmark", "--corpus", str(corpus), "--seeds", "1", "-o", str(here)])
     assert r.exit_code == 1 and "exists" in r.output and "Traceback" not in r.output
