@@ -1,11 +1,14 @@
 """How each cost grows with the map: the example house tiled k × k (0.25 M → 4 M cells).
 
-    nice -n 10 python benchmarks/scaling.py [--k 1,2,3,4] [--repeat 3]
+    nice -n 10 python benchmarks/scaling.py [--k 1,2,3,4] [--repeat 3] [--seeds 8]
 
 For each size it measures, in CPU seconds of this process (the median of ``--repeat`` runs):
 loading the world; ``probmap --all-rooms`` (whole-house eq. 2); one room's probmap; whole-house
-viewpoint generation (eq. 3-4 over every room at once); generation in one room; and the same room
-episodes (6 placements x 2 seeds of the room protocol, tile (0, 0)) per look. It prints each time,
+viewpoint generation (eq. 3-4 over every room at once: the search space, then one generation for
+each of ``--seeds`` seeds, per generation); generation in one room (the same); the same room
+episodes (6 placements x 2 seeds of the room protocol, tile (0, 0)) per look; and a probe, one
+float64 multiply over an array of the map's size, whose exponent is what the memory hierarchy
+alone gives a pass over the map (1 only where every size runs at the same bandwidth). It prints each time,
 its ratio to the 1 x 1 house measured in the same run, and the exponent b of time ~ cells^b fitted
 over the sizes: b = 1 is linear, b = 0 flat (the work is the room's, whatever the map). The
 episodes are checked to be the same on every size. The machine's load average is printed before
@@ -41,7 +44,7 @@ def cpu(fn, repeat):
     return float(np.median(times)), out
 
 
-def measure(world_yaml, repeat):
+def measure(world_yaml, repeat, seeds):
     from objsearch.priors import load_priors
     from objsearch.probmap import build_probmap
     from objsearch.profile import load_profile
@@ -66,11 +69,19 @@ def measure(world_yaml, repeat):
     row["cells"] = world.map.data.size
     row["probmap --all-rooms"], house_pm = cpu(lambda: build_probmap(world, priors, "cup", all_rooms=True)[0], repeat)
     row["probmap, one room"], _ = cpu(lambda: build_probmap(world, priors, "cup", room_id="kitchen")[0], repeat)
-    row["generate, whole house"], gen = cpu(
-        lambda: generate(search_space(world, house_pm.values, None, config.sensor, config.robot_radius_m), rng=0), repeat)
+    def generations(pm, room):
+        # the space, then one generation per seed: how many viewpoints a seed draws varies by +-30 %
+        # (9 to 17 on the house), so one seed would make the exponent say how lucky it was
+        space = search_space(world, pm.values, room, config.sensor, config.robot_radius_m)
+        return [generate(space, rng=s) for s in range(seeds)]
+
+    t, gens = cpu(lambda: generations(house_pm, None), repeat)
+    row["generate, whole house"] = t / seeds
     room_pm, _ = build_probmap(world, priors, "cup", room_id="kitchen")
-    row["generate, one room"], _ = cpu(
-        lambda: generate(search_space(world, room_pm.values, "kitchen", config.sensor, config.robot_radius_m), rng=0), repeat)
+    t, _ = cpu(lambda: generations(room_pm, "kitchen"), repeat)
+    row["generate, one room"] = t / seeds
+    big = np.random.default_rng(0).random(world.map.data.size)
+    row["probe: f64 multiply"], _ = cpu(lambda: np.multiply(big, big, out=np.empty_like(big)), repeat)
     passable = world.passable(config.robot_radius_m)
     geodesic_distance(passable, tuple(int(v) for v in np.argwhere(passable)[0]), world.map.info.resolution)  # graph once
 
@@ -82,7 +93,7 @@ def measure(world_yaml, repeat):
     looks = sum(r["segments"] for r in recs)
     row["room episode, per look"] = t / looks
     row["_episodes"] = [(r["distance_m"], r["segments"], r["found"]) for r in recs]
-    row["_viewpoints"] = len(gen.viewpoints)
+    row["_viewpoints"] = np.mean([len(g.viewpoints) for g in gens])
     return row
 
 
@@ -90,6 +101,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--k", default="1,2,3,4", help="tile counts per side (default 1,2,3,4)")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--seeds", type=int, default=8, help="generations per size, seeds 0..N-1 (default 8)")
     args = ap.parse_args(argv)
     ks = [int(v) for v in args.k.split(",")]
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
@@ -100,8 +112,9 @@ def main(argv=None):
     with tempfile.TemporaryDirectory() as d:
         for k in ks:
             path = ROOT / "examples/small_house/world.yaml" if k == 1 else tile_world(k, Path(d) / f"tiled{k}")
-            rows[k] = measure(path, args.repeat)
-            print(f"  {k} x {k}: {rows[k]['cells']:,} cells, {rows[k]['_viewpoints']} viewpoints for the whole house",
+            rows[k] = measure(path, args.repeat, args.seeds)
+            print(f"  {k} x {k}: {rows[k]['cells']:,} cells, {rows[k]['_viewpoints']:.1f} viewpoints for the whole house "
+                  f"(mean of {args.seeds} seeds, {rows[k]['_viewpoints'] / k**2:.2f} per tile)",
                   file=sys.stderr, flush=True)
     ref = rows[ks[0]]
     same = all(r["_episodes"] == ref["_episodes"] for r in rows.values())

@@ -68,7 +68,7 @@ def viewpoint_from_record(rec: dict, where: str) -> Viewpoint:
 class SearchSpace:
     """The grids the viewpoint functions work on, for one room (or the house)."""
 
-    prob: np.ndarray  # p(o_τ | P), (H, W)
+    prob: np.ndarray  # p(o_τ | P) · R(r), (H, W): a view of the scene's padded map
     searchable: np.ndarray  # R(r), (H, W) bool
     standable: np.ndarray  # F(r) with the robot radius respected, (H, W) bool
     opaque: np.ndarray  # (H, W) bool: blocks the camera
@@ -82,6 +82,7 @@ class SearchSpace:
         st = stencil(self.info.resolution, self.sensor, self.info.origin_yaw)
         self.stencil = st
         self.scene = Scene.build(self.prob, self.searchable, self.opaque, st.radius, self.origin)
+        self.prob = self.scene.prob_window()
 
     def with_prob(self, prob: np.ndarray) -> "SearchSpace":
         """The same space over another probability map (after an eq.-(10) update); grids are shared."""
@@ -126,7 +127,7 @@ def search_space(world, prob: np.ndarray, room_id: str | None, sensor: SensorMod
         where = f"room {room_id!r}" if room_id else "the world"
         raise InputError(f"{world.path}: {where} has no free cell a robot of radius {robot_radius_m} m can stand on")
     opaque = world.opaque[window]
-    return SearchSpace(prob * searchable, searchable, standable, opaque, omap.info, sensor,
+    return SearchSpace(prob, searchable, standable, opaque, omap.info, sensor,
                        (window[0].start, window[1].start))
 
 
@@ -140,14 +141,15 @@ class Generation:
 
 def coverage_fraction(space: SearchSpace, covered_flat: np.ndarray) -> float:
     """Eq. (4): C(r) = |∪_V A(V)| / |R(r)|."""
-    return len(covered_flat) / float(space.searchable.sum())
+    return len(covered_flat) / float(np.count_nonzero(space.searchable))
 
 
 class _Candidates:
     """The standable cells not yet ruled out, drawn by rank: the k-th remaining cell in row-major
     order, as ``np.flatnonzero(grid)[k]`` would give, without scanning the grid for every draw
     (which made whole-house generation quadratic). Per-block counts locate the block, one block
-    is scanned."""
+    is scanned; a removal updates the counts by the cells it takes out, so a draw costs the
+    disk it removes, not the map rows it spans."""
 
     BLOCK = 1024
 
@@ -157,7 +159,7 @@ class _Candidates:
         self.flat = np.zeros(-(-n // self.BLOCK) * self.BLOCK, dtype=bool)
         self.flat[:n] = standable.ravel()
         self.grid = self.flat[:n].reshape(H, W)
-        self.counts = self.flat.reshape(-1, self.BLOCK).sum(axis=1)
+        self.counts = np.count_nonzero(self.flat.reshape(-1, self.BLOCK), axis=1)
         self.size = int(self.counts.sum())
 
     def nth(self, k: int) -> int:
@@ -169,11 +171,15 @@ class _Candidates:
 
     def remove(self, r0, r1, c0, c1, mask):
         """Rule out the cells of ``mask`` placed at rows r0:r1, columns c0:c1."""
-        self.grid[r0:r1, c0:c1] &= ~mask
-        W = self.grid.shape[1]
-        b0, b1 = (r0 * W + c0) // self.BLOCK, ((r1 - 1) * W + c1 - 1) // self.BLOCK + 1
-        self.counts[b0:b1] = self.flat[b0 * self.BLOCK : b1 * self.BLOCK].reshape(-1, self.BLOCK).sum(axis=1)
-        self.size = int(self.counts.sum())
+        win = self.grid[r0:r1, c0:c1]
+        gone = win & mask
+        rr, cc = np.nonzero(gone)
+        if len(rr):
+            blocks = ((rr + r0) * self.grid.shape[1] + (cc + c0)) // self.BLOCK
+            b0 = int(blocks[0])  # row-major: the first and last are the extremes
+            self.counts[b0 : int(blocks[-1]) + 1] -= np.bincount(blocks - b0)
+            self.size -= len(rr)
+            win &= ~gone
 
 
 def generate(space: SearchSpace, rho: float = DEFAULT_COVERAGE, rng=None, already_covered: np.ndarray | None = None,
@@ -190,7 +196,7 @@ def generate(space: SearchSpace, rho: float = DEFAULT_COVERAGE, rng=None, alread
         raise InputError(f"coverage: rho must lie in (0, 1], got {rho}")
     rng = np.random.default_rng(rng)
     st, scene, info = space.stencil, space.scene, space.info
-    total = float(space.searchable.sum())
+    total = float(np.count_nonzero(space.searchable))
     covered = np.zeros(scene.searchable.shape, dtype=bool)
     if already_covered is not None and len(already_covered):
         covered[already_covered] = True

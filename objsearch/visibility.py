@@ -144,8 +144,8 @@ class Scene:
     ``unflat`` speak map cells; ``local`` gives indices into the window's own (unpadded) arrays.
     """
 
-    prob: np.ndarray  # padded, flat
-    searchable: np.ndarray  # padded, flat float 0/1
+    prob: np.ndarray  # padded, flat float64
+    searchable: np.ndarray  # padded, flat bool (1 byte a cell: a whole-house scene is read and written once per look)
     opaque: np.ndarray  # padded, flat bool
     width: int  # padded width
     pad: int
@@ -155,17 +155,44 @@ class Scene:
     @classmethod
     def build(cls, prob: np.ndarray, searchable: np.ndarray, opaque: np.ndarray, pad: int,
               origin: tuple[int, int] = (0, 0)) -> "Scene":
+        """The scene of a window; its ``prob`` is ``prob · searchable`` (zero off R(r)), computed
+        straight into the padded array (:meth:`prob_window` views it without the border)."""
         H, W = prob.shape
         P = pad + 1
-        return cls(cls.padded(prob, P, 0.0, np.float64), cls.padded(searchable, P, 0.0, np.float64),
+        padded_prob = cls.padded(None, P, 0.0, np.float64, (H, W))
+        np.multiply(prob, searchable, out=padded_prob.reshape(H + 2 * P, W + 2 * P)[P : P + H, P : P + W])
+        return cls(padded_prob, cls.padded(searchable, P, False, bool),
                    cls.padded(opaque, P, True, bool), W + 2 * P, P, (H, W), (int(origin[0]), int(origin[1])))
 
+    def prob_window(self) -> np.ndarray:
+        """(H, W) view of ``prob`` over the window, without the border."""
+        (H, W), P = self.shape, self.pad
+        return self.prob.reshape(H + 2 * P, self.width)[P : P + H, P : P + W]
+
     @staticmethod
-    def padded(a, P, fill, dtype) -> np.ndarray:
-        H, W = a.shape
-        out = np.full((H + 2 * P, W + 2 * P), fill, dtype=dtype)
-        out[P : P + H, P : P + W] = a
+    def padded(a, P, fill, dtype, shape=None) -> np.ndarray:
+        """``a`` inside a border of ``P`` cells of ``fill``, flat; each cell is written once (the
+        interior is not filled first: on a map of millions of cells that pass is DRAM traffic).
+        ``a`` None: the interior (of ``shape``) is left for the caller to write."""
+        H, W = a.shape if a is not None else shape
+        out = np.empty((H + 2 * P, W + 2 * P), dtype=dtype)
+        out[:P] = fill
+        out[P + H :] = fill
+        out[P : P + H, :P] = fill
+        out[P : P + H, P + W :] = fill
+        if a is not None:
+            out[P : P + H, P : P + W] = a
         return out.ravel()
+
+    def offsets(self, st: "Stencil") -> tuple[np.ndarray, np.ndarray]:
+        """Flat offsets on this scene of ``st``'s annulus and of its line-of-sight cells, kept per
+        stencil (a look or a draw used to recompute them: a third of one draw's time)."""
+        cache = self.__dict__.setdefault("_offsets", {})
+        key = id(st)
+        if key not in cache:
+            off = st.dr * self.width + st.dc
+            cache[key] = (st, off[st.annulus], off[st.los_cells])  # st kept: its id stays its own
+        return cache[key][1:]
 
     def flat(self, rows, cols) -> np.ndarray:
         return ((np.asarray(rows) - self.origin[0] + self.pad) * self.width
@@ -227,7 +254,7 @@ def visible_annulus(scene: Scene, st: Stencil, origins: np.ndarray) -> np.ndarra
     ancestors, :attr:`Stencil.los_cells`) are visited.
     """
     origins = np.asarray(origins, dtype=np.int64)
-    off = (st.dr * scene.width + st.dc)[st.los_cells]
+    off = scene.offsets(st)[1]
     if len(origins) < 8:  # a few viewpoints (one look's segment): bytes beat packing 64 bits
         return _walk_rings(st, ~scene.opaque[off[:, None] + origins[None, :]])[st.los_annulus].T
     out = np.empty((len(origins), len(st.annulus)), dtype=bool)
@@ -255,17 +282,17 @@ def look(scene: Scene, st: Stencil, origins: np.ndarray, occlusion: bool, chunk:
     B, Q = len(origins), st.sectors.shape[1]
     p_sum, n_sum = np.zeros(B), np.zeros(B)
     sp, sn = np.zeros((B, Q)), np.zeros((B, Q))
-    off_a = (st.dr * scene.width + st.dc)[st.annulus]
+    off_a = scene.offsets(st)[0]
     for s in range(0, B, chunk):
         o = origins[s : s + chunk]
         cells = o[:, None] + off_a[None, :]
-        w = scene.searchable[cells]
+        w = scene.searchable[cells]  # bool
         if occlusion:
-            np.multiply(w, visible_annulus(scene, st, o), out=w)
+            w &= visible_annulus(scene, st, o)
         p = scene.prob[cells]
         p *= w
         p_sum[s : s + chunk] = p.sum(axis=1)
-        n_sum[s : s + chunk] = w.sum(axis=1)
+        n_sum[s : s + chunk] = np.count_nonzero(w, axis=1)
         sp[s : s + chunk] = p @ st.sectors
         sn[s : s + chunk] = w @ st.sectors
     return p_sum, n_sum, sp, sn
@@ -274,8 +301,8 @@ def look(scene: Scene, st: Stencil, origins: np.ndarray, occlusion: bool, chunk:
 def covered_cells(scene: Scene, st: Stencil, origin: int, occlusion: bool, q: int | None = None) -> np.ndarray:
     """Padded flat indices of A(V) ∩ R(r), the searchable cells viewpoint ``origin`` covers; with
     ``q``, only those of segment S(θ_q)."""
-    cells = origin + (st.dr * scene.width + st.dc)[st.annulus]
-    keep = scene.searchable[cells] > 0
+    cells = origin + scene.offsets(st)[0]
+    keep = scene.searchable[cells]
     if q is not None:
         keep &= st.sectors[:, q] > 0
     if occlusion:
