@@ -87,11 +87,10 @@ class SearchSpace:
     def with_prob(self, prob: np.ndarray) -> "SearchSpace":
         """The same space over another probability map (after an eq.-(10) update); grids are shared."""
         import copy
-        from dataclasses import replace as dc_replace
 
         s = copy.copy(self)  # a shallow copy: the stencil and the grids are not rebuilt
         s.prob = prob
-        s.scene = dc_replace(self.scene, prob=Scene.padded(prob, self.scene.pad, 0.0, np.float64))
+        s.scene = self.scene.with_prob(prob)
         return s
 
     def to_map(self, values: np.ndarray, shape: tuple[int, int]) -> np.ndarray:

@@ -92,6 +92,10 @@ class Stencil:
     los_parent: np.ndarray = None
     los_ring_starts: np.ndarray = None
     los_annulus: np.ndarray = None
+    los_inner: np.ndarray = None  # positions in los_cells of the cells outside the annulus
+    #: (len(annulus), Q + 1) float32: ``sectors`` and a column of ones; 0/1 counts up to 2^24
+    #: are exact in float32, so one product gives every segment's count and the annulus'
+    count_weights: np.ndarray = None
 
 
 @lru_cache(maxsize=16)
@@ -131,8 +135,11 @@ def stencil(resolution: float, sensor: SensorModel, map_yaw: float = 0.0) -> Ste
     remap[cells] = np.arange(len(cells))
     los_parent = remap[parent[cells]]
     los_starts = np.searchsorted(ring[cells], np.arange(R + 2))
+    in_annulus = np.zeros(len(cells), dtype=bool)
+    in_annulus[remap[annulus]] = True
+    weights = np.column_stack([sectors, np.ones(len(annulus))]).astype(np.float32)
     return Stencil(R, dr, dc, parent, ring_starts, annulus, dist[annulus], sectors,
-                   cells, los_parent, los_starts, remap[annulus])
+                   cells, los_parent, los_starts, remap[annulus], np.flatnonzero(~in_annulus), weights)
 
 
 @dataclass
@@ -184,15 +191,33 @@ class Scene:
             out[P : P + H, P : P + W] = a
         return out.ravel()
 
-    def offsets(self, st: "Stencil") -> tuple[np.ndarray, np.ndarray]:
-        """Flat offsets on this scene of ``st``'s annulus and of its line-of-sight cells, kept per
-        stencil (a look or a draw used to recompute them: a third of one draw's time)."""
+    def offsets(self, st: "Stencil") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Flat offsets on this scene of ``st``'s annulus, of its line-of-sight cells and of those
+        of them outside the annulus, kept per stencil (a look or a draw used to recompute them: a
+        third of one draw's time)."""
         cache = self.__dict__.setdefault("_offsets", {})
         key = id(st)
         if key not in cache:
             off = st.dr * self.width + st.dc
-            cache[key] = (st, off[st.annulus], off[st.los_cells])  # st kept: its id stays its own
+            los = off[st.los_cells]
+            cache[key] = (st, off[st.annulus], los, los[st.los_inner])  # st kept: its id stays its own
         return cache[key][1:]
+
+    def codes(self) -> np.ndarray:
+        """Padded flat uint8, bit 0 searchable and bit 1 opaque: one gather reads both (kept)."""
+        c = self.__dict__.get("_codes")
+        if c is None:
+            c = self.__dict__["_codes"] = self.searchable.view(np.uint8) | (self.opaque.view(np.uint8) << 1)
+        return c
+
+    def with_prob(self, prob: np.ndarray) -> "Scene":
+        """The same scene over another (window-sized) probability map, which is padded as given;
+        what is kept per scene (offsets, codes) is shared, the grids being the same."""
+        from dataclasses import replace
+
+        out = replace(self, prob=self.padded(prob, self.pad, 0.0, np.float64))
+        out.__dict__.update({k: v for k, v in self.__dict__.items() if k in ("_offsets", "_codes")})
+        return out
 
     def flat(self, rows, cols) -> np.ndarray:
         return ((np.asarray(rows) - self.origin[0] + self.pad) * self.width
@@ -245,6 +270,41 @@ def _walk_rings(st: Stencil, through: np.ndarray) -> np.ndarray:
     return vis
 
 
+def _pack(bits: np.ndarray) -> np.ndarray:
+    """(B, n) uint8 0/1, B ≤ 64 → (n,) uint64 whose bit j is row j. Shifts and ORs over the rows
+    (np.packbits along the rows' axis walks it with a stride: 7× slower here)."""
+    B, n = bits.shape
+    if B < 64:
+        bits = np.concatenate([bits, np.zeros((64 - B, n), dtype=np.uint8)])
+    rows = bits.reshape(8, 8, n)  # rows[b, i] = row 8 b + i: bit i of byte b of each word
+    octets = rows[:, 0].copy()
+    for i in range(1, 8):
+        octets |= rows[:, i] << i
+    return np.ascontiguousarray(octets.T).view("<u8").ravel()  # little-endian: byte b is bits 8b..8b+7
+
+
+def _unpack(words: np.ndarray, B: int) -> np.ndarray:
+    """The inverse of :func:`_pack`: (n,) uint64 → (B, n) uint8 0/1."""
+    octets = np.ascontiguousarray(words.view(np.uint8).reshape(-1, 8).T)  # (8, n)
+    out = np.empty((8, 8, len(words)), dtype=np.uint8)
+    for i in range(8):
+        np.right_shift(octets, i, out=out[:, i])
+        out[:, i] &= 1
+    return out.reshape(64, -1)[:B]
+
+
+def _clear_bits(scene: Scene, st: Stencil, origins: np.ndarray, opaque_annulus: np.ndarray) -> np.ndarray:
+    """(B, len(st.annulus)) uint8 0/1: line of sight from each of ≤ 64 origins, 64 viewpoints to
+    a uint64 word per stencil cell; ``opaque_annulus`` (B, len(annulus)) 0/1 is the annulus' part
+    of the opaque cells, already gathered by the caller, the rest of the line-of-sight cells are
+    gathered here."""
+    inner = scene.offsets(st)[2]
+    through = np.empty(len(st.los_cells), dtype=np.uint64)
+    through[st.los_annulus] = ~_pack(opaque_annulus)
+    through[st.los_inner] = ~_pack(scene.opaque[origins[:, None] + inner[None, :]].view(np.uint8))
+    return _unpack(_walk_rings(st, through)[st.los_annulus], len(origins))
+
+
 def visible_annulus(scene: Scene, st: Stencil, origins: np.ndarray) -> np.ndarray:
     """(B, len(st.annulus)) bool: the annulus cells in line of sight of each origin.
 
@@ -254,19 +314,13 @@ def visible_annulus(scene: Scene, st: Stencil, origins: np.ndarray) -> np.ndarra
     ancestors, :attr:`Stencil.los_cells`) are visited.
     """
     origins = np.asarray(origins, dtype=np.int64)
-    off = scene.offsets(st)[1]
+    off_a, off_los, _ = scene.offsets(st)
     if len(origins) < 8:  # a few viewpoints (one look's segment): bytes beat packing 64 bits
-        return _walk_rings(st, ~scene.opaque[off[:, None] + origins[None, :]])[st.los_annulus].T
+        return _walk_rings(st, ~scene.opaque[off_los[:, None] + origins[None, :]])[st.los_annulus].T
     out = np.empty((len(origins), len(st.annulus)), dtype=bool)
     for s in range(0, len(origins), 64):
         o = origins[s : s + 64]
-        B = len(o)
-        opaque = np.zeros((len(off), 64), dtype=bool)
-        opaque[:, :B] = scene.opaque[off[:, None] + o[None, :]]
-        through = ~np.packbits(opaque, axis=1, bitorder="little").view("<u8").ravel()
-        vis = _walk_rings(st, through)
-        bits = np.unpackbits(vis[st.los_annulus].view(np.uint8).reshape(-1, 8), axis=1, count=B, bitorder="little")
-        out[s : s + B] = bits.T
+        out[s : s + len(o)] = _clear_bits(scene, st, o, scene.opaque[o[:, None] + off_a[None, :]].view(np.uint8))
     return out
 
 
@@ -277,25 +331,40 @@ def look(scene: Scene, st: Stencil, origins: np.ndarray, occlusion: bool, chunk:
     the sum of p(o_τ | P) and the number of searchable cells covered. ``chunk`` viewpoints are
     gathered at a time: 64 keeps the temporaries (64 × |annulus| doubles, ~7 MB at d_max 3.5 m)
     near the cache; 256 was 1.65× slower without occlusion and 1.86× with (docs/performance.md).
+    With occlusion a chunk of up to 64 is one word of :func:`_clear_bits`.
+
+    One gather of :meth:`Scene.codes` gives a chunk both R(r) and the opaque cells; buffers are
+    reused across chunks (``np.take`` into them, not a fresh 7 MB array each time); counts come
+    from one float32 product (exact). The probability sums are the same operations, in the same
+    order, as the plain form (tests/test_fast_paths.py).
     """
     origins = np.asarray(origins, dtype=np.int64)
     B, Q = len(origins), st.sectors.shape[1]
-    p_sum, n_sum = np.zeros(B), np.zeros(B)
-    sp, sn = np.zeros((B, Q)), np.zeros((B, Q))
+    chunk = min(chunk, 64) if occlusion else chunk
+    p_sum, sp = np.zeros(B), np.zeros((B, Q))
+    counts = np.zeros((B, Q + 1), dtype=np.float32)
     off_a = scene.offsets(st)[0]
+    codes = scene.codes()
+    m = min(chunk, B)
+    cells_buf = np.empty((m, len(off_a)), dtype=np.int64)
+    code_buf = np.empty((m, len(off_a)), dtype=np.uint8)
+    p_buf = np.empty((m, len(off_a)))
     for s in range(0, B, chunk):
         o = origins[s : s + chunk]
-        cells = o[:, None] + off_a[None, :]
-        w = scene.searchable[cells]  # bool
-        if occlusion:
-            w &= visible_annulus(scene, st, o)
-        p = scene.prob[cells]
+        b = len(o)
+        cells = np.add(o[:, None], off_a[None, :], out=cells_buf[:b])
+        w = np.take(codes, cells, out=code_buf[:b], mode="clip")  # "clip": no buffered copy; indices are in range
+        if occlusion and b < 8:  # a few viewpoints: packing 64 bits for them is the larger cost
+            w &= visible_annulus(scene, st, o).view(np.uint8)
+        elif occlusion:
+            w &= _clear_bits(scene, st, o, w >> 1)
+        w &= 1  # searchable (and in line of sight)
+        p = np.take(scene.prob, cells, out=p_buf[:b], mode="clip")
         p *= w
-        p_sum[s : s + chunk] = p.sum(axis=1)
-        n_sum[s : s + chunk] = np.count_nonzero(w, axis=1)
-        sp[s : s + chunk] = p @ st.sectors
-        sn[s : s + chunk] = w @ st.sectors
-    return p_sum, n_sum, sp, sn
+        p_sum[s : s + b] = p.sum(axis=1)
+        sp[s : s + b] = p @ st.sectors
+        counts[s : s + b] = w @ st.count_weights
+    return p_sum, counts[:, Q].astype(np.float64), sp, counts[:, :Q].astype(np.float64)
 
 
 def covered_cells(scene: Scene, st: Stencil, origin: int, occlusion: bool, q: int | None = None) -> np.ndarray:

@@ -1,6 +1,7 @@
 """Fast paths against the plain ones they replace (issue #18): bit-packed line of sight against the
-ring-by-ring mask, chunk sizes, the FFT dense scores against the per-viewpoint stencil, the
-candidate pool against np.flatnonzero, windowed rooms against the whole map."""
+ring-by-ring mask, look() against its plain form, chunk sizes, the FFT dense scores against the
+per-viewpoint stencil, the candidate pool against np.flatnonzero, windowed rooms against the whole
+map, the padded scene against its cells."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import pytest
 
 from objsearch.mapio import MapInfo
 from objsearch.viewpoints import SearchSpace, _Candidates, score_dense, score_dense_viewpoints, score, dense_viewpoints
-from objsearch.visibility import SensorModel, look, visible_annulus, visible_mask
+from objsearch.visibility import Scene, SensorModel, _pack, _unpack, look, visible_annulus, visible_mask
 
 
 def random_space(seed, n=60, res=0.1, occlusion=True, yaw=0.0, sensor=None):
@@ -33,6 +34,70 @@ def test_packed_line_of_sight_equals_the_ring_by_ring_mask(count):
     got = visible_annulus(sp.scene, sp.stencil, o)
     assert want.any() and not want.all()  # walls block some of it: the test can fail
     np.testing.assert_array_equal(got, want)
+
+
+def plain_look(scene, st, origins, occlusion, chunk=64):
+    """look() as it was before its codes, packed words and float32 counts: float weights from
+    the searchable cells times the ring-by-ring mask, the same chunks (so the same BLAS shapes)."""
+    off = (st.dr * scene.width + st.dc)[st.annulus]
+    out = []
+    for s in range(0, len(origins), chunk):
+        o = origins[s : s + chunk]
+        cells = o[:, None] + off[None, :]
+        w = scene.searchable[cells].astype(np.float64)
+        if occlusion:
+            w *= visible_mask(scene, st, o)[:, st.annulus]
+        p = scene.prob[cells] * w
+        out.append((p.sum(axis=1), w.sum(axis=1), p @ st.sectors, w @ st.sectors))
+    return [np.concatenate(parts) for parts in zip(*out)]
+
+
+@pytest.mark.parametrize("occlusion", [False, True])
+@pytest.mark.parametrize("count", [1, 5, 8, 64, 130])
+def test_look_equals_its_plain_form(occlusion, count):
+    sp = random_space(10 + count, occlusion=occlusion)
+    rows, cols = np.nonzero(sp.standable)
+    pick = np.random.default_rng(count).choice(len(rows), count, replace=False)
+    o = sp.scene.flat(rows[pick], cols[pick])
+    want = plain_look(sp.scene, sp.stencil, o, occlusion)
+    got = look(sp.scene, sp.stencil, o, occlusion)
+    if occlusion:  # walls hide cells the annulus holds: the visibility is exercised
+        assert (want[1] < plain_look(sp.scene, sp.stencil, o, False)[1]).any()
+    for g, w in zip(got, want):  # the same bits: same values summed in the same order
+        assert g.dtype == np.float64 and g.shape == w.shape
+        np.testing.assert_array_equal(g, w)
+
+
+def test_bit_packing_puts_row_j_in_bit_j():
+    rng = np.random.default_rng(2)
+    for B in (1, 9, 64):
+        rows = (rng.random((B, 37)) < 0.5).astype(np.uint8)
+        words = _pack(rows)
+        assert words.dtype == np.uint64 and words.shape == (37,)
+        for j in range(64):
+            np.testing.assert_array_equal((words >> np.uint64(j)) & np.uint64(1), rows[j] if j < B else 0)
+        np.testing.assert_array_equal(_unpack(words, B), rows)
+
+
+def test_scene_pads_and_codes_cells():
+    prob = np.array([[0.1, 0.2, 0.3], [0.4, 0.5, 0.6]])
+    searchable = np.array([[True, False, True], [True, True, False]])
+    opaque = np.array([[False, True, False], [False, False, True]])
+    sc = Scene.build(prob, searchable, opaque, 1, (5, 7))  # a border of 2 cells
+    assert sc.width == 7 and sc.pad == 2
+    grid = sc.prob.reshape(6, 7)
+    np.testing.assert_array_equal(grid[2:4, 2:5], [[0.1, 0.0, 0.3], [0.4, 0.5, 0.0]])  # prob · R(r)
+    assert grid.sum() == pytest.approx(1.3)  # nothing in the border
+    np.testing.assert_array_equal(sc.prob_window(), grid[2:4, 2:5])
+    assert sc.opaque.reshape(6, 7)[[0, 1, 4, 5]].all() and sc.opaque.reshape(6, 7)[:, [0, 1, 5, 6]].all()
+    assert not sc.searchable.reshape(6, 7)[[0, 1, 4, 5]].any()
+    codes = sc.codes().reshape(6, 7)
+    np.testing.assert_array_equal(codes[2:4, 2:5], [[1, 2, 1], [1, 1, 2]])
+    assert (codes[0] == 2).all()
+    assert sc.flat(5, 7) == 2 * 7 + 2 and sc.unflat(sc.flat(6, 9)) == (6, 9)
+    other = sc.with_prob(prob[::-1])
+    np.testing.assert_array_equal(other.prob.reshape(6, 7)[2:4, 2:5], prob[::-1])  # padded as given
+    assert other.codes() is sc.codes() and other.opaque is sc.opaque
 
 
 @pytest.mark.parametrize("occlusion", [False, True])
