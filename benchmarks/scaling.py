@@ -1,6 +1,6 @@
 """How each cost grows with the map: the example house tiled k × k (0.25 M → 4 M cells).
 
-    nice -n 10 python benchmarks/scaling.py [--k 1,2,3,4] [--repeat 3] [--seeds 8]
+    nice -n 10 python benchmarks/scaling.py [--k 1,2,3,4] [--repeat 3] [--seeds 8] [--reference REV]
 
 For each size it measures, in CPU seconds of this process (the median of ``--repeat`` runs):
 loading the world; ``probmap --all-rooms`` (whole-house eq. 2); one room's probmap; whole-house
@@ -11,7 +11,8 @@ float64 multiply over an array of the map's size, whose exponent is what the mem
 alone gives a pass over the map (1 only where every size runs at the same bandwidth). It prints each time,
 its ratio to the 1 x 1 house measured in the same run, and the exponent b of time ~ cells^b fitted
 over the sizes: b = 1 is linear, b = 0 flat (the work is the room's, whatever the map). The
-episodes are checked to be the same on every size. The machine's load average is printed before
+episodes are checked to be the same on every size. ``--reference REV`` measures the rows other
+than the episodes again with git revision REV's code, in a child process after today's. The machine's load average is printed before
 and after: other processes on the cores inflate wall time, less so CPU time.
 """
 
@@ -23,6 +24,8 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
+import json
+import subprocess
 import sys
 import tempfile
 import time
@@ -44,7 +47,7 @@ def cpu(fn, repeat):
     return float(np.median(times)), out
 
 
-def measure(world_yaml, repeat, seeds):
+def measure(world_yaml, repeat, seeds, episodes=True):
     from objsearch.priors import load_priors
     from objsearch.probmap import build_probmap
     from objsearch.profile import load_profile
@@ -77,11 +80,14 @@ def measure(world_yaml, repeat, seeds):
 
     t, gens = cpu(lambda: generations(house_pm, None), repeat)
     row["generate, whole house"] = t / seeds
+    row["_viewpoints"] = float(np.mean([len(g.viewpoints) for g in gens]))
     room_pm, _ = build_probmap(world, priors, "cup", room_id="kitchen")
     t, _ = cpu(lambda: generations(room_pm, "kitchen"), repeat)
     row["generate, one room"] = t / seeds
     big = np.random.default_rng(0).random(world.map.data.size)
     row["probe: f64 multiply"], _ = cpu(lambda: np.multiply(big, big, out=np.empty_like(big)), repeat)
+    if not episodes:
+        return row
     passable = world.passable(config.robot_radius_m)
     geodesic_distance(passable, tuple(int(v) for v in np.argwhere(passable)[0]), world.map.info.resolution)  # graph once
 
@@ -93,8 +99,41 @@ def measure(world_yaml, repeat, seeds):
     looks = sum(r["segments"] for r in recs)
     row["room episode, per look"] = t / looks
     row["_episodes"] = [(r["distance_m"], r["segments"], r["found"]) for r in recs]
-    row["_viewpoints"] = np.mean([len(g.viewpoints) for g in gens])
     return row
+
+
+def exponent(rows, ks, name):
+    """b of time ~ cells^b, least squares over the sizes (log-log)."""
+    if len(ks) < 2:
+        return float("nan")
+    return float(np.polyfit(np.log([rows[k]["cells"] for k in ks]), np.log([rows[k][name] for k in ks]), 1)[0])
+
+
+def table(rows, ks):
+    ref = rows[ks[0]]
+    names = [n for n in ref if n not in ("cells",) and not n.startswith("_")]
+    heads = [f"{k}x{k} ({rows[k]['cells'] / 1e6:.2f} M)" for k in ks]
+    print(f"{'':26s}" + "".join(f"{h:>22s}" for h in heads) + "   exponent")
+    for n in names:
+        vals = [rows[k][n] for k in ks]
+        cols = "".join(("%s (%.2fx)" % (f"{v * 1e3:.1f} ms" if v < 1 else f"{v:.2f} s", v / vals[0])).rjust(22) for v in vals)
+        print(f"{n:26s}{cols}   {exponent(rows, ks, n):5.2f}")
+
+
+def reference_rows(args) -> dict:
+    """:func:`measure`'s rows (no episodes) with ``args.reference``'s objsearch, in a child process
+    whose cwd is not the checkout (its objsearch/ would come first on sys.path)."""
+    from _reference import reference_path
+
+    lib = reference_path(args.reference)
+    env = {**os.environ, "PYTHONPATH": str(lib)}
+    with tempfile.TemporaryDirectory() as cwd:
+        out = Path(cwd) / "rows.json"
+        subprocess.run([sys.executable, __file__, "--k", args.k, "--repeat", str(args.repeat), "--seeds", str(args.seeds),
+                        "--json", str(out)], cwd=cwd, env=env, check=True)
+        doc = json.loads(out.read_text())
+    assert doc["objsearch"].startswith(str(lib)), doc["objsearch"]  # the code we meant to time
+    return {int(k): v for k, v in doc["rows"].items()}
 
 
 def main(argv=None):
@@ -102,32 +141,39 @@ def main(argv=None):
     ap.add_argument("--k", default="1,2,3,4", help="tile counts per side (default 1,2,3,4)")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--seeds", type=int, default=8, help="generations per size, seeds 0..N-1 (default 8)")
+    ap.add_argument("--reference", metavar="REV", help="also measure loading, probmaps and generation on git "
+                    "revision REV (benchmarks/_reference.py), in a child process after today's")
+    ap.add_argument("--json", help=argparse.SUPPRESS)  # the child's mode: rows to this file, no episodes
     args = ap.parse_args(argv)
     ks = [int(v) for v in args.k.split(",")]
-    print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
+    if not args.json:
+        print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
     rows = {}
+    import objsearch
     from objsearch.world import load_world
 
     load_world(ROOT / "examples/small_house/world.yaml").opaque  # imports and caches out of the timings
     with tempfile.TemporaryDirectory() as d:
         for k in ks:
             path = ROOT / "examples/small_house/world.yaml" if k == 1 else tile_world(k, Path(d) / f"tiled{k}")
-            rows[k] = measure(path, args.repeat, args.seeds)
+            rows[k] = measure(path, args.repeat, args.seeds, episodes=not args.json)
             print(f"  {k} x {k}: {rows[k]['cells']:,} cells, {rows[k]['_viewpoints']:.1f} viewpoints for the whole house "
                   f"(mean of {args.seeds} seeds, {rows[k]['_viewpoints'] / k**2:.2f} per tile)",
                   file=sys.stderr, flush=True)
-    ref = rows[ks[0]]
-    same = all(r["_episodes"] == ref["_episodes"] for r in rows.values())
-    names = [n for n in ref if n not in ("cells",) and not n.startswith("_")]
-    heads = [f"{k}x{k} ({rows[k]['cells'] / 1e6:.2f} M)" for k in ks]
-    print(f"{'':26s}" + "".join(f"{h:>22s}" for h in heads) + "   exponent")
-    cells = np.log([rows[k]["cells"] for k in ks])
-    for n in names:
-        vals = [rows[k][n] for k in ks]
-        b = np.polyfit(cells, np.log(vals), 1)[0] if len(ks) > 1 else float("nan")
-        cols = "".join(("%s (%.2fx)" % (f"{v * 1e3:.1f} ms" if v < 1 else f"{v:.2f} s", v / vals[0])).rjust(22) for v in vals)
-        print(f"{n:26s}{cols}   {b:5.2f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"objsearch": objsearch.__file__, "rows": rows}))
+        return 0
+    same = all(r["_episodes"] == rows[ks[0]]["_episodes"] for r in rows.values())
+    table(rows, ks)
     print(f"same room episodes on every size: {'yes' if same else 'NO'}")
+    if args.reference:
+        rows_ref = reference_rows(args)
+        print(f"the same, {args.reference} (a child process after today's):")
+        table(rows_ref, ks)
+        b_today, b_ref = (exponent(r, ks, "generate, whole house") for r in (rows, rows_ref))
+        print(f"whole-house generation: exponent {b_ref:.2f} at {args.reference}, {b_today:.2f} today; at "
+              f"{rows[ks[-1]]['cells'] / 1e6:.0f} M cells {rows_ref[ks[-1]]['generate, whole house'] / rows[ks[-1]]['generate, whole house']:.2f}x "
+              f"faster today, at {rows[ks[0]]['cells'] / 1e6:.2f} M {rows_ref[ks[0]]['generate, whole house'] / rows[ks[0]]['generate, whole house']:.2f}x")
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     return 0 if same else 1
 
