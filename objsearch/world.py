@@ -296,8 +296,6 @@ class World:
 
 def rasterise_polygon(info, polygon) -> Footprint:
     """Cells whose centres lie inside ``polygon`` (map-frame metres), as a windowed mask."""
-    from matplotlib.path import Path as MplPath
-
     pts = np.asarray(polygon, dtype=float)
     rows, cols = world_to_fractional_cell(info, pts[:, 0], pts[:, 1])
     r0 = max(int(math.floor(rows.min())), 0)
@@ -307,9 +305,32 @@ def rasterise_polygon(info, polygon) -> Footprint:
     if r1 < r0 or c1 < c0:
         return Footprint(0, 0, np.zeros((0, 0), dtype=bool))
     rr, cc = np.mgrid[r0 : r1 + 1, c0 : c1 + 1]
-    path = MplPath(np.column_stack([cols, rows]))
-    inside = path.contains_points(np.column_stack([cc.ravel(), rr.ravel()]))
+    inside = points_in_polygon(cc.ravel().astype(float), rr.ravel().astype(float), cols, rows)
     return Footprint(r0, c0, inside.reshape(rr.shape))
+
+
+def points_in_polygon(tx, ty, vx, vy) -> np.ndarray:
+    """(N,) bool: which points (tx, ty) lie inside the closed polygon (vx, vy).
+
+    The crossings test of matplotlib's ``Path.contains_points`` (Haines' "crossings multiply", a
+    ray along +x), with its very comparisons and products, so that a cell on a polygon's edge
+    falls on the same side as it did when worlds were rasterised by matplotlib (tested equal);
+    importing matplotlib cost the quick start ~0.3 s of its ~1.4 s.
+    """
+    tx, ty = np.asarray(tx, dtype=float), np.asarray(ty, dtype=float)
+    vx, vy = np.asarray(vx, dtype=float), np.asarray(vy, dtype=float)
+    inside = np.zeros(tx.shape, dtype=bool)
+    if len(vx) < 3:
+        return inside
+    above0 = vy[-1] >= ty
+    for k in range(len(vx)):
+        # edge k-1 -> k; the last vertex closes onto the first (the implicit closing segment)
+        x0, y0, x1, y1 = vx[k - 1], vy[k - 1], vx[k], vy[k]
+        above1 = y1 >= ty
+        hit = (above0 != above1) & (((y1 - ty) * (x0 - x1) >= (x1 - tx) * (y0 - y1)) == above1)
+        inside ^= hit
+        above0 = above1
+    return inside
 
 
 def box_polygon(x: float, y: float, yaw: float, length: float, width: float):
