@@ -1,10 +1,14 @@
-"""CPU time of the README's quick start and of `objsearch --help`, today's code against the code
-before issue #18 (benchmarks/_reference.py) in the same run, alternating, each run a fresh process.
+"""CPU time of the README's quick start and of `objsearch --help`: today's code against earlier
+revisions (benchmarks/_reference.py) and against `python -c 'import numpy'`, in the same run,
+alternating, each run a fresh process.
 
-    nice -n 10 python benchmarks/quickstart.py [--repeat 5] [--reference REV]
+    nice -n 10 python benchmarks/quickstart.py [--repeat 5] [--reference REV ...]
 
-CPU = user + system time of the child process. Also says which heavy modules `--help` loads
-(it should load click only).
+CPU = user + system time of the child process; medians of --repeat runs (second and later runs:
+the .pyc files exist). A "first run" is also timed once per code: fresh PYTHONPYCACHEPREFIX (every
+module compiled again, an upper bound on a first run after installing) and a fresh MPLCONFIGDIR
+(matplotlib, where it is imported, builds its font cache). Also says which heavy modules `--help`
+and the quick start load.
 """
 
 from __future__ import annotations
@@ -22,7 +26,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _reference import BEFORE_18, ROOT, reference_path  # noqa: E402
 
+#: main before the quick start's figures were drawn without matplotlib (issue #18's last target)
+BEFORE_PIL = "71b6a76"
 QUICK = ["search", str(ROOT / "examples/small_house/world.yaml"), "--target", "cup", "--overwrite", "-o"]
+HEAVY = "{'numpy', 'scipy', 'matplotlib', 'yaml', 'cv2', 'pandas', 'torch', 'PIL'}"
 
 
 def cpu_of(argv, env, cwd) -> float:
@@ -33,35 +40,59 @@ def cpu_of(argv, env, cwd) -> float:
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
+def loads(env, argv) -> str:
+    """The heavy top-level packages a command has imported when it exits."""
+    code = ("import atexit, sys; atexit.register(lambda: sys.stderr.write('LOADS ' + (','.join(sorted({m.split('.')[0] for m in "
+            f"sys.modules}} & {HEAVY})) or 'click only') + '\\n')); from objsearch_cli.main import cli; cli({argv!r})")
+    with tempfile.TemporaryDirectory() as cwd:
+        err = subprocess.run([sys.executable, "-c", code], cwd=cwd, env=env, capture_output=True, text=True).stderr
+    return next((line[6:] for line in err.splitlines() if line.startswith("LOADS ")), "?")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--reference", default=BEFORE_18, help=f"git revision to compare with [default: {BEFORE_18}]")
+    ap.add_argument("--reference", action="append", default=None,
+                    help=f"git revision to compare with (repeatable) [default: {BEFORE_PIL}, {BEFORE_18}]")
     args = ap.parse_args(argv)
+    refs = args.reference or [BEFORE_PIL, BEFORE_18]
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
-    envs = {"today": {**os.environ}, args.reference: {**os.environ, "PYTHONPATH": str(reference_path(args.reference))}}
-    for env in envs.values():  # what a user's shell has: no thread settings of ours
-        env.pop("OPENBLAS_NUM_THREADS", None)
+    base = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}  # a user's shell: no settings of ours
+    envs = {"today": dict(base), **{r: {**base, "PYTHONPATH": str(reference_path(r))} for r in refs}}
     cli = [sys.executable, "-m", "objsearch_cli.main"]
+    numpy_only = [sys.executable, "-c", "import numpy"]
     times = {k: {"quick start": [], "--help": []} for k in envs}
+    floor = []
     with tempfile.TemporaryDirectory() as out:
+        for name, env in envs.items():  # one unmeasured run each: .pyc files written, caches built
+            cpu_of(cli + QUICK + [out], env, out)
         for _ in range(args.repeat):
             for name, env in envs.items():
                 times[name]["quick start"].append(cpu_of(cli + QUICK + [out], env, out))
                 times[name]["--help"].append(cpu_of(cli + ["--help"], env, out))
-    probe = ("import sys, objsearch; from objsearch_cli.main import cli; print(','.join(sorted({m.split('.')[0] for m in "
-             "sys.modules} & {'numpy', 'scipy', 'matplotlib', 'yaml', 'cv2', 'pandas', 'torch'})) or 'click only', "
-             "'from', objsearch.__file__)")
+            floor.append(cpu_of(numpy_only, base, out))
+        first = {}
+        for name, env in envs.items():
+            with tempfile.TemporaryDirectory() as fresh:
+                e = {**env, "PYTHONPYCACHEPREFIX": str(Path(fresh) / "pyc"), "MPLCONFIGDIR": str(Path(fresh) / "mpl")}
+                first[name] = cpu_of(cli + QUICK + [out], e, out)
+    ref = refs[0]
+    f = float(np.median(floor))
+    print(f"python -c 'import numpy': CPU median {f:.2f} s (min {min(floor):.2f}, max {max(floor):.2f})")
     for what in ("quick start", "--help"):
-        ref = np.median(times[args.reference][what])
+        r = np.median(times[ref][what])
         for name in envs:
             t = times[name][what]
-            print(f"{what:12s} {name:8s} CPU median {np.median(t):.2f} s (min {min(t):.2f}, max {max(t):.2f}, "
-                  f"{len(t)} runs), {np.median(t) / ref:.2f}x the reference")
-    for name, env in envs.items():
-        with tempfile.TemporaryDirectory() as cwd:
-            mods = subprocess.run([sys.executable, "-c", probe], cwd=cwd, env=env, capture_output=True, text=True).stdout.strip()
-        print(f"--help in {name} loads: {mods}")
+            m = float(np.median(t))
+            print(f"{what:12s} {name:8s} CPU median {m:.2f} s (min {min(t):.2f}, max {max(t):.2f}, {len(t)} runs), "
+                  f"{m / r:.2f}x {ref}, {m / f:.1f}x importing numpy")
+    for name in envs:
+        print(f"first run    {name:8s} CPU {first[name]:.2f} s (fresh .pyc cache and matplotlib config), "
+              f"{first[name] / np.median(times[name]['quick start']):.2f}x its later runs")
+    with tempfile.TemporaryDirectory() as out:
+        for name, env in envs.items():
+            print(f"{name:8s} --help loads: {loads(env, ['--help'])}; the quick start loads: "
+                  f"{loads(env, ['-q'] + QUICK + [out])}")
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 

@@ -739,26 +739,6 @@ def test_nyu_mat_corrupted_byte(run, tmp_path):
     assert 1 in codes
 
 
-def test_episode_figure_marks_the_start_and_the_colour_bar_uses_an_offset():
-    from objsearch.plotting import _plt, draw_overlays, episode_overlays
-    from objsearch.simulation import Placement
-
-    rec = {"path": [[1.0, 2.0], [3.0, 2.0]], "found": False}
-    ov = episode_overlays(rec, [], Placement("cup", 3.0, 2.0))
-    assert {"start_xy": [1.0, 2.0]} in ov
-    plt = _plt()
-    fig, ax = plt.subplots()
-    draw_overlays(ax, ov)
-    assert "start" in [t.get_text() for t in ax.get_legend().get_texts()]
-    im = ax.imshow(np.full((3, 3), 2e-4))
-    cb = fig.colorbar(im, ax=ax)
-    cb.formatter.set_powerlimits((-2, 3))
-    cb.update_ticks()
-    fig.canvas.draw()
-    assert cb.formatter.get_offset()  # e.g. 1e-4: ticks read 2.0, not 0.00020
-    plt.close(fig)
-
-
 def test_coco_key_names_nested_in_values_do_not_mislead_the_scanner(run, tmp_path):
     from .conftest import DATA
 

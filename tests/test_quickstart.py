@@ -68,3 +68,106 @@ def _modules_after(code):
 def test_loading_a_world_imports_no_matplotlib():
     assert _modules_after(f"from objsearch.world import load_world; w = load_world({str(EXAMPLE)!r}); "
                           "w.room_footprints; w.object_footprints; w.room_labels") == "[]"
+
+
+# ---------------------------------------------------------------------------------------------
+# Figures without matplotlib
+
+
+def test_colours_are_matplotlibs_inferno_through_normalize_and_lognorm():
+    from matplotlib import colormaps
+    from matplotlib.colors import LogNorm, Normalize
+
+    from objsearch.plotting import _INFERNO, colour_index
+
+    v = np.concatenate([np.linspace(1e-5, 3e-4, 997), [1e-5, 3e-4, 2e-6, 1e-3]])
+    cmap = colormaps["inferno"]
+    want = cmap(Normalize(1e-5, 3e-4, clip=True)(v), bytes=True)[:, :3]
+    assert (_INFERNO[colour_index(v, 1e-5, 3e-4)] == want).all()
+    want = cmap(LogNorm(1e-5, 3e-4, clip=True)(v), bytes=True)[:, :3]
+    assert (_INFERNO[colour_index(v, 1e-5, 3e-4, log=True)] == want).all()
+
+
+def test_axis_ticks_are_matplotlibs_steps_with_one_number_of_decimals():
+    from objsearch.plotting import nice_ticks, tick_labels
+
+    # the example house's frame, -9.4..9.7 m over at most 9 bins: steps of 2.5 m (hand-checked)
+    t = nice_ticks(-9.4, 9.7, 9)
+    assert tick_labels(t) == ["\u22127.5", "\u22125.0", "\u22122.5", "0.0", "2.5", "5.0", "7.5"]
+    assert tick_labels(nice_ticks(-6.2, 6.2, 9)) == ["\u22126", "\u22124", "\u22122", "0", "2", "4", "6"]
+    assert tick_labels(nice_ticks(0.1, 1.1, 5)) == ["0.2", "0.4", "0.6", "0.8", "1.0"]
+
+
+def _colour_present(img, hexcolour, tol=8):
+    c = np.array([int(hexcolour[i:i + 2], 16) for i in (1, 3, 5)])
+    return int((np.abs(np.asarray(img, dtype=int) - c).max(axis=2) <= tol).sum())
+
+
+def test_episode_figure_marks_the_start_and_the_colour_bar_uses_an_offset(tmp_path):
+    from PIL import Image
+
+    from objsearch.plotting import episode_overlays, plot_probmap
+    from objsearch.probmap import ProbMap
+    from objsearch.simulation import Placement
+    from objsearch.world import load_world
+
+    w = load_world(EXAMPLE)
+    rec = {"path": [[5.2, 1.0], [6.0, 1.0]], "found": False}
+    ov = episode_overlays(rec, [], Placement("cup", 6.9, 0.85))
+    assert {"start_xy": [5.2, 1.0]} in ov
+    values = np.where(w.room_labels >= 0, 1.0, 0.0)
+    values *= np.linspace(1e-4, 3e-4, values.shape[1])[None, :]
+    info = plot_probmap(ProbMap(values, w.map.info, "cup", None), w, tmp_path / "e.png", overlays=ov, title="an episode")
+    assert info["title"] == "an episode"
+    assert sorted(info["legend"]) == ["cup (truth)", "path", "start"]
+    # ticks read 2.0 with 1e-4 above the bar, not 0.00020 (issue #17)
+    assert info["colorbar"]["offset"] == "1e\u22124" and "2.0" in info["colorbar"]["ticks"]
+    assert "p(cup | cell)" in info["colorbar"]["label"] and "m)" in info["colorbar"]["label"]
+    img = Image.open(tmp_path / "e.png")
+    assert img.format == "PNG" and img.size == info["size"] and 900 <= img.size[0] <= 1400 and img.mode == "RGB"
+    rgb = np.asarray(img)
+    assert _colour_present(rgb, "#76ff03") > 30  # the start marker
+    assert _colour_present(rgb, "#ff1744") > 30  # the target's truth
+    assert _colour_present(rgb, "#00e5ff") > 10  # the path
+
+
+def test_quick_start_draws_its_figures_without_matplotlib_and_writes_valid_pngs(tmp_path):
+    from PIL import Image
+
+    probe = tmp_path / "modules.txt"
+    code = ("import atexit, sys\n"
+            f"atexit.register(lambda: open({str(probe)!r}, 'w').write(' '.join(sorted(sys.modules))))\n"
+            "from objsearch_cli.main import cli\n"
+            f"cli(['-q', 'search', {str(EXAMPLE)!r}, '--target', 'cup', '-o', {str(tmp_path / 'out')!r}])\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    mods = set(probe.read_text().split())
+    assert not {m for m in mods if m.split(".")[0] in ("matplotlib", "cv2", "pandas", "torch")}, mods
+    for name in ("heatmap.png", "episode.png"):
+        img = Image.open(tmp_path / "out" / name)
+        img.load()  # decodes the whole file: a truncated PNG fails here
+        assert img.format == "PNG" and img.mode == "RGB" and 900 <= img.size[0] <= 1400 and 500 <= img.size[1] <= 900
+        rgb = np.asarray(img)
+        assert _colour_present(rgb, "#fcffa4", tol=40) > 20  # the colour bar's top (inferno's brightest)
+        assert _colour_present(rgb, "#1f5fa8") > 200  # room outlines
+    assert _colour_present(np.asarray(Image.open(tmp_path / "out" / "episode.png")), "#76ff03") > 30  # start
+
+
+@pytest.mark.parametrize("log", [False, True])
+def test_a_probability_map_without_its_world_is_drawn_over_the_whole_map(tmp_path, log):
+    from PIL import Image
+
+    from objsearch.mapio import load_map
+    from objsearch.plotting import plot_probmap
+    from objsearch.probmap import ProbMap
+
+    from .conftest import write_ascii_map
+
+    m = load_map(write_ascii_map(tmp_path, "\n".join(["." * 40] * 20)))
+    values = np.zeros((20, 40))
+    values[5:15, 10:30] = np.linspace(1, 2, 20)[None, :] / 300.0
+    info = plot_probmap(ProbMap(values, m.info, "cup", None), None, tmp_path / "m.png", log=log)
+    img = Image.open(tmp_path / "m.png")
+    assert img.size == info["size"] and info["title"] == "p(cup | cell), all rooms" and len(info["colorbar"]["ticks"]) >= 2
+    # the hottest cell's colour, as the colour bar's top shows it
+    assert _colour_present(np.asarray(img), "#fcffa4", tol=40) > 100
