@@ -32,6 +32,29 @@ QUICK = ["search", str(ROOT / "examples/small_house/world.yaml"), "--target", "c
 HEAVY = "{'numpy', 'scipy', 'matplotlib', 'yaml', 'cv2', 'pandas', 'torch', 'PIL'}"
 
 
+#: the quick start's imports, cumulatively, each timed in a fresh process
+IMPORTS = {
+    "python + click + the CLI (objsearch --help)": "from objsearch_cli.main import cli",
+    "... + numpy": "from objsearch_cli.main import cli; import numpy",
+    "... + scipy.ndimage, scipy.sparse.csgraph": "from objsearch_cli.main import cli; import scipy.ndimage, scipy.sparse.csgraph",
+    "... + the library and Pillow": ("from objsearch_cli.main import cli; import scipy.ndimage, scipy.sparse.csgraph; "
+                                     "import objsearch.search, objsearch.simulation, objsearch.plotting, PIL.ImageDraw, "
+                                     "PIL.ImageFont, PIL.PngImagePlugin"),
+}
+FIGURE = """
+import time, numpy as np
+from pathlib import Path
+from objsearch.plotting import plot_probmap
+from objsearch.probmap import load_probmap
+from objsearch.world import load_world
+pm, w = load_probmap(Path({out!r}) / 'cup.yaml'), load_world({world!r})
+t = []
+for _ in range(5):
+    t0 = time.process_time(); plot_probmap(pm, w, Path({out!r}) / 'figure.png'); t.append(time.process_time() - t0)
+print(np.median(t))
+"""
+
+
 def cpu_of(argv, env, cwd) -> float:
     # cwd is not the checkout: its objsearch/ would come first on sys.path and hide the reference
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -63,6 +86,7 @@ def main(argv=None):
     numpy_only = [sys.executable, "-c", "import numpy"]
     times = {k: {"quick start": [], "--help": []} for k in envs}
     floor = []
+    parts = {k: [] for k in IMPORTS}
     with tempfile.TemporaryDirectory() as out:
         for name, env in envs.items():  # one unmeasured run each: .pyc files written, caches built
             cpu_of(cli + QUICK + [out], env, out)
@@ -71,6 +95,10 @@ def main(argv=None):
                 times[name]["quick start"].append(cpu_of(cli + QUICK + [out], env, out))
                 times[name]["--help"].append(cpu_of(cli + ["--help"], env, out))
             floor.append(cpu_of(numpy_only, base, out))
+            for k, code in IMPORTS.items():
+                parts[k].append(cpu_of([sys.executable, "-c", code], base, out))
+        figure = subprocess.run([sys.executable, "-c", FIGURE.format(out=out, world=QUICK[1])], env=base, cwd=out,
+                                capture_output=True, text=True, check=True).stdout.split()
         first = {}
         for name, env in envs.items():
             with tempfile.TemporaryDirectory() as fresh:
@@ -86,6 +114,10 @@ def main(argv=None):
             m = float(np.median(t))
             print(f"{what:12s} {name:8s} CPU median {m:.2f} s (min {min(t):.2f}, max {max(t):.2f}, {len(t)} runs), "
                   f"{m / r:.2f}x {ref}, {m / f:.1f}x importing numpy")
+    print("where today's quick start goes (CPU medians of a fresh process doing only that, same run):")
+    for k, t in parts.items():
+        print(f"  {k:44s} {np.median(t):.2f} s")
+    print(f"  {'one figure (plot_probmap, in process)':44s} {float(figure[0]):.3f} s (median of 5), the two ~{2 * float(figure[0]):.2f} s")
     for name in envs:
         print(f"first run    {name:8s} CPU {first[name]:.2f} s (fresh .pyc cache and matplotlib config), "
               f"{first[name] / np.median(times[name]['quick start']):.2f}x its later runs")
