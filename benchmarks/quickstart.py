@@ -26,7 +26,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _reference import BEFORE_18, ROOT, reference_path  # noqa: E402
 
-#: main before the quick start's figures were drawn without matplotlib (issue #18's last target)
+#: main before the quick start's figures were drawn without matplotlib (issue #18's last target);
+#: ba89c71, between it and them, changed only the priors' data (the quick start's episode is the same)
 BEFORE_PIL = "71b6a76"
 QUICK = ["search", str(ROOT / "examples/small_house/world.yaml"), "--target", "cup", "--overwrite", "-o"]
 HEAVY = "{'numpy', 'scipy', 'matplotlib', 'yaml', 'cv2', 'pandas', 'torch', 'PIL'}"
