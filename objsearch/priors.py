@@ -9,8 +9,13 @@ a Bernoulli event ("target appears where ``given`` appears")::
 with n(g) the number of images (or rooms) containing ``given`` (a class, or a room type) and
 n(o, g) those that also contain ``o``. Counts are summed over the sources that can observe both
 ``o`` and ``g``: NYU's 13 coarse classes have no ``cup``, so NYU's kitchen images do not count as
-kitchens without a cup. A room type that no source covers falls back to the target's marginal over
-all rooms of the sources that observe it, never to zero (docs/method.md).
+kitchens without a cup.
+
+A room type that no source observing the target covers, but that a source of room compositions
+does (NYU's dining rooms, playrooms, offices: images without cups), gets a mixture of the rooms that
+do hold the target, weighted by how alike their compositions are (:meth:`Priors.room_mixture`,
+docs/method.md). A room type in no source at all is looked up through the vocabulary's hand
+proxies, else the target's marginal over all rooms; never zero.
 """
 
 from __future__ import annotations
@@ -84,6 +89,7 @@ class Estimate:
     count_given: float
     probability: float
     fallback: str | None = None  # why a fallback was used, None when estimated directly
+    mixture: dict[str, float] | None = None  # room type → weight, for a room estimated as a mixture
 
 
 @dataclass
@@ -155,9 +161,14 @@ class Priors:
         return Estimate(target, given, cell[0], cell[1], self._p(cell[0], cell[1]))
 
     def object_room(self, target: str, room_type: str) -> Estimate:
-        """p(o_τ | l_j) of eq. (1). A room type no source covers is looked up through the vocabulary's
-        proxies (``dining room`` → ``kitchen``), else the target's marginal over rooms (never 0)."""
+        """p(o_τ | l_j) of eq. (1). A room type no source observes with the target is estimated as a
+        mixture of the rooms that hold it, by composition (:meth:`room_mixture`); one in no source
+        at all through the vocabulary's proxies (``exercise room`` → ``living room``), else the
+        target's marginal over rooms (never 0)."""
         e = self.estimate("object-room", target, room_type)
+        if e is not None:
+            return e
+        e = self.room_mixture(target, room_type)
         if e is not None:
             return e
         proxy = self.proxies.get(room_type)
@@ -170,6 +181,51 @@ class Priors:
         if m is None:
             raise InputError(self._no_room_source(target))
         return Estimate(target, room_type, m[0], m[1], self._p(m[0], m[1]), fallback="room type in no source: marginal over all rooms")
+
+    def room_mixture(self, target: str, room_type: str) -> Estimate | None:
+        """p(τ | r) for a room type r that the sources observing τ do not cover, from the object–room
+        sources that count r's composition but not τ (NYU's 13 classes: dining rooms, playrooms,
+        offices have images, none labels a cup)::
+
+            p(τ | r) = Σ_k w_k(r) p(τ | k),   w_k(r) ∝ exp Σ_c [f_rc log f_kc + (1 − f_rc) log(1 − f_kc)]
+
+        over the room types k that hold τ in some source and whose composition the same source
+        counts (the four iTHOR rooms), c the composition source's classes (bed, chair, sofa, table,
+        tv, ...), f_gc = (n(c, g) + α) / (n(g) + 2α). The weight is the posterior of k, under a
+        uniform prior over the k, for an image of r: its log-likelihood under k's class
+        frequencies averaged over r's images, the classes taken as independent (so a room of 2
+        images, smoothed towards ½, weighs the k more evenly than one of 55). Several composition
+        sources add their log-likelihoods. ``count_both`` and ``count_given`` are the
+        weighted counts Σ w_k n(τ, k) and Σ w_k n(k), for audit; ``mixture`` the weights.
+        None when no source counts r's composition together with a room that holds τ.
+        """
+        holds = {g for (t, g) in self._sum["object-room"] if t == target}
+        comps = [s for s in self.sources if s.kind == "object-room" and target not in s.classes
+                 and s.givens.get(room_type, 0) > 0 and s.classes]
+        refs = sorted({k for k in holds for s in comps if s.givens.get(k, 0) > 0})
+        refs = [k for k in refs if all(s.givens.get(k, 0) > 0 for s in comps)]
+        if not refs:
+            return None
+        loglik = dict.fromkeys(refs, 0.0)
+        for s in comps:
+            def freq(c, g, s=s):
+                return self._p(s.pairs.get((c, g), 0.0), s.givens[g])
+            for c in sorted(s.classes):
+                f = freq(c, room_type)
+                for k in refs:
+                    q = freq(c, k)
+                    loglik[k] += f * math.log(q) + (1.0 - f) * math.log(1.0 - q)
+        top = max(loglik.values())
+        z = sum(math.exp(v - top) for v in loglik.values())
+        w = {k: math.exp(loglik[k] - top) / z for k in refs}
+        parts = {k: self.estimate("object-room", target, k) for k in refs}
+        p = sum(w[k] * parts[k].probability for k in refs)
+        nb = sum(w[k] * parts[k].count_both for k in refs)
+        ng = sum(w[k] * parts[k].count_given for k in refs)
+        names = "+".join(s.name for s in comps)
+        mix = ", ".join(f"{k} {w[k]:.2f}" for k in sorted(refs, key=lambda k: -w[k]))
+        return Estimate(target, room_type, nb, ng, p, mixture=w,
+                        fallback=f"estimated as a mixture of {mix} by the rooms' composition ({names})")
 
     def room_marginal(self, target: str) -> float:
         """The target's marginal over every room of the object–room sources (the average room)."""
@@ -268,6 +324,10 @@ class Priors:
                 rows = [self.support(target, g) for g in self._supports] + ([self.support_floor(target)] if self._supports else [])
             else:
                 rows = [Estimate(t, g, nb, ng, self._p(nb, ng)) for (t, g), (nb, ng) in self._sum[kind].items() if t == target]
+                if kind == "object-room":  # room types counted without the target: their mixture estimate
+                    direct = {e.given for e in rows}
+                    rows += [e for g in sorted(self.givens(kind) - direct)
+                             if (e := self.room_mixture(target, g)) is not None]
             rows.sort(key=lambda e: (-e.probability, e.given))
             out[kind] = rows
         return out

@@ -65,8 +65,8 @@ CALIBRATIONS = ("none", "support")
 
 def prior_gaps(world: World, priors: Priors) -> list[str]:
     """One line per room type and per mapped-object class of ``world`` that the priors do not know
-    (whatever the target): room types no object–room source counts (eq. 1 then uses a proxy or the
-    average room), classes that neither the object–object nor the support sources have, directly or
+    (whatever the target): room types no object–room source counts with the targets (eq. 1 then
+    uses a composition mixture, a proxy or the average room), classes that neither the object–object nor the support sources have, directly or
     through a proxy (eq. 2 gives their cells the background value)."""
     lines = []
     room_givens = priors.givens("object-room")
@@ -76,7 +76,11 @@ def prior_gaps(world: World, priors: Priors) -> list[str]:
         if not missing:
             continue
         proxy = priors.proxies.get(rtype)
-        how = f"proxy {proxy!r}" if proxy in room_givens else "the average room"
+        mixed = [t for t in missing if priors.room_mixture(t, rtype) is not None]
+        if mixed:  # the room's composition is counted (NYU), the targets are not: a mixture, not a guess
+            how = "a mixture of the rooms that hold the target, weighted by composition (docs/method.md)"
+        else:
+            how = f"proxy {proxy!r}" if proxy in room_givens else "the average room"
         which = "no object–room prior" if len(missing) == len(targets) else \
             f"no object–room prior for {len(missing)} of {len(targets)} targets (e.g. {', '.join(missing[:4])})"
         lines.append(f"room type {rtype!r}: {which}, eq. (1) uses {how}")
@@ -271,7 +275,7 @@ def build_probmap(
     if not (isinstance(sigma_m, (int, float)) and math.isfinite(sigma_m) and sigma_m >= 0):
         raise InputError(f"sigma_m: must be a non-negative number of metres, got {sigma_m!r}")
     ranked = rank_rooms(world, priors, target)
-    notices = [f"{r.room_id} ({r.room_type}): no object–room prior, {r.fallback}" for r in ranked if r.fallback]
+    notices = [f"{r.room_id} ({r.room_type}): no object–room count for the target, {r.fallback}" for r in ranked if r.fallback]
     # each room's map is computed over its own box (the blur stays inside the room), so the house
     # costs the sum of its rooms: linear in cells, not rooms x cells
     margin = 0

@@ -304,8 +304,10 @@ proxies:
   ottoman: armchair
   bench: side table
   footstool: ottoman
-  # object–room look-ups for room types no source covers (iTHOR has four room types; NYU's
-  # 13 classes have no small objects)
+  # object–room look-ups, by hand, for room types in no source at all (iTHOR has four room types).
+  # A room type whose composition an object–room source counts (NYU: dining room, playroom, office,
+  # home office, study, study room, office kitchen) is estimated from the data instead, as a mixture
+  # of the rooms that hold the target (priors.py: room_mixture); the proxy is used only without such data.
   dining room: kitchen
   office kitchen: kitchen
   playroom: bedroom

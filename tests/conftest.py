@@ -69,3 +69,32 @@ def six_room(tmp_path):
     w = write_world(tmp_path, m, rooms=[{"id": "k", "type": "kitchen", "polygon": box(1, 1, 7, 7)}],
                     objects=[{"id": "t", "class": "dining table", "confidence": 0.5, "footprint": box(2, 2, 4, 4)}])
     return w
+
+
+_ROBOT_PRIORS: list[Path] = []
+
+
+def robot_priors() -> Path:
+    """A priors file for the robot-bridge tests (test_robot.py, test_ros1.py): the shipped
+    object–object and support counts, and a room prior of its own that ranks the dining room
+    (placement 0's cup stands there) first and the kitchen second for a cup. Those tests time a
+    search on the example house; with this file its room order does not move when the shipped room
+    priors change (issue #14: a priors fix once broke them). Written once per process."""
+    if not _ROBOT_PRIORS:
+        import atexit
+        import shutil
+        import tempfile
+
+        from objsearch.priors import Priors, Source, load_priors, save_priors
+
+        shipped = load_priors(PRIORS)
+        rooms = {"dining room": 10, "kitchen": 10, "living room": 10, "bedroom": 10, "playroom": 10, "exercise room": 10}
+        hand = Source("robot-test rooms", "object-room", "rooms", {"cup"}, rooms,
+                      {("cup", "dining room"): 9, ("cup", "kitchen"): 5, ("cup", "living room"): 1})
+        keep = [s for s in shipped.sources if s.kind != "object-room"]
+        folder = Path(tempfile.mkdtemp(prefix="objsearch-robot-priors-"))
+        atexit.register(shutil.rmtree, folder, True)
+        path = folder / "robot_priors.json"
+        save_priors(Priors(keep + [hand], alpha=shipped.alpha, proxies=shipped.proxies), path)
+        _ROBOT_PRIORS.append(path)
+    return _ROBOT_PRIORS[0]

@@ -95,8 +95,8 @@ def test_pipeline_probmap_viewpoints_goals(run, tmp_path):
     r = run("probmap", EXAMPLE, "--target", "cup", "-o", pm)
     assert r.exit_code == 0 and "dining_room" in r.stderr
     meta = yaml.safe_load(pm.read_text())["objsearch"]
-    # dining room borrows the kitchen prior (vocabulary proxy): a tie that the world order breaks
-    assert meta["room"] == "dining_room" and [r["id"] for r in meta["rooms_ranked"][:2]] == ["dining_room", "kitchen"]
+    # eq. (1): kitchen 0.955, bedroom 0.500, then the dining room's composition mixture 0.465 (priors/MANIFEST.md)
+    assert meta["room"] == "kitchen" and [r["id"] for r in meta["rooms_ranked"][:3]] == ["kitchen", "bedroom", "dining_room"]
     gen = run("viewpoints", "generate", pm, "--seed", 4)
     assert gen.exit_code == 0 and "coverage" in gen.stderr
     assert gen.stdout == run("viewpoints", "generate", pm, "--seed", 4).stdout  # byte for byte

@@ -314,3 +314,56 @@ def test_shipped_priors_rebuild_byte_identically_from_the_manifest_command(tmp_p
     run = [sys.executable, "-c", "from objsearch_cli.main import cli; cli()", *cmd[1:-2], "-o", str(out)]
     subprocess.run(run, cwd=PRIORS.parent.parent, check=True, capture_output=True, timeout=300)
     assert out.read_bytes() == PRIORS.read_bytes()
+
+
+# -- room types no source holds the target in: a mixture by composition (issue #14) ------------
+
+
+def test_room_mixture_by_hand_on_one_composition_class():
+    """A kitchen has a table in 2 of 8 images, a living room in 6 of 8, a dining room in 6 of 8;
+    only the room source counts cups (kitchen 8 of 10, living room 0 of 10). With α = 1:
+    f_kitchen = 3/10, f_living = f_dining = 7/10, and the weights' ratio w_l / w_k =
+    exp(0.7 ln 0.7 + 0.3 ln 0.3 − 0.7 ln 0.3 − 0.3 ln 0.7) = (7/3)^0.4."""
+    comp = Source("nyu-like", "object-room", "images", {"table"}, {"kitchen": 8, "living room": 8, "dining room": 8},
+                  {("table", "kitchen"): 2, ("table", "living room"): 6, ("table", "dining room"): 6})
+    rooms = Source("ithor-like", "object-room", "rooms", {"cup"}, {"kitchen": 10, "living room": 10}, {("cup", "kitchen"): 8})
+    p = Priors([comp, rooms], alpha=1.0, proxies={"dining room": "kitchen"})
+    ratio = (7 / 3) ** 0.4
+    w_l = ratio / (1 + ratio)
+    e = p.object_room("cup", "dining room")
+    assert e.mixture == pytest.approx({"kitchen": 1 - w_l, "living room": w_l})
+    assert e.probability == pytest.approx((1 - w_l) * 9 / 12 + w_l * 1 / 12)  # ≈ 0.361, not the proxy's 0.75
+    assert e.count_given == pytest.approx(10) and e.count_both == pytest.approx((1 - w_l) * 8)
+    assert "a mixture of living room 0.58, kitchen 0.42" in e.fallback
+    # the table (a composition class, counted directly) keeps its own estimate
+    assert p.object_room("table", "dining room").fallback is None
+
+
+def test_room_mixture_follows_composition_and_falls_back_where_there_is_none():
+    # a room that looks exactly like a kitchen (many images) is nearly a kitchen
+    comp = Source("c", "object-room", "images", {"sink", "bed"}, {"kitchen": 100, "bedroom": 100, "scullery": 100},
+                  {("sink", "kitchen"): 90, ("bed", "bedroom"): 90, ("sink", "scullery"): 90, ("bed", "kitchen"): 5})
+    rooms = Source("r", "object-room", "rooms", {"cup"}, {"kitchen": 20, "bedroom": 20}, {("cup", "kitchen"): 19, ("cup", "bedroom"): 2})
+    p = Priors([comp, rooms], alpha=1.0, proxies={"gym": "bedroom"})
+    e = p.object_room("cup", "scullery")
+    assert e.mixture["kitchen"] > 0.99 and e.probability == pytest.approx(20 / 22, rel=0.01)
+    # a room type in no source: the hand proxy, then the marginal
+    assert p.object_room("cup", "gym").fallback == "room type in no source: proxy 'bedroom'"
+    assert "marginal" in p.object_room("cup", "attic").fallback
+    # priors show lists the mixture room among the ranked rooms
+    assert "scullery" in [r.given for r in p.ranked("cup")["object-room"]]
+
+
+def test_shipped_dining_room_no_longer_ties_with_the_kitchen():
+    """NYU's dining-room images look 39 % like its kitchens, 46 % like its living rooms (coarse
+    classes): p(cup | dining room) is that mixture of iTHOR's rooms, not the kitchen's 0.955."""
+    p = load_priors(PRIORS)
+    kitchen = p.object_room("cup", "kitchen").probability
+    dining = p.object_room("cup", "dining room")
+    assert dining.mixture is not None and sum(dining.mixture.values()) == pytest.approx(1.0)
+    assert set(dining.mixture) == {"kitchen", "living room", "bedroom", "bathroom"}
+    assert dining.probability < kitchen - 0.3
+    assert dining.mixture["kitchen"] == pytest.approx(0.39, abs=0.01) and dining.mixture["living room"] == pytest.approx(0.46, abs=0.01)
+    assert p.object_room("cup", "playroom").mixture is not None
+    # NYU has no exercise room: the hand proxy stays for it
+    assert p.object_room("cup", "exercise room").fallback == "room type in no source: proxy 'living room'"

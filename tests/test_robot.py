@@ -11,7 +11,7 @@ import pytest
 
 from objsearch import rosmsg
 
-from .conftest import EXAMPLE
+from .conftest import EXAMPLE, robot_priors
 
 pytest.importorskip("roslibpy")
 pytest.importorskip("websockets")
@@ -57,8 +57,10 @@ def sim(tmp_path):
 
 
 def serve(url, *args, timeout=90):
+    # robot_priors(): a room order of the test's own, so that a change of the shipped priors does not
+    # lengthen these timed searches (they test the bridge, not the priors)
     r = subprocess.run(CLI + ["serve-robot", str(EXAMPLE), "--target", "cup", "--bridge", url, "--look-s", "0.6",
-                             "--profile", "paper", *args],
+                             "--profile", "paper", "--priors", str(robot_priors()), *args],
                        capture_output=True, text=True, timeout=timeout)
     events = [json.loads(x) for x in r.stdout.splitlines() if x.startswith("{")]
     return r.returncode, events, r.stderr
@@ -128,7 +130,7 @@ def test_sigterm_during_goal_cancels_saves_and_resumes(sim, tmp_path):
     s = sim()
     state = tmp_path / "s.json"
     p = subprocess.Popen(CLI + ["serve-robot", str(EXAMPLE), "--target", "cup", "--bridge", s.url, "--profile", "paper",
-                                "--state", str(state)],
+                                "--priors", str(robot_priors()), "--state", str(state)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     lines = []
     for line in p.stdout:

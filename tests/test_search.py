@@ -144,7 +144,7 @@ def test_search_main_command(tmp_path):
     goals = yaml.safe_load((tmp_path / "out" / "goals.yaml").read_text())["goals"]
     assert goals and [g["seq"] for g in goals] == list(range(len(goals)))
     assert len({(g["x"], g["y"]) for g in goals}) == 1  # one viewpoint, one pose per best segment
-    assert rec["target"] == "cup" and rec["first_room"] == "dining_room"
+    assert rec["target"] == "cup" and rec["first_room"] == "kitchen"  # p(cup | kitchen) = 0.955 ranks first
 
 
 def test_target_in_the_second_room_is_found_after_the_first_is_covered(hall):
