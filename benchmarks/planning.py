@@ -1,14 +1,17 @@
-"""Planning latency of the search loop per look, by selection, on the example house.
+"""Decision latency of the search loop, by selection, on the example house.
 
-    python benchmarks/planning.py
+    python benchmarks/planning.py [--seeds 3]
 
-Times every SearchLoop.plan() call of whole simulated searches (18 placements x 3 seeds, house
-protocol, from the first room's entrance) and reports the mean time per look and per episode. The
-reference is `paper` (eq. 7-9, which plans once per viewpoint and looks at several segments); the
-ratios say what the rate selection's one-look-at-a-time planning costs on top, in the same run,
-and what the lookahead planner (`paper+ahead`, horizon 3, beam 8, 12 shortlisted looks) costs
-beside the rate selection it extends. A look costs 20 s of robot time: one decision may take 0.5 s
-(the max column).
+Times every SearchLoop.plan() call (one decision: where to look next) of whole simulated searches
+(18 placements x the seeds, house protocol, from the first room's entrance, the tuned profile) and
+reports the mean, 95th percentile and max per decision, and the one-off setup (the loop's
+construction: with `rooms: joint` it builds every room's probability map). The reference is
+`paper` (eq. 7-9, which plans once per viewpoint and looks at several segments), measured in the
+same run; the ratios say what the rate selection's one-look-at-a-time planning costs on top, and
+what the lookahead planner (`paper+ahead`, horizon 3, beam 8, 12 shortlisted looks, at most
+`plan_nodes` = 200 sequences and `plan_deadline_s` = 0.3 s per decision) costs beside the rate
+selection it extends. A look costs 20 s of robot time: one decision may take 0.5 s (the max
+column). The lookahead's nodes per decision and the decisions its deadline cut are counted.
 """
 
 import os
@@ -16,17 +19,20 @@ import os
 # as the CLI does (cli/main.py): one BLAS thread, set before numpy loads
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import argparse
 import time
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+STRATEGIES = ("paper", "paper+rate", "paper+ahead", "paper+joint", "paper+ahead+joint")
 
 
 def main():
-    import os
-
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=3)
+    args = ap.parse_args()
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
     from objsearch.benchmark import parse_strategy
     from objsearch.priors import load_priors
@@ -39,40 +45,51 @@ def main():
     priors = load_priors(ROOT / "priors/default.json")
     config, robot, _ = load_profile(ROOT / "examples/small_house/profile.yaml")
     placements = load_placements(ROOT / "examples/small_house/targets.yaml")
-    plan = SearchLoop.plan
-    spent = []
+    plan, init = SearchLoop.plan, SearchLoop.__init__
+    spent, setup, nodes = [], [], []
 
     def timed(self, *a, **k):
+        self.last_plan = None
         t = time.perf_counter()
         try:
             return plan(self, *a, **k)
         finally:
             spent.append(time.perf_counter() - t)
+            if self.last_plan is not None:
+                nodes.append(self.last_plan.nodes)
 
-    SearchLoop.plan = timed
+    def timed_init(self, *a, **k):
+        t = time.perf_counter()
+        try:
+            return init(self, *a, **k)
+        finally:
+            setup.append(time.perf_counter() - t)
+
+    SearchLoop.plan, SearchLoop.__init__ = timed, timed_init
     rows = {}
     try:
-        for strategy in ("paper", "paper+rate", "paper+ahead", "paper+joint", "paper+ahead+joint"):
+        for strategy in STRATEGIES:
             base, cfg = parse_strategy(strategy, config)
             spent.clear()
-            looks = episodes = 0
+            setup.clear()
+            nodes.clear()
+            cuts = 0
             t0 = time.perf_counter()
             for pl in placements:
-                for seed in range(3):
+                for seed in range(args.seeds):
                     rec = run_episode(world, priors, pl, cfg, strategy=base, seed=seed, robot=robot)
-                    looks += rec["segments"]
-                    episodes += 1
-            wall = time.perf_counter() - t0
-            rows[strategy] = (sum(spent) / looks, sum(spent) / episodes, np.percentile(spent, 95), max(spent),
-                              wall / episodes)
+                    cuts += rec.get("plan_cuts", 0)
+            wall = (time.perf_counter() - t0) / (len(placements) * args.seeds)
+            rows[strategy] = (np.mean(spent), np.percentile(spent, 95), max(spent), len(spent), np.mean(setup),
+                              max(nodes) if nodes else None, cuts, wall)
     finally:
-        SearchLoop.plan = plan
-    ref = rows["paper"][0]
-    rate = rows["paper+rate"][0]
-    for strategy, (per_look, per_episode, p95, worst, wall) in rows.items():
-        print(f"{strategy:18s} planning {per_look * 1000:6.1f} ms per look ({per_look / ref:4.1f}x paper's, "
-              f"{per_look / rate:4.1f}x paper+rate's), {per_episode:5.2f} s per episode, one plan(): p95 "
-              f"{p95 * 1000:6.1f} ms, max {worst * 1000:6.1f} ms; whole simulated episode {wall:5.2f} s")
+        SearchLoop.plan, SearchLoop.__init__ = plan, init
+    ref, rate = rows["paper"][0], rows["paper+rate"][0]
+    for strategy, (mean, p95, worst, n, init_s, most, cuts, wall) in rows.items():
+        extra = f"; lookahead at most {most} nodes, {cuts} deadline cuts" if most is not None else ""
+        print(f"{strategy:18s} per decision mean {mean * 1000:6.1f} ms ({mean / ref:4.1f}x paper's, "
+              f"{mean / rate:4.1f}x paper+rate's), p95 {p95 * 1000:6.1f} ms, max {worst * 1000:6.1f} ms over {n} "
+              f"decisions; setup {init_s * 1000:5.1f} ms; whole simulated episode {wall:5.2f} s{extra}")
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 

@@ -24,12 +24,22 @@ sequence of the beam extended by every shortlisted look not in it yet, the best 
 E[T] / P at each depth. Costs between two looks use the straight line between their viewpoints,
 or, for viewpoints in different rooms, at least the difference of their path lengths from the
 robot (a lower bound that walls cannot shorten).
+
+The search is anytime and its work is bounded: depth 1 (every shortlisted look alone, the rate
+selection's answer) is always evaluated; deeper nodes are evaluated, best beam states first,
+until ``max_nodes`` nodes (sequences scored, depth 1 included) have been evaluated or the clock
+passes ``deadline``; the best sequence found so far is returned. The node budget is a count, so
+the cut is the same on every machine; the deadline is a safety net for a machine too slow for
+the budget, and :class:`Plan` says which of the two cut the search (a result cut by the deadline
+depends on the machine's speed).
 """
 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -38,6 +48,9 @@ from .errors import InputError
 DEFAULT_HORIZON = 3
 DEFAULT_BEAM = 8
 DEFAULT_SHORTLIST = 12
+#: nodes a plan may evaluate: 12 + 8 × 11 + 8 × 10 = 180 is the whole search at the default
+#: horizon, beam and shortlist, so the default budget changes nothing there and bounds larger ones
+DEFAULT_MAX_NODES = 200
 
 
 @dataclass(frozen=True)
@@ -80,32 +93,60 @@ def step_cost(prev: Look | None, look: Look, yaw: float | None, speed_mps: float
     return d / speed_mps + turn + look_s
 
 
+class Plan(NamedTuple):
+    """What :func:`plan` found: the sequence (indices into the looks, first look first), its E[T] / P
+    [s], how many nodes (scored sequences) it evaluated, and what cut the search short: None (the
+    whole beam search ran), ``"nodes"`` (the node budget) or ``"deadline"`` (the clock)."""
+
+    sequence: list
+    score: float
+    nodes: int
+    cut: str | None
+
+
 def plan(looks: list[Look], mass: np.ndarray, p_detect: float, speed_mps: float, turn_radps: float, look_s: float,
          yaw: float | None = None, horizon: int = DEFAULT_HORIZON, beam: int = DEFAULT_BEAM,
-         total: float | None = None) -> tuple[list[int], float]:
-    """The sequence (indices into ``looks``, best first) with the least E[T] / P over at most
-    ``horizon`` looks, and its E[T] / P [s]. ``mass`` is the map's mass on the cells the looks index;
-    ``total`` is U_0, the mass of everything searched (default ``mass.sum()``; mass that no
-    candidate sees still counts as not found). Ties keep the lower index (the caller's order)."""
+         total: float | None = None, max_nodes: int | None = DEFAULT_MAX_NODES, deadline: float | None = None,
+         clock: Callable[[], float] = time.perf_counter) -> Plan:
+    """The sequence with the least E[T] / P over at most ``horizon`` looks (a :class:`Plan`).
+
+    ``mass`` is the map's mass on the cells the looks index; ``total`` is U_0, the mass of
+    everything searched (default ``mass.sum()``; mass that no candidate sees still counts as not
+    found). Ties keep the lower index (the caller's order). Beyond depth 1 at most ``max_nodes``
+    nodes in all are evaluated (None: no budget), and none once ``clock()`` has passed
+    ``deadline`` (the same clock's time [s]; None: no deadline).
+    """
     if horizon < 1 or beam < 1:
         raise InputError(f"lookahead: horizon and beam must be >= 1, got {horizon}, {beam}")
+    if max_nodes is not None and max_nodes < 1:
+        raise InputError(f"lookahead: max_nodes must be >= 1, got {max_nodes}")
     if not 0 < p_detect <= 1:
         raise InputError(f"lookahead: p_detect must lie in (0, 1], got {p_detect}")
     if not looks:
-        return [], math.inf
+        return Plan([], math.inf, 0, None)
     u0 = float(mass.sum() if total is None else total)
     if not u0 > 0:
-        return [0], math.inf
-    # a state: (score, sequence, u after it, E[T] so far, probability not yet found)
+        return Plan([0], math.inf, 0, None)
+    # a state: (sequence, u after it, E[T] so far, probability not yet found)
     states = [((), mass.astype(np.float64), 0.0, 1.0)]
     best: tuple[float, tuple[int, ...]] = (math.inf, ())
-    for _depth in range(horizon):
+    nodes, cut = 0, None
+    for depth in range(horizon):
         grown = []
         for seq, u, t, alive in states:
             prev = looks[seq[-1]] if seq else None
             for i, lk in enumerate(looks):
                 if i in seq:
                     continue
+                if depth > 0:
+                    # depth 1 always runs whole: it is the rate selection, the answer to fall back on
+                    if max_nodes is not None and nodes >= max_nodes:
+                        cut = "nodes"
+                        break
+                    if deadline is not None and clock() >= deadline:
+                        cut = "deadline"
+                        break
+                nodes += 1
                 seen = float(u[lk.cells].sum())
                 if not seen > 0:
                     continue
@@ -115,14 +156,17 @@ def plan(looks: list[Look], mass: np.ndarray, p_detect: float, speed_mps: float,
                 found = 1.0 - alive2
                 score = t2 / found
                 grown.append((score, seq + (i,), u, t2, alive2, lk.cells))
-        if not grown:
+            if cut:
+                break
+        if grown:
+            grown.sort(key=lambda g: (g[0], g[1]))
+            if grown[0][0] < best[0]:  # a longer sequence wins only when strictly better
+                best = (grown[0][0], grown[0][1])
+        if cut or not grown:
             break
-        grown.sort(key=lambda g: (g[0], g[1]))
-        if grown[0][0] < best[0]:  # a longer sequence wins only when strictly better
-            best = (grown[0][0], grown[0][1])
         states = []
         for score, seq, u, t2, alive2, cells in grown[:beam]:
             u2 = u.copy()
             u2[cells] *= 1.0 - p_detect
             states.append((seq, u2, t2, alive2))
-    return list(best[1]), best[0]
+    return Plan(list(best[1]), best[0], nodes, cut)

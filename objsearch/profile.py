@@ -7,7 +7,8 @@ A profile is YAML with three sections; every key is optional and unknown keys ar
     search: {beta: 1.0, sigma: 0.9, sigma_mode: relative, rho: 0.85, distance: euclidean,
              update: halve, miss_rate: 0.2, sigma_m: 0.3, background_scale: 1.0,
              look_from_here: false, selection: utility, rooms: in_order, max_looks: 200,
-             calibration: none, stop: covered, max_time_s: null}
+             calibration: none, stop: covered, max_time_s: null, horizon: 3, beam: 8,
+             plan_nodes: 200, plan_deadline_s: 0.3}
 
 ``objsearch/profiles/paper.yaml`` holds the paper's settings (the defaults); ``tune-beta`` writes
 profiles with a fitted β. Command-line options override a profile's values.
@@ -56,6 +57,8 @@ RANGES: dict[str, tuple[str, float, float, bool, bool]] = {
     "search.max_time_s": ("float", 0.0, 1e7, False, True),
     "search.horizon": ("int", 1, 10, True, True),
     "search.beam": ("int", 1, 64, True, True),
+    "search.plan_nodes": ("int", 1, 1_000_000, True, True),
+    "search.plan_deadline_s": ("float", 0.0, 60.0, False, True),
 }
 FLAGS = {"sensor.occlusion", "search.look_from_here"}
 NULLABLE = {"search.max_time_s"}  # null: no budget

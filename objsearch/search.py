@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .errors import InputError
+from .lookahead import DEFAULT_MAX_NODES
 from .mapio import in_bounds, world_to_cell
 from .utility import (DEFAULT_BETA, DEFAULT_SIGMA, SIGMA_MODES, Selection, check_sigma_can_pass, euclidean_distances, geodesic_distance, path_distances,
                       segment_rates, select)
@@ -139,6 +141,11 @@ class SearchConfig:
     # [beyond] "ahead": the look that begins the sequence of ``horizon`` looks with the least E[T] (lookahead.py)
     horizon: int = 3
     beam: int = 8
+    # the lookahead's work per decision (lookahead.py): at most plan_nodes scored sequences (a count:
+    # the same cut on every machine), and none after plan_deadline_s [s] of the decision (a safety
+    # net; a cut by it is counted in SearchLoop.plan_cuts, and the episode then depends on the machine)
+    plan_nodes: int = DEFAULT_MAX_NODES
+    plan_deadline_s: float = 0.3
     rooms: str = "in_order"  # eq. (1)'s order, one room at a time; [beyond] "joint": all rooms compete (rate only)
     max_looks: int = 200
     # the paper's rule: the search ends when the rooms are covered; [beyond] "budget": go on with the
@@ -166,6 +173,11 @@ class SearchConfig:
             raise InputError(f"max_time_s: must be a positive number of seconds or null, got {self.max_time_s!r}")
         if not (isinstance(self.horizon, int) and self.horizon >= 1 and isinstance(self.beam, int) and self.beam >= 1):
             raise InputError(f"horizon, beam: must be integers >= 1, got {self.horizon!r}, {self.beam!r}")
+        if not (isinstance(self.plan_nodes, int) and self.plan_nodes >= 1):
+            raise InputError(f"plan_nodes: must be an integer >= 1, got {self.plan_nodes!r}")
+        if not (isinstance(self.plan_deadline_s, (int, float)) and self.plan_deadline_s > 0
+                and math.isfinite(self.plan_deadline_s)):
+            raise InputError(f"plan_deadline_s: must be a positive number of seconds, got {self.plan_deadline_s!r}")
         if self.rooms not in ROOM_MODES:
             raise InputError(f"rooms: expected one of {', '.join(ROOM_MODES)}, got {self.rooms!r}")
         if self.sigma_mode not in SIGMA_MODES:
@@ -281,6 +293,16 @@ class SearchLoop:
             self.rng.shuffle(order)
         order = [r for r in order if world.standable(r).any()]
         self.s = SearchState(room_order=order)
+        #: decisions whose lookahead the deadline cut (machine-dependent; not part of the state)
+        self.plan_cuts = 0
+        #: the last lookahead's :class:`~objsearch.lookahead.Plan` (None before one ran)
+        self.last_plan = None
+        self._decision_t0 = None
+        if self.joint:
+            # every room's map is needed at the first decision: build them with the loop (a one-off
+            # setup, like loading the map) so that no decision pays for all rooms at once
+            for r in order:
+                self.space(r)
 
     # -- state ---------------------------------------------------------------------------------
 
@@ -309,9 +331,10 @@ class SearchLoop:
             if self.chooser != "random" and not self.rate:
                 check_sigma_can_pass(self.config.sigma, self.config.sigma_mode, float(sp.prob.max()), f"room {room_id!r}")
             self._spaces[room_id] = sp
-            self.s.prob.setdefault(room_id, sp.prob.ravel().copy())
-            self.s.explored.setdefault(room_id, np.zeros(0, dtype=np.int64))
         sp = self._spaces[room_id]
+        # outside the build: a restored state may lack a room whose space was built before it
+        self.s.prob.setdefault(room_id, sp.prob.ravel().copy())
+        self.s.explored.setdefault(room_id, np.zeros(0, dtype=np.int64))
         prob = self.s.prob[room_id]
         view = self._views.get(room_id)
         if view is None or view[0] is not prob:
@@ -396,6 +419,7 @@ class SearchLoop:
         budget = self.config.max_time_s
         if budget is not None and elapsed_s is not None and elapsed_s >= budget:
             return None
+        self._decision_t0 = time.perf_counter()  # the lookahead's deadline counts from here
         step = self._plan(x, y, yaw)
         while (step is None and self.config.stop == "budget" and not self.found
                and self.s.looks < self.config.max_looks and self._next_pass()):
@@ -568,20 +592,24 @@ class SearchLoop:
         """The highest rate over :meth:`_rate_candidates` results whose segment shows unexplored
         cells; ties go to the earlier room, then the lower viewpoint id, then the lower segment.
         With ``selection: ahead`` the best ``SHORTLIST`` of them go to :meth:`_best_ahead`."""
+        from .visibility import segment_cells
+
         flat = [(-c.rate[k, q], i, k, q) for i, c in enumerate(candidates)
                 for k, q in zip(*np.nonzero(np.isfinite(c.rate)))]
         short = []
         for _, i, k, q in sorted(flat):
             c = candidates[i]
-            if self._new_cells(c.space, c.scored[k], q, c.explored) > 0:
+            v, sp = c.scored[k], c.space
+            cells = segment_cells(sp.scene, sp.stencil, int(sp.scene.flat(v.row, v.col)), q, sp.sensor.occlusion)
+            if (~c.explored[cells]).any():
                 if self.config.selection != "ahead":
-                    return Step(c.room, c.scored[k], [c.scored[k].segments[q]], len(c.scored))
-                short.append((i, k, q))
+                    return Step(c.room, v, [v.segments[q]], len(c.scored))
+                short.append((i, k, q, cells))  # the cells go on to the lookahead: computed once
                 if len(short) >= self.SHORTLIST:
                     break
         if not short:
             return None
-        i, k, q = short[self._best_ahead(candidates, short, yaw)]
+        i, k, q, _ = short[self._best_ahead(candidates, short, yaw)]
         c = candidates[i]
         return Step(c.room, c.scored[k], [c.scored[k].segments[q]], len(c.scored))
 
@@ -589,17 +617,16 @@ class SearchLoop:
     SHORTLIST = 12
 
     def _best_ahead(self, candidates, short, yaw) -> int:
-        """[beyond] ``selection: ahead`` (objsearch/lookahead.py): of the shortlisted looks (i, k, q),
-        the one that begins the sequence of up to ``horizon`` looks with the least E[T] / P,
-        P_j from the current maps (weighted by each room's share in ``rooms: joint``)."""
+        """[beyond] ``selection: ahead`` (objsearch/lookahead.py): of the shortlisted looks (i, k, q,
+        cells), the one that begins the sequence of up to ``horizon`` looks with the least E[T] / P,
+        P_j from the current maps (weighted by each room's share in ``rooms: joint``). The search
+        evaluates at most ``plan_nodes`` sequences and none after ``plan_deadline_s`` of the decision."""
         from . import lookahead
-        from .visibility import segment_cells
 
         keys, values, sizes = [], [], []
-        for i, k, q in short:
+        for i, k, q, cells in short:
             c = candidates[i]
-            v, sp = c.scored[k], c.space
-            cells = segment_cells(sp.scene, sp.stencil, int(sp.scene.flat(v.row, v.col)), q, sp.sensor.occlusion)
+            sp = c.space
             keys.append(cells.astype(np.int64) * len(candidates) + i)  # one index per (room's draw, cell)
             values.append(c.weight * sp.scene.prob[cells])
             sizes.append(len(cells))
@@ -607,17 +634,22 @@ class SearchLoop:
         mass = np.concatenate(values)[first]
         bounds = np.cumsum([0] + sizes)
         looks = []
-        for n, (i, k, q) in enumerate(short):
+        for n, (i, k, q, _) in enumerate(short):
             c = candidates[i]
             v = c.scored[k]
             looks.append(lookahead.Look(v.x, v.y, v.segments[q].yaw, inverse[bounds[n]:bounds[n + 1]], float(c.d[k]), c.room))
         rooms = {}
         for c in candidates:
             rooms[c.room] = c.weight * float(self.s.prob[c.room].sum())
-        seq, _ = lookahead.plan(looks, mass, max(self.robot.p_detect, 1e-6), self.robot.speed_mps,
-                                self.robot.turn_radps, self.robot.detect_s, yaw, self.config.horizon, self.config.beam,
-                                total=sum(rooms.values()))
-        return seq[0] if seq else 0
+        t0 = self._decision_t0 if self._decision_t0 is not None else time.perf_counter()
+        found = lookahead.plan(looks, mass, max(self.robot.p_detect, 1e-6), self.robot.speed_mps,
+                               self.robot.turn_radps, self.robot.detect_s, yaw, self.config.horizon, self.config.beam,
+                               total=sum(rooms.values()), max_nodes=self.config.plan_nodes,
+                               deadline=t0 + self.config.plan_deadline_s)
+        self.last_plan = found
+        if found.cut == "deadline":
+            self.plan_cuts += 1
+        return found.sequence[0] if found.sequence else 0
 
     def _blocked(self, v) -> bool:
         """Whether viewpoint ``v`` lies within BLOCK_RADIUS_M of one the robot could not reach."""

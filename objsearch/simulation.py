@@ -261,6 +261,8 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
         "shortest_m": round(ell, 4) if math.isfinite(ell) else None, "spl": round(spl, 4),
         "path": [[round(a, 3), round(b, 3)] for a, b in path],
         **({"passes": loop.s.passes} if config.stop == "budget" else {}),
+        # decisions whose lookahead the deadline cut: only such episodes depend on the machine's speed
+        **({"plan_cuts": loop.plan_cuts} if loop.plan_cuts else {}),
     })
 
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from objsearch.lookahead import Look, expected_time, plan
+from objsearch.errors import InputError
 from objsearch.search import RobotModel, SearchLoop
 
 from .test_search import hall  # noqa: F401  (fixture)
@@ -32,26 +33,83 @@ def test_three_viewpoints_by_hand():
     looks, mass = three_looks()
     kw = dict(p_detect=1.0, speed_mps=1.0, turn_radps=1.0, look_s=1.0, total=1.0)
     # one step: E[T] / P = c / P: B 2 / 0.1 = 20, A 7 / 0.3 = 23.3, C 7.5 / 0.3 = 25 -> B (the rate selection's pick)
-    seq, score = plan(looks, mass, horizon=1, **kw)
-    assert seq == [0] and score == pytest.approx(20.0)
+    seq, score, nodes, cut = plan(looks, mass, horizon=1, **kw)
+    assert seq == [0] and score == pytest.approx(20.0) and nodes == 3 and cut is None
     # three steps. Costs: B->A 7 + 1, A->C 0.5 + 1, B->C 8.5, C->A 1.5. Going for the pair first:
     #   A, C:    E[T] = 7 + 0.7 * 1.5 = 8.05, P = 0.6              -> 13.417 (the best)
     #   B, A, C: E[T] = 2 + 0.9 * 8 + 0.6 * 1.5 = 10.1, P = 0.7   -> 14.429
     #   C, A:    E[T] = 7.5 + 0.7 * 1.5 = 8.55, P = 0.6           -> 14.25
     #   A, C, B: E[T] = 7 + 0.7 * 1.5 + 0.4 * 8.5 = 11.45, P = 0.7 -> 16.357
-    seq, score = plan(looks, mass, horizon=3, **kw)
-    assert seq == [1, 2] and score == pytest.approx(8.05 / 0.6)
+    seq, score, nodes, cut = plan(looks, mass, horizon=3, **kw)
+    # nodes: 3 at depth 1, 3 x 2 at depth 2, 6 x 1 at depth 3 (beam 8 keeps every sequence)
+    assert seq == [1, 2] and score == pytest.approx(8.05 / 0.6) and nodes == 15 and cut is None
     assert expected_time([0.3, 0.3 / 0.7], [7.0, 1.5]) == pytest.approx(8.05)
     # a detector that misses half the time: A, C 8.275 / 0.3 = 27.6 beats B, A, C 10.8 / 0.35 = 30.9 and B 2 / 0.05
-    seq, _ = plan(looks, mass, p_detect=0.5, speed_mps=1.0, turn_radps=1.0, look_s=1.0, total=1.0, horizon=3)
+    seq, *_ = plan(looks, mass, p_detect=0.5, speed_mps=1.0, turn_radps=1.0, look_s=1.0, total=1.0, horizon=3)
     assert seq[0] == 1
 
 
 def test_overlapping_looks_do_not_count_the_same_mass_twice():
     # two looks of the same cell from one place: after a sure miss-free first look nothing is left to find
     same = [Look(0.0, 0.0, 0.0, np.array([0]), 0.0), Look(0.0, 0.0, 0.0, np.array([0]), 0.0)]
-    seq, score = plan(same, np.array([0.5]), p_detect=1.0, speed_mps=1.0, turn_radps=1.0, look_s=1.0, total=1.0)
+    seq, score, *_ = plan(same, np.array([0.5]), p_detect=1.0, speed_mps=1.0, turn_radps=1.0, look_s=1.0, total=1.0)
     assert seq == [0] and score == pytest.approx(1.0 / 0.5)
+
+
+def test_node_budget_cuts_the_search_where_counted():
+    looks, mass = three_looks()
+    kw = dict(p_detect=1.0, speed_mps=1.0, turn_radps=1.0, look_s=1.0, total=1.0, horizon=3)
+    # depth 2 is evaluated from the best beam state first: B (20), then A (23.3), then C (25).
+    # 5 nodes = depth 1 (3) + B, A and B, C (E[T] 2 + 0.9 * 8 = 9.2 and 2 + 0.9 * 8.5 = 9.65, P 0.4: 23, 24.1);
+    # neither beats B alone (20), so the cut plan is the rate selection's B
+    seq, score, nodes, cut = plan(looks, mass, max_nodes=5, **kw)
+    assert (seq, nodes, cut) == ([0], 5, "nodes") and score == pytest.approx(20.0)
+    # 7 nodes reach A, C (8.05 / 0.6 = 13.4, the best of the whole search) after B's two and A, B
+    seq, score, nodes, cut = plan(looks, mass, max_nodes=7, **kw)
+    assert (seq, nodes, cut) == ([1, 2], 7, "nodes") and score == pytest.approx(8.05 / 0.6)
+    # a budget below the shortlist still evaluates depth 1 whole: the rate selection is always there
+    seq, score, nodes, cut = plan(looks, mass, max_nodes=1, **kw)
+    assert (seq, nodes, cut) == ([0], 3, "nodes")
+    # 15 nodes are the whole search: no cut
+    assert plan(looks, mass, max_nodes=15, **kw)[2:] == (15, None)
+    with pytest.raises(InputError, match="max_nodes"):
+        plan(looks, mass, max_nodes=0, **kw)
+
+
+def test_deadline_returns_the_best_so_far_and_says_so():
+    looks, mass = three_looks()
+    kw = dict(p_detect=1.0, speed_mps=1.0, turn_radps=1.0, look_s=1.0, total=1.0, horizon=3, max_nodes=None)
+    ticks = iter(range(100))  # a clock that advances one second per reading: no real time is measured
+    # deadline 3: the clock is read before each node beyond depth 1 and reads 0, 1, 2, 3: three nodes
+    # of depth 2 (B, A; B, C; A, B) run, then the cut; A, B scores (7 + 0.7 * 8) / 0.4 = 31.5: B stays best
+    seq, score, nodes, cut = plan(looks, mass, deadline=3, clock=lambda: next(ticks), **kw)
+    assert (seq, nodes, cut) == ([0], 6, "deadline") and score == pytest.approx(20.0)
+    ticks = iter(range(100))
+    seq, _, nodes, cut = plan(looks, mass, deadline=5, clock=lambda: next(ticks), **kw)
+    assert (seq, nodes, cut) == ([1, 2], 8, "deadline")  # five nodes of depth 2 ran, A, C the fourth
+    # a deadline already past: depth 1 only, the rate selection's answer
+    seq, _, nodes, cut = plan(looks, mass, deadline=-1.0, **kw)
+    assert (seq, nodes, cut) == ([0], 3, "deadline")
+
+
+def test_search_loop_counts_deadline_cuts(hall):
+    world, pri, cfg = hall
+    never = RobotModel(p_detect=0.0)
+    # a deadline no decision can meet: every lookahead falls back to depth 1 (the rate selection's
+    # look) and is counted; a generous one cuts nothing
+    tight = SearchLoop(world, pri, "cup", replace(cfg, selection="ahead", plan_deadline_s=1e-9), rng=5, robot=never)
+    rate = SearchLoop(world, pri, "cup", replace(cfg, selection="rate"), rng=5, robot=never)
+    step, want = tight.plan(1.0, 1.5, 0.0), rate.plan(1.0, 1.5, 0.0)
+    assert tight.plan_cuts == 1 and tight.last_plan.cut == "deadline"
+    assert (step.viewpoint.row, step.viewpoint.col, step.segments[0].q) == (want.viewpoint.row, want.viewpoint.col,
+                                                                          want.segments[0].q)
+    free = SearchLoop(world, pri, "cup", replace(cfg, selection="ahead", plan_deadline_s=60.0), rng=5, robot=never)
+    free.plan(1.0, 1.5, 0.0)
+    assert free.plan_cuts == 0 and free.last_plan.cut is None and free.last_plan.nodes <= cfg.plan_nodes
+    with pytest.raises(InputError, match="plan_nodes"):
+        replace(cfg, plan_nodes=0)
+    with pytest.raises(InputError, match="plan_deadline_s"):
+        replace(cfg, plan_deadline_s=0.0)
 
 
 @pytest.mark.parametrize("rooms", ["in_order", "joint"])

@@ -23,3 +23,5 @@ search:
   max_time_s: 1800.0
   horizon: 3
   beam: 8
+  plan_nodes: 200
+  plan_deadline_s: 0.3

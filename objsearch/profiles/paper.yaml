@@ -21,3 +21,5 @@ search:
   max_time_s: null       # [s] of robot time, null: no budget
   horizon: 3             # selection: ahead only: looks planned ahead
   beam: 8                # selection: ahead only: sequences kept at each depth
+  plan_nodes: 200        # selection: ahead only: sequences scored per decision at most
+  plan_deadline_s: 0.3   # selection: ahead only: [s] the lookahead stops deepening after
