@@ -1,11 +1,12 @@
 """Decision latency of the search loop, by selection, on the example house.
 
-    python benchmarks/planning.py [--seeds 3]
+    python benchmarks/planning.py [--seeds 1]
 
 Times every SearchLoop.plan() call (one decision: where to look next) of whole simulated searches
 (18 placements x the seeds, house protocol, from the first room's entrance, the tuned profile) and
-reports the mean, 95th percentile and max per decision, and the one-off setup (the loop's
-construction: with `rooms: joint` it builds every room's probability map). The reference is
+reports the mean, 95th percentile and max per decision in wall time, the mean and max in this
+process's CPU time (on a shared machine the wall time includes waiting for a core), and the one-off
+setup (the loop's construction: with `rooms: joint` it builds every room's probability map). The reference is
 `paper` (eq. 7-9, which plans once per viewpoint and looks at several segments), measured in the
 same run; the ratios say what the rate selection's one-look-at-a-time planning costs on top, and
 what the lookahead planner (`paper+ahead`, horizon 3, beam 8, 12 shortlisted looks, at most
@@ -31,7 +32,7 @@ STRATEGIES = ("paper", "paper+rate", "paper+ahead", "paper+joint", "paper+ahead+
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--seeds", type=int, default=1)
     args = ap.parse_args()
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
     from objsearch.benchmark import parse_strategy
@@ -46,15 +47,16 @@ def main():
     config, robot, _ = load_profile(ROOT / "examples/small_house/profile.yaml")
     placements = load_placements(ROOT / "examples/small_house/targets.yaml")
     plan, init = SearchLoop.plan, SearchLoop.__init__
-    spent, setup, nodes = [], [], []
+    spent, cpu, setup, nodes = [], [], [], []
 
     def timed(self, *a, **k):
         self.last_plan = None
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         try:
             return plan(self, *a, **k)
         finally:
             spent.append(time.perf_counter() - t)
+            cpu.append(time.process_time() - c)
             if self.last_plan is not None:
                 nodes.append(self.last_plan.nodes)
 
@@ -71,6 +73,7 @@ def main():
         for strategy in STRATEGIES:
             base, cfg = parse_strategy(strategy, config)
             spent.clear()
+            cpu.clear()
             setup.clear()
             nodes.clear()
             cuts = 0
@@ -81,15 +84,16 @@ def main():
                     cuts += rec.get("plan_cuts", 0)
             wall = (time.perf_counter() - t0) / (len(placements) * args.seeds)
             rows[strategy] = (np.mean(spent), np.percentile(spent, 95), max(spent), len(spent), np.mean(setup),
-                              max(nodes) if nodes else None, cuts, wall)
+                              max(nodes) if nodes else None, cuts, wall, np.mean(cpu), max(cpu))
+            print(f"{strategy}: done ({len(spent)} decisions)", flush=True)
     finally:
         SearchLoop.plan, SearchLoop.__init__ = plan, init
     ref, rate = rows["paper"][0], rows["paper+rate"][0]
-    for strategy, (mean, p95, worst, n, init_s, most, cuts, wall) in rows.items():
+    for strategy, (mean, p95, worst, n, init_s, most, cuts, wall, cpu_mean, cpu_max) in rows.items():
         extra = f"; lookahead at most {most} nodes, {cuts} deadline cuts" if most is not None else ""
         print(f"{strategy:18s} per decision mean {mean * 1000:6.1f} ms ({mean / ref:4.1f}x paper's, "
               f"{mean / rate:4.1f}x paper+rate's), p95 {p95 * 1000:6.1f} ms, max {worst * 1000:6.1f} ms over {n} "
-              f"decisions; setup {init_s * 1000:5.1f} ms; whole simulated episode {wall:5.2f} s{extra}")
+              f"decisions; CPU mean {cpu_mean * 1000:6.1f} ms, max {cpu_max * 1000:6.1f} ms; setup {init_s * 1000:5.1f} ms; whole simulated episode {wall:5.2f} s{extra}")
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 
