@@ -101,6 +101,7 @@ def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth
     """
     import asyncio
 
+    from objsearch.errors import InputError
     from objsearch.simrobot import Faults, SimRobot
     from objsearch.simulation import RobotModel, load_placements, start_pose
     from objsearch.world import load_world
@@ -110,8 +111,10 @@ def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth
     topics = _topics(kw)
     world = load_world(world_yaml)
     pls = load_placements(placements)
+    # checked against the files, so data errors (exit 1) as search's --index, not usage errors
     if index >= len(pls):
-        raise click.BadParameter(f"{placements} has {len(pls)} placements (0..{len(pls) - 1})", param_hint="--index")
+        raise InputError(f"{placements}: placements: {len(pls)} placement(s), so --index {index} is out of range "
+                         f"(0..{len(pls) - 1})")
     pl = pls[index]
     if start == "entrance":
         room = world.room_at(pl.x, pl.y)
@@ -122,7 +125,7 @@ def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth
 
     r, c = world_to_cell(world.map.info, pose[0], pose[1])
     if not in_bounds(world.map.info, r, c) or not world.map.free[int(r), int(c)]:
-        raise click.BadParameter(f"{pose[0]:g},{pose[1]:g} is not on the free space of {world_yaml}'s map", param_hint="--start")
+        raise InputError(f"{world_yaml}: --start {pose[0]:g},{pose[1]:g} is not on the free space of the world's map")
     f = Faults()
     for spec in faults:
         name, _, n = spec.partition(":")

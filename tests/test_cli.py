@@ -151,3 +151,24 @@ def test_bad_pipeline_input(run, tmp_path):
     assert r.exit_code == 2
     r = run("probmap", EXAMPLE, "--target", "cup", "--room", "garage", "-o", tmp_path / "g.yaml")
     assert r.exit_code == 1 and "garage" in r.stderr and not (tmp_path / "g.yaml").exists()
+
+
+@pytest.mark.parametrize("command", ["sim-robot", "search"])
+def test_an_option_off_the_data_is_a_data_error_naming_option_and_file(run, command, tmp_path):
+    """docs/cli.md's exit codes: a value outside its fixed range is a usage error (2), a value
+    checked against a file (a placement that is not there, a start off the map) a data error (1)."""
+    placements = EXAMPLE.parent / "targets.yaml"
+    base = [command, EXAMPLE, "--placements", placements]
+    base += ["--port", "0"] if command == "sim-robot" else ["--target", "cup", "-o", tmp_path]
+    pls = yaml.safe_load(placements.read_text())["placements"]
+    n = len(pls) if command == "sim-robot" else sum(p["target"] == "cup" for p in pls)  # search counts the target's
+    cases = [(["--index", str(n)], ["--index", str(placements)])]
+    if command == "sim-robot":
+        cases.append((["--index", "0", "--start", "100,100"], ["--start", str(EXAMPLE)]))
+    for extra, words in cases:
+        r = CliRunner().invoke(cli, [str(a) for a in base + extra])
+        assert r.exit_code == 1 and "Traceback" not in r.output and "Usage:" not in r.output, r.output
+        errors = [x for x in r.stderr.splitlines() if x.startswith("objsearch: error:")]  # notices may precede it
+        assert len(errors) == 1 and all(w in errors[0] for w in words), (extra, r.stderr)
+    r = CliRunner().invoke(cli, [str(a) for a in base + ["--index", "-1"]])
+    assert r.exit_code == 2  # outside the option's own range: still a usage error

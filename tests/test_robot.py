@@ -453,8 +453,7 @@ def test_sim_auth_refuses_expired_and_replayed_macs(tmp_path):
 
 
 @pytest.mark.parametrize("args,hint", [(["--keyfile", "k.pem"], "--keyfile"), (["--time-scale", "0"], "--time-scale"),
-                                       (["--time-scale", "nan"], "--time-scale"), (["--time-scale", "-2"], "--time-scale"),
-                                       (["--start", "100,100"], "--start")])
+                                       (["--time-scale", "nan"], "--time-scale"), (["--time-scale", "-2"], "--time-scale")])
 def test_sim_robot_refuses_bad_options(args, hint):
     r = subprocess.run(CLI + ["sim-robot", str(EXAMPLE), "--placements", str(PLACEMENTS), "--index", "0", "--port", "0", *args],
                        capture_output=True, text=True, timeout=60)
