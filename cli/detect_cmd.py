@@ -34,20 +34,19 @@ def detect(images, model, backend, device, threshold, iou, layout, input_size, p
     """
     import cv2
 
-    from objsearch.detector import load_detector
-    from objsearch.errors import InputError
+    from objsearch.detector import image_size, load_detector, read_image
     from objsearch.fileio import atomic_path, dumps_record
 
     from .options import refuse_outputs
 
     if plot_dir:
         refuse_outputs([Path(plot_dir) / (Path(p).stem + ".png") for p in images], list(images) + [model], overwrite)
+    for path in images:  # every image's size from its header, before the model loads or a line is written
+        image_size(path)
     det = load_detector(model, backend=backend, device=device, threshold=threshold, iou=iou, layout=layout,
                         input_size=input_size, threads=threads)
     for i, path in enumerate(images, 1):
-        img = cv2.imread(path, cv2.IMREAD_COLOR)
-        if img is None:
-            raise InputError(f"{path}: cannot read the image")
+        img = read_image(path)
         dets = det.detect(img)
         sys.stdout.write(dumps_record({"image": path, "width": img.shape[1], "height": img.shape[0],
                                        "detections": [d.record() for d in dets]}) + "\n")

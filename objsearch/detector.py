@@ -22,6 +22,60 @@ import numpy as np
 
 from .errors import InputError, MissingFileError, ObjsearchError
 
+#: the limits of docs/formats.md ("Limits") for a detector's input image, checked from the file's
+#: size and its header before any pixel is decoded: a 50 MP frame is 150 MB as BGR, and a few
+#: hundred bytes of PNG can announce 100,000 x 100,000 pixels (30 GB)
+MAX_IMAGE_PIXELS = 50_000_000
+MAX_IMAGE_BYTES = 256 * 2**20
+
+
+def image_size(path) -> tuple[int, int]:
+    """(width, height) [px] of an image file from its header (PIL: JPEG, PNG, BMP, TIFF, WebP,
+    PPM...), no pixel decoded. Errors are one line naming the file: missing, a folder, over
+    :data:`MAX_IMAGE_BYTES` or :data:`MAX_IMAGE_PIXELS`, or not an image."""
+    import warnings
+
+    from PIL import Image, UnidentifiedImageError
+
+    path = Path(path)
+    if not path.is_file():
+        if path.is_dir():
+            raise InputError(f"{path}: is a folder, expected an image")
+        raise MissingFileError(f"{path}: image not found")
+    size = path.stat().st_size
+    if size > MAX_IMAGE_BYTES:
+        raise InputError(f"{path}: {size / 2**20:.1f} MiB is above the {MAX_IMAGE_BYTES / 2**20:.0f} MiB limit for an "
+                         "image (docs/formats.md, Limits)")
+    over = f"is above the limit of {MAX_IMAGE_PIXELS:,} pixels for an image (docs/formats.md, Limits)"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", Image.DecompressionBombWarning)  # ours is the lower limit, checked below
+        try:
+            with Image.open(path) as im:  # reads the header only
+                width, height = im.size
+        except Image.DecompressionBombError:  # PIL's own limit, above ours
+            raise InputError(f"{path}: {over}") from None
+        except (UnidentifiedImageError, OSError, SyntaxError, ValueError):
+            raise InputError(f"{path}: cannot read the image (not an image file, or its header is damaged)") from None
+    if width * height > MAX_IMAGE_PIXELS:
+        raise InputError(f"{path}: {width} x {height} pixels {over}")
+    return width, height
+
+
+def read_image(path) -> np.ndarray:
+    """A detector's input image as BGR uint8 of shape (H, W, 3), its size checked first (:func:`image_size`)."""
+    import cv2
+
+    image_size(path)
+
+    try:
+        img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    except cv2.error:
+        img = None
+    if img is None:
+        raise InputError(f"{path}: cannot read the image")
+    return img
+
+
 COCO_CLASSES = (
     "person", "bicycle", "car", "motorcycle", "airplane", "bus", "train", "truck", "boat", "traffic light",
     "fire hydrant", "stop sign", "parking meter", "bench", "bird", "cat", "dog", "horse", "sheep", "cow",

@@ -58,13 +58,10 @@ class ImageCamera:
         self._cache = {}
 
     def _image(self, path):
-        import cv2
+        from .detector import read_image
 
         if path not in self._cache:
-            img = cv2.imread(str(path), cv2.IMREAD_COLOR)
-            if img is None:
-                raise InputError(f"{path}: cannot read the image")
-            self._cache[path] = img
+            self._cache[path] = read_image(path)
         return self._cache[path]
 
     def look(self, target: str, visible: bool, rng) -> bool:

@@ -224,6 +224,42 @@ def test_image_headers_checked_before_decoding(tmp_path, run):
     one_line_error(r, "neg.pgm", "non-negative")
 
 
+def _png_header(path, width, height):
+    import zlib
+
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
+    chunk = lambda kind, data: struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", b"\x78\x9c" + b"\0" * 64))
+    return path
+
+
+def test_detector_images_checked_from_the_header_before_decoding(tmp_path, run, monkeypatch):
+    import cv2
+
+    from objsearch import detector
+
+    # 80 MP: under OpenCV's own limit (2**30), so the old reader decoded it (240 MB of pixels)
+    big = _png_header(tmp_path / "big.png", 10_000, 8_000)
+    junk_model = tmp_path / "m.onnx"
+    junk_model.write_bytes(b"junk")
+    r = run("detect", big, "--model", junk_model, "--plot", tmp_path / "plots")
+    one_line_error(r, "big.png", "10000 x 8000 pixels", "limit")  # before the model loads
+    assert not (tmp_path / "plots").exists() and r.stdout == ""
+    with pytest.raises(InputError, match="big.png: 10000 x 8000 pixels is above the limit of 50,000,000"):
+        detector.read_image(big)
+    small = tmp_path / "ok.png"
+    cv2.imwrite(str(small), np.full((6, 9, 3), 7, np.uint8))
+    assert detector.image_size(small) == (9, 6) and detector.read_image(small).shape == (6, 9, 3)
+    monkeypatch.setattr(detector, "MAX_IMAGE_BYTES", 64)
+    with pytest.raises(InputError, match="ok.png: 0.0 MiB is above the 0 MiB limit"):
+        detector.read_image(small)
+    monkeypatch.undo()
+    (tmp_path / "text.png").write_text("not an image")
+    for name, words in [("text.png", "cannot read the image"), ("none.png", "image not found")]:
+        with pytest.raises(InputError if name == "text.png" else FileNotFoundError, match=f"{name}: {words}"):
+            detector.read_image(tmp_path / name)
+
+
 def test_npy_header_checked_before_loading(tmp_path, run):
     pm = tmp_path / "cup.yaml"
     assert run("probmap", EXAMPLE, "--target", "cup", "-o", pm).exit_code == 0
