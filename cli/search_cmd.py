@@ -578,7 +578,9 @@ def render_report(records, summ, cmd, elapsed, jobs, config, robot, plot_path, r
             fr = benchmark.first_room_subset(records, start)
             if len(fr):
                 lines += [f"### Episodes whose target is in the first room searched (start: {start})", "",
-                          "The paper's setting: the robot starts at the room's entrance and the target is in that room.", "",
+                          "The paper's setting, the target in the room searched first: the episodes (placement and seed) "
+                          "in which every strategy of the run searched the target's room first, the same episodes "
+                          "in every row.", "",
                           benchmark.markdown_table(fr), ""]
             for strategy in ("paper", "paper+rate"):
                 pt = benchmark.per_target(records, strategy, start)

@@ -238,9 +238,27 @@ def _group_means(rows, by, sort):
 
 
 def first_room_subset(records, start="entrance"):
-    """Means per strategy over the episodes whose target lies in the first room searched (the paper's setting)."""
-    rows = [r for r in records if r.get("start") == start and r.get("target_room") == r.get("first_room")]
-    return _group_means(rows, "strategy", sort=False)
+    """Means per strategy over the episodes in which *every* strategy of the run searched the
+    target's room first (the paper's setting: the target is in the room searched), so that each
+    row averages the same placements and seeds.
+
+    An episode is (world, target, x, y, seed) at ``start``; it counts when each strategy has a
+    record of it whose ``first_room`` is its ``target_room``. Each strategy's own subset would not
+    do: ``random``'s first room is its own shuffle and ``oracle-prior``'s always the target's, so
+    the rows would average different, differently hard placements.
+    """
+    rows = [r for r in records if r.get("start") == start]
+    strategies = set(r.get("strategy") for r in rows)
+    first = {}
+    for r in rows:
+        hit = r.get("target_room") is not None and r.get("target_room") == r.get("first_room")
+        first.setdefault(_episode_key(r), {})[r.get("strategy")] = hit
+    same = {k for k, hits in first.items() if set(hits) == strategies and all(hits.values())}
+    return _group_means([r for r in rows if _episode_key(r) in same], "strategy", sort=False)
+
+
+def _episode_key(r):
+    return tuple(r.get(c) for c in ("world", "target", "x", "y", "seed"))
 
 
 def per_target(records, strategy="paper", start="entrance"):

@@ -210,6 +210,24 @@ def test_cluster_bootstrap_by_hand():
     assert set(benchmark.cluster_bootstrap([3.0], [2.0], 50, 0)) == {1.5}
 
 
+def test_first_room_subset_averages_the_same_episodes_for_every_strategy():
+    def rec(strategy, x, seed, first, d):
+        return {"world": "h", "target": "cup", "x": x, "y": 0.0, "seed": seed, "start": "entrance", "strategy": strategy,
+                "target_room": "kitchen", "first_room": first, "found": True, "time_s": d, "distance_m": d,
+                "coverage": 0.5, "viewpoints": 1, "segments": 1, "spl": 0.5}
+
+    records = [rec("paper", 1.0, 0, "kitchen", 2.0), rec("random", 1.0, 0, "kitchen", 4.0),  # both start in the room
+               rec("paper", 1.0, 1, "kitchen", 6.0), rec("random", 1.0, 1, "hall", 30.0),  # random's shuffle: hall first
+               rec("paper", 3.0, 0, "hall", 50.0), rec("random", 3.0, 0, "kitchen", 8.0),
+               rec("paper", 5.0, 0, "kitchen", 1.0),  # random has no record of this episode
+               {**rec("random", 1.0, 0, "kitchen", 99.0), "start": "home"}]  # another start
+    fr = benchmark.first_room_subset(records).set_index("strategy")
+    # each strategy's own subset gave paper (2 + 6 + 1) / 3 and random (4 + 8) / 2: other episodes, other n
+    assert list(fr.index) == ["paper", "random"] and list(fr["n"]) == [1, 1]
+    assert fr.loc["paper", "distance_m"] == 2.0 and fr.loc["random", "distance_m"] == 4.0
+    assert len(benchmark.first_room_subset(records, "home")) == 1  # one strategy there: its own hits
+
+
 def test_paired_house_sums_and_the_ratio_table_by_hand():
     def rec(world, strategy, seed, d):
         return {"world": world, "target": "cup", "x": 1.0, "y": 2.0, "seed": seed, "start": "home", "strategy": strategy,
