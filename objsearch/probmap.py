@@ -229,17 +229,20 @@ def room_probability(
     else:
         background = background_scale * room_prior
         weights = object_weights(world, priors, target, background, near)
-    # an object whose class the priors do not know says nothing: its cells get the background value
     for k, (p_to, est) in zip(near, weights):
         obj, fp = world.objects[k], world.object_footprints[k]
         win, mask = fp.within(window)
         if not mask.any():
             continue
+        if est is None:
+            # a class the priors do not know says nothing: it is no o_s of eq. (2)'s sum, so where it
+            # lies alone the second line holds (the background, not confidence x background)
+            if (support[win] & mask).any():
+                unknown.add(obj.cls)
+            continue
         f = mask * obj.confidence
         f_sum[win] += f
         weighted[win] += f * p_to
-        if est is None and (support[win] & mask).any():
-            unknown.add(obj.cls)
     if unknown:
         notices.append(f"no object–object or support prior for {', '.join(sorted(unknown))}: their cells get the background value")
     raw = np.where(f_sum > 0, weighted, background) * support

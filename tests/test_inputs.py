@@ -825,3 +825,30 @@ def test_detection_labels_stay_inside_the_image():
     assert y - 14 >= 0 and y <= 100
     x, y = label_origin((180, 50, 199, 80), (60, 14), shape)  # near the right edge: shifted left
     assert x + 60 <= 200
+
+
+def test_an_object_the_priors_do_not_know_gets_the_background_its_notice_promises(tmp_path):
+    """Eq. (2) by hand: a class with no p(o_τ | o_s) is no o_s of the sum, so its cells take the
+    second line, p(o_τ | r*), as the notice says (they got confidence x background, 0.05 here)."""
+    from objsearch.priors import load_priors
+    from objsearch.probmap import build_probmap
+
+    from .conftest import write_priors
+
+    art = "\n".join(["#" * 8] + ["#" + "." * 6 + "#"] * 6 + ["#" * 8])
+    m = write_ascii_map(tmp_path, art, resolution=1.0)
+    w = write_world(tmp_path, m, rooms=[{"id": "k", "type": "kitchen", "polygon": box(1, 1, 7, 7)}],
+                    objects=[{"id": "t", "class": "dining table", "confidence": 0.5, "footprint": box(2, 2, 4, 4)},
+                             {"id": "d", "class": "dumbbell", "confidence": 0.5, "footprint": box(5, 5, 7, 7)}])
+    # p(cup | kitchen) = (0 + 1) / (8 + 2) = 0.1; p(cup | dining table) = (5 + 1) / (8 + 2) = 0.6; dumbbell: none
+    priors = load_priors(write_priors(
+        tmp_path / "p.json", room_pairs={}, room_givens={"kitchen": 8, "bedroom": 8},
+        obj_pairs={("cup", "dining table"): 5}, obj_givens={"dining table": 8, "cup": 9},
+        classes_room={"cup"}, classes_obj={"cup", "dining table"}))
+    pm, notices = build_probmap(load_world(w), priors, "cup", sigma_m=0.0)
+    # 36 cells: the table's 4 at 0.5 * 0.6 = 0.3, the other 32 (the dumbbell's 4 among them) at 0.1; total 4.4
+    expected = np.zeros((8, 8))
+    expected[1:7, 1:7] = 0.1 / 4.4
+    expected[4:6, 2:4] = 0.3 / 4.4  # table at x 2..4, y 2..4: image rows 4, 5, columns 2, 3
+    np.testing.assert_allclose(pm.values, expected, rtol=0, atol=1e-15)
+    assert any("dumbbell" in n and "background value" in n for n in notices), notices
