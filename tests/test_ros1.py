@@ -96,6 +96,19 @@ def test_robot_standing_still_before_moving_is_not_a_failure(stack, tmp_path):
     assert "robot_failure" not in kinds(ev)
 
 
+def _robot_logged(stack, event, timeout=30.0):
+    """Wait until the stand-in robot has logged `event` (its log is the robot's side of the wire:
+    a goal that serve-robot has sent may reach move_base a few seconds later, once rosbridge's
+    publisher is connected); returns the log."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        rec = stack.robot_events()
+        if any(r["event"] == event for r in rec):
+            return rec
+        time.sleep(0.1)
+    return stack.robot_events()
+
+
 def _start_and_wait(url, *args, until="goal_sent"):
     p = subprocess.Popen(serve_cmd(url, *args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     lines = []
@@ -128,15 +141,14 @@ def test_sigint_mid_goal_preempts_saves_and_resumes(stack, tmp_path):
     state = tmp_path / "s.json"
     p, lines = _start_and_wait(stack.url, "--state", str(state))
     gid = lines[-1]["goal_id"]
-    time.sleep(0.5)
+    assert [r["event"] for r in _robot_logged(stack, "goal")] == ["goal"]  # mid goal: move_base has it
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=30)
     lines += [json.loads(x) for x in out.splitlines() if x.startswith("{")]
     no_traceback(err)
     assert p.returncode == 130, err
     assert kinds(lines)[-1] == "interrupted"
-    time.sleep(0.5)
-    rec = stack.robot_events()
+    rec = _robot_logged(stack, "result", timeout=10.0)
     assert {"event": "cancel", "id": gid, "stamp": 0.0} in rec  # by id, zero stamp
     assert rec[-1]["event"] == "result" and rec[-1]["status"] == "preempted"  # actionlib preempted it
     saved = json.loads(state.read_text())
