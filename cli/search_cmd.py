@@ -151,26 +151,23 @@ def search(world_yaml, priors, target, placements, index, strategy, output, star
     p = load_priors(priors)
     world = load_world(world_yaml)
     p.check_target(target)
-    out.mkdir(parents=True, exist_ok=True)
 
+    # Everything is computed before the first file is written: a bad --start or --index (found only
+    # against the world and the placements) must leave no output behind.
     pm, notices = build_probmap(world, p, target, sigma_m=config.sigma_m, background_scale=config.background_scale, calibration=config.calibration)
     for n in dict.fromkeys(notices):
         note(f"note: {n}")
     note("p(%s | room): %s" % (target, ", ".join(f"{r.room_id} {r.probability:.3f}" for r in pm.ranked_rooms)))
-    save_probmap(pm, out / f"{target.replace(' ', '_')}.yaml", overwrite=overwrite)
 
     loop = SearchLoop(world, p, target, config, strategy=base, rng=seed, robot=robot)
     x, y, yaw = start_pose(world, start, start_room(world, p, target))
     step = loop.plan(x, y, yaw)
-    overlays = []
+    sel = None
     if step is not None:
         sel = {"best": step.viewpoint.record(), "best_segments": [{"q": s.q, "yaw": s.yaw, "p": s.p} for s in step.segments]}
-        with atomic_text(out / "goals.yaml", overwrite=overwrite) as fh:
-            yaml.safe_dump({"goals": goal_list(sel, "map")}, fh, sort_keys=False)
-        overlays = [sel]
 
     place_file = Path(placements) if placements else Path(world_yaml).parent / "targets.yaml"
-    record = None
+    record = episode = None
     if place_file.is_file():
         cands = [pl for pl in load_placements(place_file) if pl.target == target]
         if cands:
@@ -187,15 +184,23 @@ def search(world_yaml, priors, target, placements, index, strategy, output, star
 
             house, _ = build_probmap(world, p, target, all_rooms=True, sigma_m=config.sigma_m,
                                      background_scale=config.background_scale, calibration=config.calibration)
-            plot_probmap(house, world, out / "episode.png", overlays=episode_overlays(record, trace, pl), sensor=config.sensor,
-                         overwrite=overwrite, title=f"{strategy}: {target} {'found' if record['found'] else 'not found'} after "
-                                                    f"{record['distance_m']:.1f} m, {record['segments']} segment{'' if record['segments'] == 1 else 's'}")
-            with atomic_text(out / "episode.json", overwrite=overwrite) as fh:
-                json.dump(record, fh, indent=1)
+            episode = (house, episode_overlays(record, trace, pl))
         else:
             note(f"no placement of {target} in {place_file}: no simulated episode")
-    plot_probmap(pm, world, out / "heatmap.png", overlays=overlays, sensor=config.sensor, overwrite=overwrite)
-    note(f"wrote {out}/: {target.replace(' ', '_')}.yaml, heatmap.png, goals.yaml" + (", episode.png, episode.json" if record else ""))
+
+    out.mkdir(parents=True, exist_ok=True)
+    save_probmap(pm, out / f"{stem}.yaml", overwrite=overwrite)
+    if sel is not None:
+        with atomic_text(out / "goals.yaml", overwrite=overwrite) as fh:
+            yaml.safe_dump({"goals": goal_list(sel, "map")}, fh, sort_keys=False)
+    if record is not None:
+        plot_probmap(episode[0], world, out / "episode.png", overlays=episode[1], sensor=config.sensor,
+                     overwrite=overwrite, title=f"{strategy}: {target} {'found' if record['found'] else 'not found'} after "
+                                                f"{record['distance_m']:.1f} m, {record['segments']} segment{'' if record['segments'] == 1 else 's'}")
+        with atomic_text(out / "episode.json", overwrite=overwrite) as fh:
+            json.dump(record, fh, indent=1)
+    plot_probmap(pm, world, out / "heatmap.png", overlays=[sel] if sel is not None else [], sensor=config.sensor, overwrite=overwrite)
+    note(f"wrote {out}/: {stem}.yaml, heatmap.png, goals.yaml" + (", episode.png, episode.json" if record else ""))
     if record:
         sys.stdout.write(dumps_record({k: v for k, v in record.items() if k != "path"}) + "\n")
 

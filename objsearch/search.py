@@ -30,18 +30,20 @@ def passable_grid(world, robot_radius_m: float) -> np.ndarray:
     return world.passable(robot_radius_m)
 
 
-def _start_cell(world, x: float, y: float) -> tuple[int, int]:
+def start_cell_of(world, x: float, y: float) -> tuple[int, int]:
+    """The start pose's (row, col); a start off the map is an input error naming the world file."""
     info = world.map.info
     r, c = world_to_cell(info, x, y)
     if not in_bounds(info, r, c):
         x0, y0, x1, y1 = info.bounds
-        raise InputError(f"--from ({x:g}, {y:g}) lies outside the map [{x0:g}, {x1:g}] x [{y0:g}, {y1:g}]")
+        where = f"{world.path}: " if world.path else ""
+        raise InputError(f"{where}the start ({x:g}, {y:g}) lies outside the map [{x0:g}, {x1:g}] x [{y0:g}, {y1:g}]")
     return int(r), int(c)
 
 
 def path_field(world, x: float, y: float, robot_radius_m: float) -> np.ndarray:
     """Shortest-path length [m] on the grid, robot radius kept, from (x, y) to every cell (inf where unreachable)."""
-    return geodesic_distance(passable_grid(world, robot_radius_m), _start_cell(world, x, y), world.map.info.resolution)
+    return geodesic_distance(passable_grid(world, robot_radius_m), start_cell_of(world, x, y), world.map.info.resolution)
 
 
 def distances_from(world, viewpoints, x: float, y: float, mode: str, robot_radius_m: float) -> np.ndarray:
@@ -49,7 +51,7 @@ def distances_from(world, viewpoints, x: float, y: float, mode: str, robot_radiu
     if mode not in DISTANCES:
         raise InputError(f"distance: expected one of {', '.join(DISTANCES)}, got {mode!r}")
     if mode == "euclidean":
-        _start_cell(world, x, y)
+        start_cell_of(world, x, y)
         return euclidean_distances(viewpoints, x, y)
     return path_distances(viewpoints, path_field(world, x, y, robot_radius_m))
 

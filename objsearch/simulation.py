@@ -10,8 +10,8 @@ import numpy as np
 
 from .errors import InputError
 from .fileio import read_yaml_mapping
-from .mapio import in_bounds, world_to_cell
-from .search import RobotModel, SearchConfig, SearchLoop, passable_grid  # RobotModel: re-exported
+from .mapio import world_to_cell
+from .search import RobotModel, SearchConfig, SearchLoop, passable_grid, start_cell_of  # RobotModel: re-exported
 from .utility import geodesic_distance
 from .visibility import reference_line_of_sight, wrap_angle
 
@@ -197,10 +197,7 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
     opaque = world.opaque
     passable = passable_grid(world, config.robot_radius_m)
     x, y, yaw = start_pose(world, start, start_room(world, priors, placement.target, room))
-    sr, sc = world_to_cell(info, x, y)
-    if not in_bounds(info, sr, sc):
-        raise InputError(f"start ({x:g}, {y:g}) lies outside the map")
-    start_cell = (int(sr), int(sc))
+    start_cell = start_cell_of(world, x, y)
     ell = shortest_success_path(world, config.sensor, passable, start_cell, placement.x, placement.y, opaque)
     dist = t = 0.0
     segments = 0

@@ -852,3 +852,17 @@ def test_an_object_the_priors_do_not_know_gets_the_background_its_notice_promise
     expected[4:6, 2:4] = 0.3 / 4.4  # table at x 2..4, y 2..4: image rows 4, 5, columns 2, 3
     np.testing.assert_allclose(pm.values, expected, rtol=0, atol=1e-15)
     assert any("dumbbell" in n and "background value" in n for n in notices), notices
+
+
+@pytest.mark.parametrize("bad, words", [
+    (["--start", "100,100"], ["world.yaml", "the start (100, 100) lies outside the map"]),
+    (["--index", "7"], ["targets.yaml", "--index 7 is out of range (0..2)"]),
+])
+def test_search_with_a_start_or_index_the_data_refuse_writes_nothing(run, tmp_path, bad, words):
+    # both are found bad only against the world / placements: the probability map and goal list
+    # are computed by then, and must not be left behind
+    out = tmp_path / "out"
+    r = run("-q", "search", EXAMPLE, "--target", "cup", "-o", out, *bad)
+    one_line_error(r, *words)
+    assert "--from" not in r.stderr
+    assert not out.exists()
