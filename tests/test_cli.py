@@ -36,6 +36,35 @@ def test_version_and_help_for_every_command(run):
     walk(cli, [])
 
 
+# option -> (profile section, key): the search options whose help states the shipped profiles' values
+PROFILE_KEYS = {"beta": ("search", "beta"), "rho": ("search", "rho"), "distance": ("search", "distance"),
+                "update": ("search", "update"), "selection": ("search", "selection"), "rooms": ("search", "rooms"),
+                "horizon": ("search", "horizon"), "stop": ("search", "stop"), "max_time_s": ("search", "max_time_s"),
+                "calibration": ("search", "calibration"), "sigma_mode": ("search", "sigma_mode"),
+                "detect_s": ("robot", "detect_s")}
+
+
+@pytest.mark.parametrize("command", ["search", "simulate", "benchmark", "serve-robot"])
+def test_option_help_states_the_shipped_profiles_values(command):
+    # the help is static text (--help loads click only): this keeps it true to profiles/*.yaml
+    from pathlib import Path
+
+    import objsearch
+
+    shipped = Path(objsearch.__file__).parent / "profiles"
+    default = yaml.safe_load((shipped / "default.yaml").read_text())
+    paper = yaml.safe_load((shipped / "paper.yaml").read_text())
+
+    def show(v):
+        return "none" if v is None else f"{v:g}" if isinstance(v, float) else str(v)
+
+    helps = {p.name: " ".join(p.help.split()) for p in cli.commands[command].params if getattr(p, "help", None)}
+    for name, (sec, key) in PROFILE_KEYS.items():
+        d, pp = show(default[sec][key]), show(paper[sec][key])
+        want = f"[both profiles: {d}" if d == pp else f"[default: {d}; --profile paper: {pp}]"
+        assert want in helps[name], (command, name, want, helps[name])
+
+
 def test_map_show_json_and_grid(run, tmp_path):
     r = run("map", "show", DATA / "maps" / "ros1_map_server_test" / "testmap.yaml", "--json")
     assert r.exit_code == 0
