@@ -15,7 +15,7 @@ import time
 
 import pytest
 
-from .conftest import EXAMPLE
+from .conftest import EXAMPLE, robot_priors
 from .ros1 import stack as ros1
 
 pytestmark = pytest.mark.skipif(ros1.missing() is not None, reason=str(ros1.missing()))
@@ -39,8 +39,9 @@ def robot_args(*extra):
 
 
 def serve_cmd(url, *args):
+    # robot_priors(): the test's own room order, so a change of the shipped priors leaves these timed searches alone
     return CLI + ["serve-robot", str(EXAMPLE), "--target", "cup", "--bridge", url, "--look-s", "0.6", "--profile", "paper",
-                  *args]
+                  "--priors", str(robot_priors()), *args]
 
 
 def serve(url, *args, timeout=150):
