@@ -37,15 +37,9 @@ def image_size(path) -> tuple[int, int]:
 
     from PIL import Image, UnidentifiedImageError
 
-    path = Path(path)
-    if not path.is_file():
-        if path.is_dir():
-            raise InputError(f"{path}: is a folder, expected an image")
-        raise MissingFileError(f"{path}: image not found")
-    size = path.stat().st_size
-    if size > MAX_IMAGE_BYTES:
-        raise InputError(f"{path}: {size / 2**20:.1f} MiB is above the {MAX_IMAGE_BYTES / 2**20:.0f} MiB limit for an "
-                         "image (docs/formats.md, Limits)")
+    from .fileio import check_file
+
+    path = check_file(path, "image", MAX_IMAGE_BYTES, article="an")
     over = f"is above the limit of {MAX_IMAGE_PIXELS:,} pixels for an image (docs/formats.md, Limits)"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", Image.DecompressionBombWarning)  # ours is the lower limit, checked below

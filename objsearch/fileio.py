@@ -152,17 +152,24 @@ def _decode(raw: bytes, name) -> str:
         raise InputError(f"{name}: line {line}: not UTF-8 text (byte 0x{raw[exc.start]:02x})") from None
 
 
-def read_text(path: str | os.PathLike, what: str = "file", max_bytes: int = MAX_YAML_BYTES) -> str:
-    """The UTF-8 text of a file, refused above ``max_bytes`` before it is read."""
+def check_file(path: str | os.PathLike, what: str, max_bytes: int, article: str = "a") -> Path:
+    """``path`` as a Path once it is a file of at most ``max_bytes`` (checked before anything is read):
+    a missing file, a folder or a file too big is a one-line error naming it and ``what`` it should be."""
     path = Path(path)
     if not path.is_file():
         if path.is_dir():
-            raise InputError(f"{path}: is a folder, expected a {what}")
+            raise InputError(f"{path}: is a folder, expected {article} {what}")
         raise MissingFileError(f"{path}: {what} not found")
     size = path.stat().st_size
     if size > max_bytes:
-        raise InputError(f"{path}: {size / 2**20:.1f} MiB is above the {max_bytes / 2**20:.0f} MiB limit for a {what} "
-                         "(docs/formats.md, Limits)")
+        raise InputError(f"{path}: {size / 2**20:.1f} MiB is above the {max_bytes / 2**20:.0f} MiB limit for "
+                         f"{article} {what} (docs/formats.md, Limits)")
+    return path
+
+
+def read_text(path: str | os.PathLike, what: str = "file", max_bytes: int = MAX_YAML_BYTES) -> str:
+    """The UTF-8 text of a file, refused above ``max_bytes`` before it is read."""
+    path = check_file(path, what, max_bytes)
     return _decode(path.read_bytes(), path)
 
 
