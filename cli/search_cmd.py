@@ -195,7 +195,8 @@ def search(world_yaml, priors, target, placements, index, strategy, output, star
             yaml.safe_dump({"goals": goal_list(sel, "map")}, fh, sort_keys=False)
     if record is not None:
         plot_probmap(episode[0], world, out / "episode.png", overlays=episode[1], sensor=config.sensor,
-                     overwrite=overwrite, title=f"{strategy}: {target} {'found' if record['found'] else 'not found'} after "
+                     overwrite=overwrite, title=f"{strategy}, profile {Path(profile).stem if profile else 'default'}: {target} "
+                                                f"{'found' if record['found'] else 'not found'} after "
                                                 f"{record['distance_m']:.1f} m, {record['segments']} segment{'' if record['segments'] == 1 else 's'}")
         with atomic_text(out / "episode.json", overwrite=overwrite) as fh:
             json.dump(record, fh, indent=1)
