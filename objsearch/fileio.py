@@ -409,8 +409,7 @@ def read_log(path: str | os.PathLike, check=None, what: str = "episode record") 
     path = Path(path)
     if not path.exists():
         return []
-    if path.is_dir() or path.stat().st_size > MAX_JSONL_BYTES:
-        read_text(path, "JSON Lines log", MAX_JSONL_BYTES)  # its one-line refusal
+    check_file(path, "JSON Lines log", MAX_JSONL_BYTES)  # a folder or too big: a one-line refusal
     lines = path.read_bytes().split(b"\n")
     # a file that ends in a newline splits into a last empty piece: nothing was cut
     cut = len(lines) - 1 if lines[-1] else None
