@@ -180,7 +180,7 @@ def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth
 @click.option("--reconnect-timeout-s", type=float, default=30.0, show_default=True, callback=_positive)
 @click.option("--max-reconnects", type=click.IntRange(min=0), default=5, show_default=True,
               help="Stop (exit 4) when the connection was lost more often than this.")
-@click.option("--cafile", type=click.Path(dir_okay=False), default=None, help="wss://: trust this CA certificate (PEM).")
+@click.option("--cafile", type=click.Path(), default=None, help="wss://: trust this CA certificate (PEM).")
 @click.option("--insecure", is_flag=True, help="wss://: do not verify the server's certificate.")
 @click.option("--base-frame", default="base_footprint", show_default=True, help="Robot frame looked up in /tf (map → it).")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
@@ -210,7 +210,7 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
     from urllib.parse import urlparse
 
     from objsearch.priors import load_priors
-    from objsearch.robot import Auth, Exit, RobotError, RosbridgeRobot, serve, strict_json
+    from objsearch.robot import Auth, Exit, RobotError, RosbridgeRobot, serve, strict_json, tls_options
     from objsearch.vocabulary import normalise
     from objsearch.world import load_world
 
@@ -221,8 +221,8 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
         raise click.BadParameter("--cafile and --insecure exclude each other", param_hint="--insecure")
     if (cafile or insecure) and u.scheme != "wss":
         raise click.BadParameter("only with a wss:// --bridge", param_hint="--cafile/--insecure")
-    if cafile and not __import__("os").path.isfile(cafile):
-        raise click.BadParameter(f"{cafile}: no such file", param_hint="--cafile")
+    if cafile:  # a missing or unreadable certificate: one line, exit 1, before the world is loaded
+        tls_options(u.hostname, cafile)
     class_names = load_class_names(class_names_path) if class_names_path else None
     topics = _topics(kw)
     config, timing = config_from(_pop_search(kw))

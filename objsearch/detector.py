@@ -33,25 +33,40 @@ def image_size(path) -> tuple[int, int]:
     """(width, height) [px] of an image file from its header (PIL: JPEG, PNG, BMP, TIFF, WebP,
     PPM...), no pixel decoded. Errors are one line naming the file: missing, a folder, over
     :data:`MAX_IMAGE_BYTES` or :data:`MAX_IMAGE_PIXELS`, or not an image."""
+    from .fileio import check_file
+
+    path = check_file(path, "image", MAX_IMAGE_BYTES, article="an")
+    return _header_size(path, path)
+
+
+def encoded_image_size(data: bytes, name: str) -> tuple[int, int]:
+    """:func:`image_size` of an encoded image in memory (a camera frame's JPEG or PNG bytes);
+    errors name it as ``name``."""
+    import io
+
+    if len(data) > MAX_IMAGE_BYTES:
+        raise InputError(f"{name}: {len(data) / 2**20:.1f} MiB is above the {MAX_IMAGE_BYTES / 2**20:.0f} MiB "
+                         "limit for an image (docs/formats.md, Limits)")
+    return _header_size(io.BytesIO(data), name)
+
+
+def _header_size(source, name) -> tuple[int, int]:
     import warnings
 
     from PIL import Image, UnidentifiedImageError
 
-    from .fileio import check_file
-
-    path = check_file(path, "image", MAX_IMAGE_BYTES, article="an")
     over = f"is above the limit of {MAX_IMAGE_PIXELS:,} pixels for an image (docs/formats.md, Limits)"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", Image.DecompressionBombWarning)  # ours is the lower limit, checked below
         try:
-            with Image.open(path) as im:  # reads the header only
+            with Image.open(source) as im:  # reads the header only
                 width, height = im.size
         except Image.DecompressionBombError:  # PIL's own limit, above ours
-            raise InputError(f"{path}: {over}") from None
+            raise InputError(f"{name}: {over}") from None
         except (UnidentifiedImageError, OSError, SyntaxError, ValueError):
-            raise InputError(f"{path}: cannot read the image (not an image file, or its header is damaged)") from None
+            raise InputError(f"{name}: cannot read the image (not an image file, or its header is damaged)") from None
     if width * height > MAX_IMAGE_PIXELS:
-        raise InputError(f"{path}: {width} x {height} pixels {over}")
+        raise InputError(f"{name}: {width} x {height} pixels {over}")
     return width, height
 
 

@@ -99,6 +99,10 @@ def strict_json(doc) -> str:
     return json.dumps(clean(doc), allow_nan=False)
 
 
+#: a PEM CA bundle (Debian's whole trust store is ~220 KB); bigger is not a certificate file
+MAX_CA_BYTES = 4 * 2**20
+
+
 def tls_options(host: str, cafile=None, insecure=False):
     """Twisted TLS client options for wss://: the server's certificate is verified against the
     system's trust store (or ``cafile``) and must name ``host``; ``insecure`` skips both checks."""
@@ -108,8 +112,11 @@ def tls_options(host: str, cafile=None, insecure=False):
         return ssl.CertificateOptions(verify=False)
     trust = ssl.platformTrust()
     if cafile is not None:
+        from .fileio import check_file
+
+        path = check_file(cafile, "CA certificate", MAX_CA_BYTES)
         try:
-            trust = ssl.Certificate.loadPEM(open(cafile, "rb").read())
+            trust = ssl.Certificate.loadPEM(path.read_bytes())
         except OSError as exc:
             raise InputError(f"{cafile}: cannot read the CA certificate ({exc.strerror})") from None
         except Exception:  # OpenSSL's errors: not a PEM certificate
@@ -628,16 +635,30 @@ class RosbridgeRobot:
         self._camera_sub.subscribe(self._on_image)
 
     def latest_image(self):
-        """The latest camera frame as a BGR array (sensor_msgs/CompressedImage, JPEG or PNG), or None."""
+        """The latest camera frame as a BGR array (sensor_msgs/CompressedImage, JPEG or PNG), or None.
+
+        A frame is sized from its header before it is decoded, with the limits of a detector's
+        input file (:func:`objsearch.detector.encoded_image_size`): a few hundred bytes of PNG can
+        announce 30 GB of pixels. A frame that is not an image, or too big, is a ``malformed``
+        event and None."""
         import cv2
         import numpy as np
+
+        from .detector import MAX_IMAGE_BYTES, encoded_image_size
 
         with self._lock:
             msg = self._image
         if msg is None:
             return None
         try:
-            data = base64.b64decode(msg["data"])
+            b64 = msg["data"]
+            if len(b64) > MAX_IMAGE_BYTES * 4 // 3 + 4:  # refused before base64 decodes it
+                raise InputError(f"camera frame: above the {MAX_IMAGE_BYTES / 2**20:.0f} MiB limit for an image")
+            data = base64.b64decode(b64)
+            encoded_image_size(data, "camera frame")
+        except InputError as exc:
+            self._malformed(self.topics.camera, str(exc))
+            return None
         except (KeyError, TypeError, ValueError):
             self._malformed(self.topics.camera)
             return None

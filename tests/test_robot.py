@@ -273,6 +273,21 @@ def test_wss_verifies_the_certificate(sim, tmp_path):
     assert code == 4 and "certificate" in err and "--cafile" in err and err.count("\n") == 1, err
 
 
+@pytest.mark.parametrize("make", ["missing", "folder", "not_pem"])
+def test_a_bad_cafile_is_bad_input_before_anything_connects(tmp_path, make):
+    ca = tmp_path / "ca.pem"
+    if make == "folder":
+        ca.mkdir()
+    elif make == "not_pem":
+        ca.write_text("not a certificate\n")
+    r = subprocess.run(CLI + ["serve-robot", str(EXAMPLE), "--target", "cup", "--bridge", "wss://127.0.0.1:1",
+                              "--cafile", str(ca)], capture_output=True, text=True, timeout=60)
+    # exit 1 (bad input, docs/robot.md), one line naming the file; exit 2 with a usage block before
+    assert r.returncode == 1 and r.stderr.count("\n") == 1 and str(ca) in r.stderr, (r.returncode, r.stderr)
+    assert {"missing": "CA certificate not found", "folder": "is a folder",
+            "not_pem": "not a PEM certificate"}[make] in r.stderr
+
+
 @needs_openssl
 def test_wss_certificate_for_another_host_is_refused_unless_insecure(sim, tmp_path):
     ca, cert, key = _certs(tmp_path, "robot.example.org")
@@ -308,6 +323,40 @@ def test_vision_msgs_detections_find_the_cup(sim, tmp_path):
 def test_cancel_is_by_id_with_a_zero_stamp():
     # actionlib cancels every goal stamped at or before a non-zero stamp: ours must stay zero
     assert rosmsg.cancel_goal("objsearch-1-2") == {"stamp": {"secs": 0, "nsecs": 0}, "id": "objsearch-1-2"}
+
+
+def test_camera_frames_are_sized_before_they_are_decoded():
+    import base64
+    import zlib
+
+    import cv2
+    import numpy as np
+
+    from objsearch.robot import RosbridgeRobot
+
+    r = RosbridgeRobot.__new__(RosbridgeRobot)
+    seen = []
+    r._init_state(on_event=lambda kind, **kw: seen.append((kind, kw)))
+
+    def frame(data):
+        r._on_image({"format": "png", "data": base64.b64encode(data).decode()})
+        return r.latest_image()
+
+    img = np.zeros((6, 4, 3), np.uint8)
+    img[2, 1] = (10, 20, 30)
+    got = frame(cv2.imencode(".png", img)[1].tobytes())
+    assert got.shape == (6, 4, 3) and tuple(got[2, 1]) == (10, 20, 30) and seen == []
+    # a PNG whose header announces 100,000 x 100,000 pixels: refused from the header, nothing decoded
+    ihdr = b"IHDR" + (100_000).to_bytes(4, "big") * 2 + bytes([8, 2, 0, 0, 0])
+    idat = b"IDAT" + zlib.compress(b"\0" * 64)
+    bomb = b"\x89PNG\r\n\x1a\n" + b"".join(len(c[4:]).to_bytes(4, "big") + c + zlib.crc32(c).to_bytes(4, "big")
+                                          for c in (ihdr, idat, b"IEND"))
+    assert frame(bomb) is None
+    assert seen[-1][0] == "malformed" and "above the limit of 50,000,000 pixels" in seen[-1][1]["what"]
+    assert frame(b"not an image") is None and "camera frame: cannot read the image" in seen[-1][1]["what"]
+    r._on_image({"format": "jpeg", "data": "A" * (360 * 2**20)})  # 270 MiB once decoded from base64
+    assert r.latest_image() is None and "above the 256 MiB limit" in seen[-1][1]["what"]
+    assert len(seen) == 3  # one event per refused frame
 
 
 def test_reconnected_is_emitted_before_a_waiting_goal_can_go_on():
