@@ -78,6 +78,18 @@ def search_options(f):
     return sensor_options(f)
 
 
+def with_profile(record: dict, profile: str | None) -> dict:
+    """``record`` with ``profile`` (the --profile given, or ``default``) after its ``strategy``: the
+    same strategy runs with different settings under each profile (``paper`` under the default
+    profile is the rate selection with a budget), so a record says which settings produced it."""
+    out = {}
+    for k, v in record.items():
+        out[k] = v
+        if k == "strategy":
+            out["profile"] = profile or "default"
+    return out
+
+
 def config_from(kwargs, default_profile="default"):
     """(SearchConfig, RobotModel) from --profile (a file, or a shipped name: paper, default) and the
     options that override it; without --profile, the shipped ``default_profile``."""
@@ -179,7 +191,7 @@ def search(world_yaml, priors, target, placements, index, strategy, output, star
             pl = cands[index]
             trace = []
             record = run_episode(world, p, pl, config, strategy=base, seed=seed, start=start, robot=robot, trace=trace)
-            record["strategy"] = strategy
+            record = with_profile({**record, "strategy": strategy}, profile)
             from objsearch.plotting import episode_overlays
 
             house, _ = build_probmap(world, p, target, all_rooms=True, sigma_m=config.sigma_m,
@@ -269,6 +281,7 @@ def simulate(world_yaml, priors, placements, targets, samples, strategies, seeds
     from objsearch.priors import load_priors
     from objsearch.world import load_world
 
+    profile = kwargs.get("profile")
     config, robot = config_from(_pop_search(kwargs))
     p = load_priors(priors)
     world = load_world(world_yaml)
@@ -316,7 +329,7 @@ def simulate(world_yaml, priors, placements, targets, samples, strategies, seeds
                 if not keep_path:
                     rec.pop("path", None)
             # one write per record: a full disk or a closed pipe never sees half a line from us
-            sys.stdout.write(dumps_record(rec) + "\n")
+            sys.stdout.write(dumps_record(with_profile(rec, profile)) + "\n")
             sys.stdout.flush()
     _note_prior_gaps({world_yaml: world}, p)
 

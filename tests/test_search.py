@@ -117,6 +117,23 @@ def _simulate(tmp_path, placement: str, *args) -> list[dict]:
     return [json.loads(line) for line in r.stdout.splitlines()]
 
 
+def test_records_name_the_profile_that_produced_them(tmp_path):
+    place = "{target: cup, x: 6.9, y: 0.85, support: KitchenTable_01_001}"
+    default, = _simulate(tmp_path, place, "--seeds", "1")
+    paper, = _simulate(tmp_path, place, "--seeds", "1", "--profile", "paper")
+    assert list(default)[3:5] == ["strategy", "profile"]
+    assert (default["strategy"], default["profile"]) == ("paper", "default")
+    assert (paper["strategy"], paper["profile"]) == ("paper", "paper")
+    # the same strategy under two profiles: different settings, different searches
+    assert (default["segments"], default["time_s"]) != (paper["segments"], paper["time_s"])
+    out = tmp_path / "out"
+    r = CliRunner().invoke(cli, ["search", str(EXAMPLE), "--target", "cup", "-o", str(out)], catch_exceptions=False)
+    assert r.exit_code == 0, r.stderr
+    line = json.loads(r.stdout.splitlines()[-1])
+    assert (line["strategy"], line["profile"]) == ("paper", "default")
+    assert json.loads((out / "episode.json").read_text())["profile"] == "default"
+
+
 def test_simulate_command_records(tmp_path):
     recs = _simulate(tmp_path, "{target: cup, x: 6.9, y: 0.85, support: KitchenTable_01_001}", "--strategy", "paper",
                      "--strategy", "random", "--seeds", "1")
