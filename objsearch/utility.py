@@ -158,18 +158,41 @@ class DistanceField:
         return out if dtype is None else out.astype(dtype)
 
 
-# the last graph built: a search asks for many distance fields on the same grid, and building the
-# graph costs more than Dijkstra itself
+class _NativeGrid:
+    """One passable grid's 8-connected components for the compiled kernel (objsearch/native/gridpath.c):
+    labels and bounding boxes, found once; Dijkstra then runs on the start's component's box."""
+
+    def __init__(self, passable: np.ndarray, resolution: float, kernel):
+        self.passable, self.resolution, self.kernel = passable, resolution, kernel
+        H, W = passable.shape
+        self.labels = np.empty((H, W), dtype=np.int32)
+        self.boxes = kernel.components(np.ascontiguousarray(passable, dtype=bool), H, W, self.labels)
+
+    def field(self, start: tuple[int, int]) -> DistanceField:
+        r0, r1, c0, c1 = self.boxes[int(self.labels[start])]
+        window = (slice(r0, r1), slice(c0, c1))
+        values = np.empty((r1 - r0, c1 - c0))
+        # the weights exactly as _grid_graph computes them: the same floats added in the same order
+        self.kernel.dijkstra(np.ascontiguousarray(self.passable[window]), r1 - r0, c1 - c0, start[0] - r0,
+                             start[1] - c0, math.hypot(0, 1) * self.resolution, math.hypot(1, 1) * self.resolution, values)
+        return DistanceField(self.passable.shape, window, values)
+
+
+# the last grid seen: a search asks for many distance fields on the same grid, and building its
+# graph (or its components) costs more than one Dijkstra
 _GRAPH_CACHE: dict = {}
 
 
-def _graph_for(passable: np.ndarray, resolution: float) -> _GridGraph:
+def _graph_for(passable: np.ndarray, resolution: float, kernel=None):
+    """The cached :class:`_GridGraph` (scipy) or, given the compiled ``kernel``, :class:`_NativeGrid` of a grid."""
+    kind = _GridGraph if kernel is None else _NativeGrid
     g = _GRAPH_CACHE.get("last")
     # the world hands out one read-only grid per robot radius: identity is enough, and cheap
-    if g is not None and g.resolution == resolution and (
+    if g is not None and isinstance(g, kind) and g.resolution == resolution and (
             g.passable is passable or (g.passable.shape == passable.shape and np.array_equal(g.passable, passable))):
         return g
-    g = _GridGraph(passable if not passable.flags.writeable else passable.copy(), resolution)
+    grid = passable if not passable.flags.writeable else passable.copy()
+    g = _GridGraph(grid, resolution) if kernel is None else _NativeGrid(grid, resolution, kernel)
     _GRAPH_CACHE["last"] = g
     return g
 
@@ -177,12 +200,16 @@ def _graph_for(passable: np.ndarray, resolution: float) -> _GridGraph:
 def geodesic_distance(passable: np.ndarray, start: tuple[int, int], resolution: float) -> DistanceField:
     """Shortest 8-connected path length [m] from ``start`` to every passable cell (inf elsewhere).
 
-    Dijkstra (scipy.sparse.csgraph) over the passable cells of the start's connected component
-    only; diagonal steps cost √2 cells. The start cell is always treated as passable (the robot is
-    standing on it). The graph of the last grid seen is kept, so repeated calls on one grid only
-    run Dijkstra. The field is a :class:`DistanceField` (index it as an (H, W) array).
+    Dijkstra over the passable cells of the start's connected component only; diagonal steps cost
+    √2 cells. The start cell is always treated as passable (the robot is standing on it). The
+    components (or graph) of the last grid seen are kept, so repeated calls on one grid only run
+    Dijkstra. The field is a :class:`DistanceField` (index it as an (H, W) array).
+
+    The compiled kernel (objsearch/native/gridpath.c) gives the same field bit for bit as the
+    reference, scipy.sparse.csgraph's ``dijkstra`` on :func:`_grid_graph`'s graph, which runs
+    where the kernel is not built or with ``OBJSEARCH_NATIVE=0`` (tests/test_fast_paths.py compares them).
     """
-    from scipy.sparse.csgraph import dijkstra
+    from .native import load
 
     H, W = passable.shape
     sr, sc = start
@@ -192,6 +219,11 @@ def geodesic_distance(passable: np.ndarray, start: tuple[int, int], resolution: 
     if not passable[sr, sc]:
         passable = passable.copy()
         passable[sr, sc] = True
+    kernel = load("gridpath")
+    if kernel is not None:
+        return _graph_for(passable, float(resolution), kernel).field((int(sr), int(sc)))
+    from scipy.sparse.csgraph import dijkstra
+
     g = _graph_for(passable, float(resolution))
     nodes, sub, window, local = g.part(int(g.ids[sr, sc]))
     start_node = int(np.searchsorted(nodes, g.ids[sr, sc]))

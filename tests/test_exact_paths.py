@@ -1,0 +1,139 @@
+"""The quick start's paths without scipy (issue #18) against scipy, bit for bit: the compiled grid
+Dijkstra (objsearch/native/gridpath.c) against scipy.sparse.csgraph's."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from objsearch.native import load
+from objsearch.utility import _GRAPH_CACHE, geodesic_distance
+
+from .conftest import EXAMPLE
+
+
+@pytest.fixture(scope="module")
+def house():
+    from objsearch.world import load_world
+
+    return load_world(EXAMPLE)
+
+
+def both_fields(monkeypatch, passable, start, resolution):
+    """(scipy's field, the kernel's field) of geodesic_distance."""
+    if load("gridpath") is None:
+        pytest.skip("objsearch.native.gridpath is not built")
+    _GRAPH_CACHE.clear()
+    monkeypatch.setenv("OBJSEARCH_NATIVE", "0")
+    want = geodesic_distance(passable, start, resolution)
+    monkeypatch.setenv("OBJSEARCH_NATIVE", "1")
+    got = geodesic_distance(passable, start, resolution)
+    return want, got
+
+
+def assert_same_field(want, got):
+    assert got.shape == want.shape and got.window == want.window
+    assert got.values.dtype == np.float64 and got.values.shape == want.values.shape
+    np.testing.assert_array_equal(got.values, want.values)  # inf where inf, every finite bit equal
+    np.testing.assert_array_equal(np.asarray(got), np.asarray(want))
+
+
+@pytest.mark.parametrize("radius", [0.0, 0.2, 0.35])
+def test_kernel_field_equals_scipy_on_the_house(monkeypatch, house, radius):
+    passable = house.passable(radius)
+    cells = np.argwhere(passable)
+    rng = np.random.default_rng(int(radius * 100))
+    starts = [tuple(int(v) for v in cells[k]) for k in rng.choice(len(cells), 4, replace=False)]
+    starts.append(tuple(int(v) for v in np.argwhere(~passable)[0]))  # a wall cell: made passable for the robot
+    longest = 0.0
+    for start in starts:
+        want, got = both_fields(monkeypatch, passable, start, house.map.info.resolution)
+        assert_same_field(want, got)
+        longest = max(longest, float(np.max(got.values[np.isfinite(got.values)])))
+    # the long paths of the house are sums of hundreds of steps: equal bits are not a coincidence
+    assert longest > 5.0
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_kernel_field_equals_scipy_on_random_grids(monkeypatch, seed):
+    rng = np.random.default_rng(seed)
+    H, W = (int(v) for v in rng.integers(1, 40, 2))
+    passable = rng.random((H, W)) < rng.uniform(0.2, 0.95)  # from many small components to one
+    if seed % 5 == 0:
+        passable[:, W // 2] = False  # a wall: two components side by side
+    start = (int(rng.integers(H)), int(rng.integers(W)))
+    if seed % 4 == 1:
+        start = (0, W - 1)  # a corner
+    if seed % 7 == 2:
+        passable[start] = False  # standing on an obstacle
+    resolution = float(rng.choice([0.025, 0.05, 0.1, 0.3, 1.0]))
+    want, got = both_fields(monkeypatch, passable, start, resolution)
+    assert_same_field(want, got)
+
+
+@pytest.mark.parametrize("grid, start", [
+    (np.ones((1, 1), bool), (0, 0)), (np.zeros((1, 1), bool), (0, 0)), (np.zeros((3, 4), bool), (1, 2)),
+    (np.ones((1, 9), bool), (0, 4)), (np.ones((9, 1), bool), (8, 0)), (np.eye(6, dtype=bool), (5, 5)),
+    (np.ones((7, 7), bool), (3, 3)),
+])
+def test_kernel_field_equals_scipy_on_small_cases(monkeypatch, grid, start):
+    want, got = both_fields(monkeypatch, grid, start, 0.05)
+    assert_same_field(want, got)
+
+
+def test_kernel_field_by_hand():
+    """A 3 x 3 grid of 1 m cells from a corner, with and without its centre: a diagonal step costs
+    math.hypot(1, 1), the sums are made step by step from the start."""
+    kernel = load("gridpath")
+    if kernel is None:
+        pytest.skip("objsearch.native.gridpath is not built")
+    out = np.empty((3, 3))
+    grid = np.ones((3, 3), bool)
+    grid[1, 1] = False
+    s = math.hypot(1, 1)
+    assert kernel.dijkstra(grid, 3, 3, 0, 0, 1.0, s, out) == 8
+    # diagonal steps pass the hole's corners, as _grid_graph's edges do
+    np.testing.assert_array_equal(out, [[0, 1, 2], [1, np.inf, 1 + s], [2, 1 + s, (1 + s) + 1]])
+    grid[1, 1] = True
+    kernel.dijkstra(grid, 3, 3, 0, 0, 1.0, s, out)
+    np.testing.assert_array_equal(out, [[0, 1, 2], [1, s, s + 1], [2, s + 1, s + s]])
+    labels = np.empty((3, 3), np.int32)
+    grid = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 0]], bool)
+    assert kernel.components(grid, 3, 3, labels) == [(0, 2, 0, 2)]  # diagonal neighbours connect
+    grid[1, 1], grid[2, 2] = False, True
+    assert kernel.components(grid, 3, 3, labels) == [(0, 1, 0, 1), (2, 3, 2, 3)]
+    np.testing.assert_array_equal(labels, [[0, -1, -1], [-1, -1, -1], [-1, -1, 1]])
+
+
+def test_kernel_refuses_bad_buffers():
+    kernel = load("gridpath")
+    if kernel is None:
+        pytest.skip("objsearch.native.gridpath is not built")
+    grid, out = np.ones((4, 5), bool), np.empty((4, 5))
+    frozen = np.empty((4, 5))
+    frozen.flags.writeable = False
+    cases = [  # (the message's words, the arguments)
+        ("passable: expected 4 x 6", (grid, 4, 6, 0, 0, 1.0, 1.5, np.empty((4, 6)))),  # the grid is not h x w
+        ("passable: expected 4 x 5", (grid.astype(np.float64), 4, 5, 0, 0, 1.0, 1.5, out)),  # not bytes
+        ("out: expected 20", (grid, 4, 5, 0, 0, 1.0, 1.5, np.empty((4, 5), np.float32))),  # not float64
+        ("out: expected 20", (grid, 4, 5, 0, 0, 1.0, 1.5, np.empty((4, 4)))),  # the wrong size
+        ("outside", (grid, 4, 5, 4, 0, 1.0, 1.5, out)),
+        ("outside", (grid, 4, 5, 0, -1, 1.0, 1.5, out)),
+        ("step costs", (grid, 4, 5, 0, 0, 0.0, 1.5, out)),  # a step costs nothing
+        ("step costs", (grid, 4, 5, 0, 0, 1.0, math.inf, out)),
+        ("step costs", (grid, 4, 5, 0, 0, math.nan, 1.5, out)),
+        ("grid shape", (grid, 0, 5, 0, 0, 1.0, 1.5, out)),
+        ("contiguous", (grid[:, ::2], 4, 3, 0, 0, 1.0, 1.5, np.empty((4, 3)))),  # numpy's own refusal
+        ("read-only", (grid, 4, 5, 0, 0, 1.0, 1.5, frozen)),  # numpy's own refusal
+    ]
+    for words, args in cases:
+        with pytest.raises(ValueError, match=words):
+            kernel.dijkstra(*args)
+    with pytest.raises(TypeError):
+        kernel.dijkstra([True] * 20, 4, 5, 0, 0, 1.0, 1.5, out)  # no buffer
+    with pytest.raises(ValueError, match="labels: expected 20"):
+        kernel.components(grid, 4, 5, np.empty((4, 5), np.int64))
+    with pytest.raises(ValueError, match="passable: expected 5 x 5"):
+        kernel.components(grid, 5, 5, np.empty((5, 5), np.int32))
