@@ -201,15 +201,13 @@ class World:
         """Cells the camera cannot see through: walls and unknown space, except under and within
         :attr:`FOOTPRINT_MARGIN_M` of mapped objects. Mapped furniture does not block: the camera
         looks onto its top, where targets stand, and a table's lidar outline is mostly its legs."""
-        from scipy.ndimage import distance_transform_edt
-
-        near = distance_transform_edt(~self.object_mask) * self.map.info.resolution <= self.FOOTPRINT_MARGIN_M + 1e-9
+        near = within_distance(self.object_mask, self.map.info.resolution, self.FOOTPRINT_MARGIN_M + 1e-9)
         return (self.map.occupied | self.map.unknown) & ~near
 
     @cached_property
     def clearance_m(self) -> np.ndarray:
         """(H, W) float: distance [m] from each cell that is free and under no object to the nearest
-        cell that is not (0 on those); computed once, shared by every robot radius."""
+        cell that is not (0 on those). :meth:`passable` does not need it (it dilates instead)."""
         from scipy.ndimage import distance_transform_edt
 
         return distance_transform_edt(self.map.free & ~self.object_mask) * self.map.info.resolution
@@ -223,7 +221,9 @@ class World:
         cache = self.__dict__.setdefault("_passable", {})
         key = float(robot_radius_m)
         if key not in cache:
-            grid = self.map.free & ~self.object_mask if robot_radius_m <= 0 else self.clearance_m > robot_radius_m
+            open_ = self.map.free & ~self.object_mask
+            # clearance_m > r, without the distance transform: the cells no blocked cell lies within r of
+            grid = open_ if robot_radius_m <= 0 else ~within_distance(~open_, self.map.info.resolution, robot_radius_m)
             grid.flags.writeable = False
             cache[key] = grid
         return cache[key]
@@ -292,6 +292,44 @@ class World:
 
 # ---------------------------------------------------------------------------------------------
 # Geometry
+
+
+def within_distance(mask: np.ndarray, resolution: float, limit_m: float) -> np.ndarray:
+    """(H, W) bool: the cells within ``limit_m`` metres of a True cell of ``mask`` (cell centres,
+    Euclidean), i.e. ``scipy.ndimage.distance_transform_edt(~mask) * resolution <= limit_m`` cell for
+    cell, without scipy's import (and faster than the transform).
+
+    Thresholding the distance transform is a dilation by the disc of the offsets (dr, dc) with
+    ``sqrt(dr² + dc²) · resolution <= limit_m``, evaluated with the transform's own float operations
+    (the square root of the integer squared offset, then the scale), so the two agree on every
+    cell of the rim. The disc is a stack of row runs |dc| <= h(dr): each row of ``mask`` is dilated
+    by h with one cumulative sum, then shifted by dr. A mask without True cells gives no cell
+    (scipy's transform, with no background, measures from a phantom cell (-1, 0) instead).
+    """
+    H, W = mask.shape
+    out = np.zeros((H, W), dtype=bool)
+    if not mask.any() or not limit_m >= 0:
+        return out
+    # offsets 0 .. reach - 1 hold the disc: reach * resolution > limit_m + one cell
+    reach = int(limit_m / resolution) + 2
+    d = np.arange(reach, dtype=np.float64)
+    inside = np.sqrt(d[:, None] * d[:, None] + d[None, :] * d[None, :]) * resolution <= limit_m
+    half = inside.sum(axis=1) - 1  # h(|dr|); -1 where the row |dr| is out of reach
+    runs = np.zeros((H, W + 1), dtype=np.int64)
+    np.cumsum(mask, axis=1, out=runs[:, 1:])
+    cols = np.arange(W)
+    dilated = {}  # rows dilated by h, per h
+    for dr in range(min(reach, H)):
+        h = int(half[dr])
+        if h < 0:
+            break
+        if h not in dilated:
+            dilated[h] = runs[:, np.minimum(cols + h + 1, W)] > runs[:, np.maximum(cols - h, 0)]
+        row = dilated[h]
+        out[dr:] |= row[: H - dr]
+        if dr:
+            out[: H - dr] |= row[dr:]
+    return out
 
 
 def rasterise_polygon(info, polygon) -> Footprint:

@@ -137,3 +137,114 @@ def test_kernel_refuses_bad_buffers():
         kernel.components(grid, 4, 5, np.empty((4, 5), np.int64))
     with pytest.raises(ValueError, match="passable: expected 5 x 5"):
         kernel.components(grid, 5, 5, np.empty((5, 5), np.int32))
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_gaussian_filter_equals_scipy(seed):
+    """probmap.gaussian_filter against scipy.ndimage.gaussian_filter(mode="constant"): the same bits."""
+    from scipy.ndimage import gaussian_filter as scipy_gaussian
+
+    from objsearch.probmap import gaussian_filter
+
+    rng = np.random.default_rng(seed)
+    shape = tuple(int(v) for v in rng.integers(1, 70, 2))
+    image = rng.random(shape) ** 3 * (rng.random(shape) < rng.uniform(0.05, 1.0))
+    image *= float(rng.choice([1.0, 1e-7, 3e5]))
+    sigma = float(rng.choice([0.2, 0.5, 1.0, 2.5, 3.7, 6.0, 12.0, rng.uniform(0.01, 20.0)]))
+    truncate = 4.0 if seed % 3 else float(rng.choice([1.0, 2.5, 4.0]))
+    want = scipy_gaussian(image, sigma, mode="constant", truncate=truncate)
+    got = gaussian_filter(image, sigma, truncate)
+    assert got.dtype == np.float64 and got.shape == want.shape
+    np.testing.assert_array_equal(got, want)
+    if sigma > 0.5 and image.any():  # not the identity: the test can fail
+        assert not np.array_equal(got, image)
+
+
+def test_gaussian_filter_by_hand():
+    """One unit impulse, sigma 1, truncate 2: the outer product of scipy's 5 normalised weights
+    exp(-x²/2) / Σ, zero beyond 2 cells."""
+    from objsearch.probmap import gaussian_filter
+
+    image = np.zeros((7, 7))
+    image[3, 3] = 1.0
+    w = np.exp(-0.5 * np.arange(-2, 3) ** 2)
+    w /= w.sum()
+    got = gaussian_filter(image, 1.0, truncate=2.0)
+    np.testing.assert_allclose(got[1:6, 1:6], np.outer(w, w), rtol=1e-15)
+    assert got[[0, 6], :].sum() == 0 and got[:, [0, 6]].sum() == 0
+    np.testing.assert_array_equal(gaussian_filter(image, 1e-16), image)  # scipy filters no axis there
+
+
+def edt_within(mask, resolution, limit):
+    from scipy.ndimage import distance_transform_edt
+
+    return distance_transform_edt(~mask) * resolution <= limit
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_within_distance_equals_the_distance_transform(seed):
+    from objsearch.world import within_distance
+
+    rng = np.random.default_rng(seed)
+    shape = tuple(int(v) for v in rng.integers(1, 60, 2))
+    mask = rng.random(shape) < float(rng.choice([0.002, 0.02, 0.1, 0.4, 0.95]))
+    if not mask.any():
+        mask[tuple(int(rng.integers(n)) for n in shape)] = True
+    resolution = float(rng.choice([0.01, 0.025, 0.05, 0.07, 0.1, 0.3]))
+    limit = float(rng.choice([0.0, 0.05, 0.15 + 1e-9, 0.18, 0.2, 0.35, 0.5, rng.uniform(0.0, 1.5)]))
+    want = edt_within(mask, resolution, limit)
+    np.testing.assert_array_equal(within_distance(mask, resolution, limit), want)
+
+
+def test_within_distance_on_the_rim():
+    """Limits exactly on a cell's distance: sqrt(5) * 0.1 is in, one ulp less is not, as for the transform."""
+    from objsearch.world import within_distance
+
+    mask = np.zeros((9, 9), bool)
+    mask[4, 4] = True
+    for limit in (math.sqrt(5) * 0.1, np.nextafter(math.sqrt(5) * 0.1, 0), 0.3, 0.3 - 1e-12, 0.1, 0.0):
+        want = edt_within(mask, 0.1, limit)
+        np.testing.assert_array_equal(within_distance(mask, 0.1, limit), want)
+    assert within_distance(mask, 0.1, math.sqrt(5) * 0.1)[4 + 1, 4 + 2]
+    assert not within_distance(mask, 0.1, np.nextafter(math.sqrt(5) * 0.1, 0))[4 + 1, 4 + 2]
+    assert not within_distance(np.zeros((5, 5), bool), 0.1, 1.0).any()  # nothing to be near
+
+
+@pytest.mark.parametrize("resolution", [0.05, 0.03, 0.1])
+def test_world_opaque_and_passable_equal_the_distance_transform(tmp_path, resolution):
+    """The house's map at its own and other resolutions (same grid, another scale), several radii."""
+    from scipy.ndimage import distance_transform_edt
+
+    from objsearch.world import World, load_world
+
+    house = load_world(EXAMPLE)
+    if resolution != house.map.info.resolution:
+        import dataclasses
+
+        info = dataclasses.replace(house.map.info, resolution=resolution)
+        house = World(dataclasses.replace(house.map, info=info), house.rooms, house.objects, house.home, house.path)
+        house.__dict__["object_mask"] = load_world(EXAMPLE).object_mask  # the same cells under objects
+    objects, free = house.object_mask, house.map.free
+    near = distance_transform_edt(~objects) * resolution <= house.FOOTPRINT_MARGIN_M + 1e-9
+    np.testing.assert_array_equal(house.opaque, (house.map.occupied | house.map.unknown) & ~near)
+    clearance = distance_transform_edt(free & ~objects) * resolution
+    np.testing.assert_array_equal(house.clearance_m, clearance)
+    for radius in (0.0, 0.05, 0.18, 0.2, 0.25, 0.35, 0.6):
+        want = free & ~objects if radius <= 0 else clearance > radius
+        got = house.passable(radius)
+        assert want.any() and not want.all()
+        np.testing.assert_array_equal(got, want)
+
+
+def test_passable_on_a_map_without_obstacles():
+    """Every cell free and no object: every cell is passable, at any radius (the distance
+    transform, with no background, would measure from a phantom cell above the map)."""
+    from objsearch.mapio import MapInfo, OccupancyMap
+    from objsearch.world import World
+
+    info = MapInfo(12, 9, 0.05, 0.0, 0.0, 0.0)
+    grid = np.zeros((9, 12), dtype=np.int8)
+    world = World(OccupancyMap(info, grid), [], [], None, None)
+    for radius in (0.0, 0.2, 1.0):
+        assert world.passable(radius).all()
+    assert not world.opaque.any()

@@ -132,7 +132,11 @@ def test_episode_figure_marks_the_start_and_the_colour_bar_uses_an_offset(tmp_pa
 
 
 def test_quick_start_draws_its_figures_without_matplotlib_and_writes_valid_pngs(tmp_path):
+    """... and imports no scipy (#18: its import was a third of the quick start's CPU), where the
+    compiled path kernel is built (scipy.sparse.csgraph is the fallback's)."""
     from PIL import Image
+
+    from objsearch.native import load
 
     probe = tmp_path / "modules.txt"
     code = ("import atexit, sys\n"
@@ -142,7 +146,9 @@ def test_quick_start_draws_its_figures_without_matplotlib_and_writes_valid_pngs(
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     mods = set(probe.read_text().split())
-    assert not {m for m in mods if m.split(".")[0] in ("matplotlib", "cv2", "pandas", "torch")}, mods
+    heavy = ("matplotlib", "cv2", "pandas", "torch") + (("scipy",) if load("gridpath") is not None else ())
+    assert not {m for m in mods if m.split(".")[0] in heavy}, mods
+    assert "objsearch.native.gridpath" in mods or load("gridpath") is None
     for name in ("heatmap.png", "episode.png"):
         img = Image.open(tmp_path / "out" / name)
         img.load()  # decodes the whole file: a truncated PNG fails here
