@@ -97,6 +97,19 @@ class RobotModel:
                 raise InputError(f"robot.{name}: must be finite and {want}, got {getattr(self, name)}")
 
 
+def _union(size: int, *parts: np.ndarray, minus: np.ndarray | None = None) -> np.ndarray:
+    """The sorted int64 indices in range(``size``) that are in any of ``parts`` and not in ``minus``:
+    ``np.union1d`` (and, with ``minus``, ``np.setdiff1d``) through a mask. The same array, for a
+    pass over ``size`` bytes instead of a hash table and a sort per look (and without np.unique's
+    first-use import of numpy.ma, 70 ms of the quick start)."""
+    mask = np.zeros(size, dtype=bool)
+    for p in parts:
+        mask[p] = True
+    if minus is not None:
+        mask[minus] = False
+    return np.flatnonzero(mask).astype(np.int64, copy=False)
+
+
 def update_halve(prob: np.ndarray, explored: np.ndarray) -> np.ndarray:
     """Eq. (10): p_{t+1}(P) = 0.5 · p_t(P) on the explored cells (flat indices), unchanged elsewhere."""
     out = prob.copy()
@@ -697,7 +710,7 @@ class SearchLoop:
         sp = self.space(step.room)
         cells = segment_cells(sp.scene, sp.stencil, int(sp.scene.flat(step.viewpoint.row, step.viewpoint.col)),
                               segment.q, sp.sensor.occlusion)
-        self.s.explored[step.room] = np.union1d(self.s.explored[step.room], cells)
+        self.s.explored[step.room] = _union(sp.scene.searchable.size, self.s.explored[step.room], cells)
         if detected:
             self.found = True
             return True
@@ -707,8 +720,8 @@ class SearchLoop:
             stop = [step.room, int(step.viewpoint.row), int(step.viewpoint.col)]
             if stop != self.s.visit:
                 self.s.visit, self.s.visit_halved = stop, np.zeros(0, dtype=np.int64)
-            fresh = np.setdiff1d(flat, self.s.visit_halved)
-            self.s.visit_halved = np.union1d(self.s.visit_halved, fresh)
+            fresh = _union(prob.size, flat, minus=self.s.visit_halved)
+            self.s.visit_halved = _union(prob.size, self.s.visit_halved, fresh)
             prob = update_halve(prob, fresh)
         else:
             prob = update_bayes(prob, flat, self.config.miss_rate)

@@ -248,3 +248,19 @@ def test_passable_on_a_map_without_obstacles():
     for radius in (0.0, 0.2, 1.0):
         assert world.passable(radius).all()
     assert not world.opaque.any()
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_mask_union_is_numpys_union_and_difference(seed):
+    """search._union (a mask) against np.union1d / np.setdiff1d, dtype included."""
+    from objsearch.search import _union
+
+    rng = np.random.default_rng(seed)
+    size = int(rng.integers(1, 500))
+    a = np.unique(rng.integers(0, size, int(rng.integers(0, 300)))).astype(np.int64)
+    b = rng.integers(0, size, int(rng.integers(0, 300))).astype(np.int32 if seed % 2 else np.int64)  # repeats, unsorted
+    for got, want in ((_union(size, a, b), np.union1d(a, b).astype(np.int64)),
+                      (_union(size, b, minus=a), np.setdiff1d(b, a).astype(np.int64)),
+                      (_union(size, a), a)):
+        assert got.dtype == np.int64
+        np.testing.assert_array_equal(got, want)
