@@ -102,6 +102,32 @@ def _rgba(colour: str, alpha: float = 1.0) -> tuple[int, int, int, int]:
     return int(c[0:2], 16), int(c[2:4], 16), int(c[4:6], 16), int(round(alpha * 255))
 
 
+def png_bytes(rgb: np.ndarray) -> bytes:
+    """An (H, W, 3) uint8 image as an 8-bit RGB PNG file, by zlib alone.
+
+    No per-row filter (filter type 0) and zlib level 3: for these flat-coloured figures that is no
+    larger than Pillow's ``compress_level=1`` (which tries the five filters on every row) in a
+    third of its CPU, and it skips the BMP, GIF, JPEG and PPM plugins that Pillow's ``save``
+    imports first (~60 ms of the quick start together).
+    """
+    import struct
+    import zlib
+
+    rgb = np.asarray(rgb)
+    if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
+        raise ValueError(f"png_bytes: expected an (H, W, 3) uint8 image, got {rgb.dtype} {rgb.shape}")
+    H, W, _ = rgb.shape
+    rows = np.zeros((H, 1 + 3 * W), dtype=np.uint8)  # each row: its filter type (0), then its pixels
+    rows[:, 1:] = rgb.reshape(H, 3 * W)
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    header = struct.pack(">IIBBBBB", W, H, 8, 2, 0, 0, 0)  # 8 bits, truecolour, deflate, the standard filter method, no interlace
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(rows.tobytes(), 3))
+            + chunk(b"IEND", b""))
+
+
 @lru_cache(maxsize=None)
 def _font_file(bold: bool) -> str | None:
     import importlib.util
@@ -360,8 +386,7 @@ class Figure:
         self.info.update(title=title, legend=list(self.legend_entries), size=(W // SS, H // SS))
         out = img.reduce(SS) if SS > 1 else img
         with atomic_path(path, overwrite=overwrite) as tmp:
-            # zlib level 1: a third of level 6's time for files ~20 % larger
-            out.save(tmp, format="PNG", compress_level=1)
+            tmp.write_bytes(png_bytes(np.asarray(out)))
         return self.info
 
     def _colorbar_layout(self, probe, f10):

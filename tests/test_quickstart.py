@@ -177,3 +177,26 @@ def test_a_probability_map_without_its_world_is_drawn_over_the_whole_map(tmp_pat
     assert img.size == info["size"] and info["title"] == "p(cup | cell), all rooms" and len(info["colorbar"]["ticks"]) >= 2
     # the hottest cell's colour, as the colour bar's top shows it
     assert _colour_present(np.asarray(img), "#fcffa4", tol=40) > 100
+
+
+def test_png_bytes_decode_to_the_same_pixels_in_pillow_and_opencv():
+    """plotting.png_bytes (the figures' own PNG writer) read back by two independent decoders."""
+    import io
+
+    import cv2
+    from PIL import Image
+
+    from objsearch.plotting import png_bytes
+
+    rng = np.random.default_rng(0)
+    for shape in ((1, 1, 3), (7, 13, 3), (64, 200, 3)):
+        rgb = rng.integers(0, 256, shape, dtype=np.uint8)
+        data = png_bytes(rgb)
+        Image.open(io.BytesIO(data)).verify()  # chunk CRCs and structure
+        img = Image.open(io.BytesIO(data))
+        assert img.format == "PNG" and img.mode == "RGB" and img.size == (shape[1], shape[0])
+        np.testing.assert_array_equal(np.asarray(img), rgb)
+        bgr = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+        np.testing.assert_array_equal(bgr[:, :, ::-1], rgb)
+    with pytest.raises(ValueError, match="uint8"):
+        png_bytes(np.zeros((4, 4, 4), np.uint8))
