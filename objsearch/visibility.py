@@ -107,12 +107,13 @@ def stencil(resolution: float, sensor: SensorModel, map_yaw: float = 0.0) -> Ste
     ring = np.maximum(np.abs(dr), np.abs(dc))
     order = np.lexsort((dc, dr, ring))
     dr, dc, ring = dr[order], dc[order], ring[order]
-    index = {(int(a), int(b)): i for i, (a, b) in enumerate(zip(dr, dc))}
+    index = np.empty((2 * R + 1, 2 * R + 1), dtype=np.int64)  # offset (dr, dc) -> its position in ring order
+    index[dr + R, dc + R] = np.arange(len(dr))
     n = np.maximum(ring, 1)
     f = (n - 1) / n
     pr = _round_half_away(dr * f).astype(int)
     pc = _round_half_away(dc * f).astype(int)
-    parent = np.array([index[(int(a), int(b))] for a, b in zip(pr, pc)], dtype=np.int64)
+    parent = index[pr + R, pc + R]
     parent[0] = 0
     ring_starts = np.searchsorted(ring, np.arange(R + 2))
     dist = resolution * np.hypot(dr, dc)
