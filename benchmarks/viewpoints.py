@@ -7,10 +7,11 @@ measured in the same run.
   tested equal to the stencil in tests/test_fast_paths.py); it is timed against the per-viewpoint
   stencil path and the plain-Python reference (objsearch.visibility.reference_look, timed on a
   sample and extrapolated).
-* With occlusion (the stencil path), today's code against the code before issue #18
-  (benchmarks/_reference.py), each in a fresh process: as shipped then (OpenBLAS's default
-  threads) and with one BLAS thread (the CLI's setting now), so the ratio says what the algorithm
-  gained and what the thread choice did.
+* With occlusion (the stencil path), today's code with its compiled kernel
+  (objsearch/native/look.c), today's numpy path (OBJSEARCH_NATIVE=0) and the code before issue #18
+  (benchmarks/_reference.py), each in a fresh process: before #18 as shipped then (OpenBLAS's
+  default threads) and with one BLAS thread (the CLI's setting now), so the ratio says what the
+  algorithm gained and what the thread choice did. Each child says which path it ran.
 CPU seconds (all threads) and wall seconds; the load average is printed before and after.
 """
 
@@ -46,11 +47,16 @@ space = search_space(world, pm.values, None, SensorModel(occlusion=True))
 c, w = time.process_time(), time.perf_counter()
 rc, pv, ps = score_dense(space)
 import objsearch
-print(time.process_time() - c, time.perf_counter() - w, len(rc), objsearch.__file__)
+try:
+    from objsearch.native import load
+    path = "kernel" if load("look") is not None else "numpy"
+except ImportError:  # the code before the kernels
+    path = "before"
+print(time.process_time() - c, time.perf_counter() - w, len(rc), objsearch.__file__, path)
 """
 
 
-def child(code, env, root=ROOT):
+def child(code, env, root=ROOT, path=None):
     """Run ``code`` in a fresh process on the example files under ``root`` (the reference reads its
     own: their formats moved on); its cwd is not the checkout, whose objsearch/ would come first on
     sys.path and hide the reference given by PYTHONPATH."""
@@ -59,8 +65,9 @@ def child(code, env, root=ROOT):
     with tempfile.TemporaryDirectory() as cwd:
         out = subprocess.run([sys.executable, "-c", f"ROOT = {str(root)!r}\n" + code], cwd=cwd, env=env, check=True,
                              capture_output=True, text=True)
-    cpu, wall, n, where = out.stdout.split()
+    cpu, wall, n, where, ran = out.stdout.split()
     assert ("PYTHONPATH" in env) == (not where.startswith(str(ROOT))), where  # the code we meant to time
+    assert path is None or ran == path, (ran, path)  # a kernel that is not built is not timed as one
     return float(cpu), float(wall), int(n)
 
 
@@ -69,6 +76,7 @@ def main(argv=None):
     ap.add_argument("--reference", default=BEFORE_18)
     args = ap.parse_args(argv)
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
+    from objsearch import native
     from objsearch.priors import load_priors
     from objsearch.probmap import build_probmap
     from objsearch.search import decide
@@ -96,24 +104,37 @@ def main(argv=None):
     fft_cpu = min(t for t, _ in timed["fft"])
     st_cpu = min(t for t, _ in timed["stencil"])
     print(f"dense, no occlusion, {n} cells x 8 segments: FFT {fft_cpu:.2f} s CPU (the bound: this is the path used), "
-          f"per-viewpoint stencil {st_cpu:.2f} s ({st_cpu / fft_cpu:.1f}x the FFT), plain-Python reference "
+          f"per-viewpoint stencil ({'compiled kernel' if native.load('look') else 'numpy path'}) {st_cpu:.2f} s "
+          f"({st_cpu / fft_cpu:.1f}x the FFT), plain-Python reference "
           f"~{t_ref:.0f} s extrapolated ({t_ref / fft_cpu:.0f}x the FFT)")
 
     env_today = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+    env_today.pop("OBJSEARCH_NATIVE", None)
+    env_numpy = {**env_today, "OBJSEARCH_NATIVE": "0"}
     ref_lib = reference_path(args.reference)
     ref_root = ref_lib.parent / "tree"
     env_ref = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
     env_ref["PYTHONPATH"] = str(ref_lib)
     env_ref1 = {**env_ref, "OPENBLAS_NUM_THREADS": "1"}
-    runs = {"today (1 BLAS thread)": [], f"{args.reference} as shipped": [], f"{args.reference}, 1 BLAS thread": []}
-    for _ in range(2):
-        for name, env, root in zip(runs, (env_today, env_ref, env_ref1), (ROOT, ref_root, ref_root)):
-            runs[name].append(child(DENSE_OCCLUSION, env, root))
-    today = min(r[0] for r in runs["today (1 BLAS thread)"])
-    for name, rs in runs.items():
-        cpu, wall = min(r[0] for r in rs), min(r[1] for r in rs)
-        print(f"dense with occlusion, {rs[0][2]} cells, {name:28s}: {cpu:6.2f} s CPU ({cpu / rs[0][2] * 1e6:.0f} us/viewpoint), "
-              f"{wall:6.2f} s wall; {cpu / today:.2f}x today's CPU")
+    variants = {  # name: (environment, example files, the path the child must report)
+        "today, compiled kernel": (env_today, ROOT, "kernel"),
+        "today, numpy path": (env_numpy, ROOT, "numpy"),
+        f"{args.reference} as shipped": (env_ref, ref_root, "before"),
+        f"{args.reference}, 1 BLAS thread": (env_ref1, ref_root, "before"),
+    }
+    runs = {name: [] for name in variants}
+    for _ in range(2):  # alternating, the minimum of two kept
+        for name, (env, root, path) in variants.items():
+            runs[name].append(child(DENSE_OCCLUSION, env, root, path))
+    best = {name: (min(r[0] for r in rs), min(r[1] for r in rs), rs[0][2]) for name, rs in runs.items()}
+    today = best["today, compiled kernel"][0]
+    for name, (cpu, wall, n) in best.items():
+        print(f"dense with occlusion, {n} cells, {name:30s}: {cpu:6.2f} s CPU ({cpu / n * 1e6:.0f} us/viewpoint), "
+              f"{wall:6.2f} s wall; {cpu / today:.2f}x the kernel's CPU")
+    shipped = best[f"{args.reference} as shipped"]
+    ratio = shipped[0] / today
+    print(f"dense with occlusion: {args.reference} as shipped / today's kernel = {ratio:.2f}x CPU, "
+          f"{shipped[1] / best['today, compiled kernel'][1]:.2f}x wall (#18 asks >= 3x: {'met' if ratio >= 3 else 'NOT met'})")
 
     for occl in (False, True):
         pm_k, _ = build_probmap(world, p, "cup")

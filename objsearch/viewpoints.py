@@ -296,7 +296,8 @@ def _dense_sums(space: SearchSpace, method: str):
         sums = dense_sums_fft(space, rows, cols)
     else:
         origins = space.scene.flat(rows + space.origin[0], cols + space.origin[1])
-        sums = look(space.scene, space.stencil, origins, space.sensor.occlusion)
+        # a heat map's sums: the kernel's own, equal to look()'s search path to round-off
+        sums = look(space.scene, space.stencil, origins, space.sensor.occlusion, same_bits=False)
     return (rows + space.origin[0], cols + space.origin[1], *sums)
 
 

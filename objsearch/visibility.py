@@ -21,6 +21,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from . import native
 from .errors import InputError
 
 # TurtleBot 2's Asus Xtion Pro Live
@@ -217,7 +218,7 @@ class Scene:
         from dataclasses import replace
 
         out = replace(self, prob=self.padded(prob, self.pad, 0.0, np.float64))
-        out.__dict__.update({k: v for k, v in self.__dict__.items() if k in ("_offsets", "_codes")})
+        out.__dict__.update({k: v for k, v in self.__dict__.items() if k in ("_offsets", "_codes", "_kernel")})
         return out
 
     def flat(self, rows, cols) -> np.ndarray:
@@ -325,12 +326,70 @@ def visible_annulus(scene: Scene, st: Stencil, origins: np.ndarray) -> np.ndarra
     return out
 
 
-def look(scene: Scene, st: Stencil, origins: np.ndarray, occlusion: bool, chunk: int = 64):
+def look(scene: Scene, st: Stencil, origins: np.ndarray, occlusion: bool, chunk: int = 64, same_bits: bool = True):
     """Sums over A(V) and over each S(θ_q) for viewpoints at padded flat indices ``origins``.
 
     Returns ``(p_sum, n_cells, seg_p_sum, seg_n_cells)`` of shapes (B,), (B,), (B, Q), (B, Q):
-    the sum of p(o_τ | P) and the number of searchable cells covered. ``chunk`` viewpoints are
-    gathered at a time: 64 keeps the temporaries (64 × |annulus| doubles, ~7 MB at d_max 3.5 m)
+    the sum of p(o_τ | P) and the number of searchable cells covered.
+
+    With the compiled kernel (``objsearch/native/look.c``; :func:`look_numpy` where it is not
+    built or ``OBJSEARCH_NATIVE=0``) each viewpoint walks its stencil once, line of sight and
+    mask in one pass. ``same_bits`` (what searches use): the kernel writes each chunk's masked
+    p and its counts, numpy sums them as :func:`look_numpy` does, so every output has the same
+    bits as the numpy path (tests/test_fast_paths.py; the golden episodes rest on it).
+    ``same_bits=False`` (dense heat maps): the kernel sums too, 1.9× faster again; ``p_sum``
+    and the counts still have the same bits, the segment sums (a BLAS product in numpy, whose
+    order of additions depends on the CPU) agree to round-off (~1e-15 relative).
+    """
+    origins = np.ascontiguousarray(origins, dtype=np.int64)
+    kernel = native.load("look")
+    tables = _kernel_tables(scene, st) if kernel is not None else None
+    if tables is None:
+        return look_numpy(scene, st, origins, occlusion, chunk)
+    B, Q = len(origins), st.sectors.shape[1]
+    n, sn = np.empty(B), np.empty((B, Q))
+    args = (scene.codes(), scene.prob, *tables)
+    if not same_bits:
+        p_sum, sp = np.empty(B), np.empty((B, Q))
+        kernel.look(*args, origins, occlusion, n, sn, p_sum, sp, None)
+        return p_sum, n, sp, sn
+    chunk = min(chunk, 64) if occlusion else chunk  # look_numpy's chunks: the same BLAS shapes
+    p_sum, sp = np.empty(B), np.empty((B, Q))
+    buf = np.empty((min(chunk, B), len(st.annulus)))
+    for s in range(0, B, chunk):
+        o = origins[s : s + chunk]
+        b = len(o)
+        kernel.look(*args, o, occlusion, n[s : s + b], sn[s : s + b], None, None, buf[:b])
+        p_sum[s : s + b] = buf[:b].sum(axis=1)
+        sp[s : s + b] = buf[:b] @ st.sectors
+    return p_sum, n, sp, sn
+
+
+def _kernel_tables(scene: Scene, st: Stencil):
+    """The stencil as ``native.look`` takes it, kept per scene: line-of-sight offsets, parents,
+    the annulus' places among them, sectors as bytes, and the annulus grouped by its row of
+    sectors (each group's sum serves every segment it is in). None where the kernel cannot take
+    the stencil (no annulus; offsets beyond ±2³⁰ cells)."""
+    cache = scene.__dict__.setdefault("_kernel", {})
+    key = id(st)
+    if key not in cache:
+        los = scene.offsets(st)[1]
+        tables = None
+        if len(st.annulus) and np.abs(los).max() < 2**30:
+            sectors = np.ascontiguousarray(st.sectors > 0, dtype=np.uint8)
+            group = np.unique(sectors, axis=0, return_inverse=True)[1].ravel()
+            order = np.argsort(group, kind="stable")
+            starts = np.searchsorted(group[order], np.arange(group.max() + 2))
+            tables = tuple(np.ascontiguousarray(a, dtype=np.int64) for a in (los, st.los_parent, st.los_annulus)) + (
+                sectors, order.astype(np.int64), starts.astype(np.int64))
+        cache[key] = (st, tables)  # st kept: its id stays its own
+    return cache[key][1]
+
+
+def look_numpy(scene: Scene, st: Stencil, origins: np.ndarray, occlusion: bool, chunk: int = 64):
+    """:func:`look` in numpy: the fallback where the kernel is not built, and its reference.
+
+    ``chunk`` viewpoints are gathered at a time: 64 keeps the temporaries (64 × |annulus| doubles, ~7 MB at d_max 3.5 m)
     near the cache; 256 was 1.65× slower without occlusion and 1.86× with (docs/performance.md).
     With occlusion a chunk of up to 64 is one word of :func:`_clear_bits`.
 

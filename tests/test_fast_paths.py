@@ -52,9 +52,22 @@ def plain_look(scene, st, origins, occlusion, chunk=64):
     return [np.concatenate(parts) for parts in zip(*out)]
 
 
+@pytest.fixture(params=["kernel", "numpy"])
+def look_path(request, monkeypatch):
+    """look() through the compiled kernel (objsearch/native/look.c; skipped where it is not built)
+    and through its numpy fallback: searches use whichever is there, so both must give the bits."""
+    from objsearch import native
+
+    if request.param == "numpy":
+        monkeypatch.setenv("OBJSEARCH_NATIVE", "0")
+    elif native.load("look") is None:
+        pytest.skip("objsearch.native.look is not built")
+    return request.param
+
+
 @pytest.mark.parametrize("occlusion", [False, True])
 @pytest.mark.parametrize("count", [1, 5, 8, 64, 130])
-def test_look_equals_its_plain_form(occlusion, count):
+def test_look_equals_its_plain_form(occlusion, count, look_path):
     sp = random_space(10 + count, occlusion=occlusion)
     rows, cols = np.nonzero(sp.standable)
     pick = np.random.default_rng(count).choice(len(rows), count, replace=False)
@@ -101,7 +114,7 @@ def test_scene_pads_and_codes_cells():
 
 
 @pytest.mark.parametrize("occlusion", [False, True])
-def test_look_is_the_same_whatever_the_chunk(occlusion):
+def test_look_is_the_same_whatever_the_chunk(occlusion, look_path):
     sp = random_space(3, occlusion=occlusion)
     rows, cols = np.nonzero(sp.standable)
     o = sp.scene.flat(rows, cols)
