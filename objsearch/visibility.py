@@ -376,14 +376,29 @@ def _kernel_tables(scene: Scene, st: Stencil):
         los = scene.offsets(st)[1]
         tables = None
         if len(st.annulus) and np.abs(los).max() < 2**30:
-            sectors = np.ascontiguousarray(st.sectors > 0, dtype=np.uint8)
-            group = np.unique(sectors, axis=0, return_inverse=True)[1].ravel()
-            order = np.argsort(group, kind="stable")
-            starts = np.searchsorted(group[order], np.arange(group.max() + 2))
-            tables = tuple(np.ascontiguousarray(a, dtype=np.int64) for a in (los, st.los_parent, st.los_annulus)) + (
-                sectors, order.astype(np.int64), starts.astype(np.int64))
+            tables = (np.ascontiguousarray(los, dtype=np.int64),) + _sector_groups(st)
         cache[key] = (st, tables)  # st kept: its id stays its own
     return cache[key][1]
+
+
+_SECTOR_GROUPS: dict = {}
+
+
+def _sector_groups(st: Stencil) -> tuple:
+    """The scene-independent part of :func:`_kernel_tables`, kept per stencil: a search builds a
+    scene per look, and ``np.unique(axis=0)`` over the annulus' rows costs ~90 ms a time here."""
+    hit = _SECTOR_GROUPS.get(id(st))
+    if hit is None or hit[0] is not st:
+        sectors = np.ascontiguousarray(st.sectors > 0, dtype=np.uint8)
+        group = np.unique(sectors, axis=0, return_inverse=True)[1].ravel()
+        order = np.argsort(group, kind="stable")
+        starts = np.searchsorted(group[order], np.arange(group.max() + 2))
+        tables = tuple(np.ascontiguousarray(a, dtype=np.int64) for a in (st.los_parent, st.los_annulus)) + (
+            sectors, order.astype(np.int64), starts.astype(np.int64))
+        if len(_SECTOR_GROUPS) >= 16:  # as many as stencil()'s cache holds
+            _SECTOR_GROUPS.clear()
+        hit = _SECTOR_GROUPS[id(st)] = (st, tables)  # st kept: its id stays its own
+    return hit[1]
 
 
 def look_numpy(scene: Scene, st: Stencil, origins: np.ndarray, occlusion: bool, chunk: int = 64):
