@@ -47,10 +47,11 @@ space = search_space(world, pm.values, None, SensorModel(occlusion=True))
 c, w = time.process_time(), time.perf_counter()
 rc, pv, ps = score_dense(space)
 import objsearch
-try:
+import os
+if os.path.isdir(os.path.join(os.path.dirname(objsearch.__file__), "native")):
     from objsearch.native import load
     path = "kernel" if load("look") is not None else "numpy"
-except ImportError:  # the code before the kernels
+else:  # the code before the kernels (an editable install would find today's objsearch.native)
     path = "before"
 print(time.process_time() - c, time.perf_counter() - w, len(rc), objsearch.__file__, path)
 """
