@@ -302,8 +302,8 @@ def within_distance(mask: np.ndarray, resolution: float, limit_m: float) -> np.n
     Thresholding the distance transform is a dilation by the disc of the offsets (dr, dc) with
     ``sqrt(dr² + dc²) · resolution <= limit_m``, evaluated with the transform's own float operations
     (the square root of the integer squared offset, then the scale), so the two agree on every
-    cell of the rim. The disc is a stack of row runs |dc| <= h(dr): each row of ``mask`` is dilated
-    by h with one cumulative sum, then shifted by dr. A mask without True cells gives no cell
+    cell of the rim. The disc is a stack of row runs |dc| <= h(dr): ``mask`` dilated along its rows
+    by h (shifted copies, or-ed), then shifted by dr. A mask without True cells gives no cell
     (scipy's transform, with no background, measures from a phantom cell (-1, 0) instead).
     """
     H, W = mask.shape
@@ -315,20 +315,22 @@ def within_distance(mask: np.ndarray, resolution: float, limit_m: float) -> np.n
     d = np.arange(reach, dtype=np.float64)
     inside = np.sqrt(d[:, None] * d[:, None] + d[None, :] * d[None, :]) * resolution <= limit_m
     half = inside.sum(axis=1) - 1  # h(|dr|); -1 where the row |dr| is out of reach
-    runs = np.zeros((H, W + 1), dtype=np.int64)
-    np.cumsum(mask, axis=1, out=runs[:, 1:])
-    cols = np.arange(W)
-    dilated = {}  # rows dilated by h, per h
+    wanted = {int(h) for h in half if h >= 0}
+    dilated, row = {}, mask  # each row dilated by h: the one by h - 1 and mask shifted by ±h
+    for h in range(max(wanted) + 1):
+        if h:
+            row = row.copy()
+            row[:, h:] |= mask[:, : W - h] if h < W else False
+            row[:, : max(W - h, 0)] |= mask[:, h:]
+        if h in wanted:
+            dilated[h] = row
     for dr in range(min(reach, H)):
         h = int(half[dr])
         if h < 0:
             break
-        if h not in dilated:
-            dilated[h] = runs[:, np.minimum(cols + h + 1, W)] > runs[:, np.maximum(cols - h, 0)]
-        row = dilated[h]
-        out[dr:] |= row[: H - dr]
+        out[dr:] |= dilated[h][: H - dr]
         if dr:
-            out[: H - dr] |= row[dr:]
+            out[: H - dr] |= dilated[h][dr:]
     return out
 
 
