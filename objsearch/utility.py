@@ -203,7 +203,8 @@ def geodesic_distance(passable: np.ndarray, start: tuple[int, int], resolution: 
     Dijkstra over the passable cells of the start's connected component only; diagonal steps cost
     √2 cells. The start cell is always treated as passable (the robot is standing on it). The
     components (or graph) of the last grid seen are kept, so repeated calls on one grid only run
-    Dijkstra. The field is a :class:`DistanceField` (index it as an (H, W) array).
+    Dijkstra, and so is its last field (asked again from the same start, it is returned as it is).
+    The field is a :class:`DistanceField` (index it as an (H, W) array; its values are read-only).
 
     The compiled kernel (objsearch/native/gridpath.c) gives the same field bit for bit as the
     reference, scipy.sparse.csgraph's ``dijkstra`` on :func:`_grid_graph`'s graph, which runs
@@ -220,17 +221,27 @@ def geodesic_distance(passable: np.ndarray, start: tuple[int, int], resolution: 
         passable = passable.copy()
         passable[sr, sc] = True
     kernel = load("gridpath")
+    g = _graph_for(passable, float(resolution), kernel)
+    start = (int(sr), int(sc))
+    last = getattr(g, "last_field", None)
+    # the search plans from where the robot stands and the simulator then drives from there: the
+    # same start twice in a row (12 of the quick start's 24 fields); the field is read-only
+    if last is not None and last[0] == start:
+        return last[1]
     if kernel is not None:
-        return _graph_for(passable, float(resolution), kernel).field((int(sr), int(sc)))
-    from scipy.sparse.csgraph import dijkstra
+        field = g.field(start)
+    else:
+        from scipy.sparse.csgraph import dijkstra
 
-    g = _graph_for(passable, float(resolution))
-    nodes, sub, window, local = g.part(int(g.ids[sr, sc]))
-    start_node = int(np.searchsorted(nodes, g.ids[sr, sc]))
-    dist = dijkstra(sub, directed=True, indices=start_node)
-    values = np.full((window[0].stop - window[0].start, window[1].stop - window[1].start), np.inf)
-    values.ravel()[local] = dist
-    return DistanceField((H, W), window, values)
+        nodes, sub, window, local = g.part(int(g.ids[sr, sc]))
+        start_node = int(np.searchsorted(nodes, g.ids[sr, sc]))
+        dist = dijkstra(sub, directed=True, indices=start_node)
+        values = np.full((window[0].stop - window[0].start, window[1].stop - window[1].start), np.inf)
+        values.ravel()[local] = dist
+        field = DistanceField((H, W), window, values)
+    field.values.flags.writeable = False
+    g.last_field = (start, field)
+    return field
 
 
 @dataclass(frozen=True)

@@ -264,3 +264,21 @@ def test_mask_union_is_numpys_union_and_difference(seed):
                       (_union(size, a), a)):
         assert got.dtype == np.int64
         np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("native", ["0", "1"])
+def test_the_last_field_is_kept_read_only(monkeypatch, house, native):
+    if native == "1" and load("gridpath") is None:
+        pytest.skip("objsearch.native.gridpath is not built")
+    monkeypatch.setenv("OBJSEARCH_NATIVE", native)
+    _GRAPH_CACHE.clear()
+    passable = house.passable(0.2)
+    a, b = (tuple(int(v) for v in c) for c in np.argwhere(passable)[[0, 500]])
+    first = geodesic_distance(passable, a, 0.05)
+    assert geodesic_distance(passable, a, 0.05) is first  # asked again from the same start
+    with pytest.raises(ValueError):
+        first.values[0, 0] = 1.0  # shared, so nobody may change it
+    other = geodesic_distance(passable, b, 0.05)
+    assert other is not first and other[b] == 0 and other[a] > 0
+    again = geodesic_distance(passable, a, 0.05)
+    assert again is not first and np.array_equal(again.values, first.values)
