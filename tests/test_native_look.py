@@ -104,6 +104,24 @@ def test_kernel_sums_equal_the_numpy_path_and_the_reference(occlusion, count):
         np.testing.assert_allclose(got[2][k], sp, rtol=1e-12)
 
 
+@pytest.mark.parametrize("occlusion", [False, True])
+@pytest.mark.parametrize("sensor", [(0.0, 1.2, 360.0, 1), (0.3, 1.6, 20.0, 13), (0.5, 2.5, 120.0, 5)],
+                         ids=["dmin0-360deg", "gaps-between-segments", "wide-overlap"])
+def test_kernel_sums_for_other_sensors(occlusion, sensor):
+    space = random_space(77, occlusion=occlusion, sensor=SensorModel(*sensor, occlusion))
+    o = space.scene.flat(*np.nonzero(space.standable))[::7]
+    assert_kernel_matches(kernel_sums(space, o, occlusion), look_numpy(space.scene, space.stencil, o, occlusion))
+    for g, w in zip(look(space.scene, space.stencil, o, occlusion), look_numpy(space.scene, space.stencil, o, occlusion)):
+        np.testing.assert_array_equal(g, w)
+
+
+def test_an_empty_annulus_takes_the_numpy_path():
+    space = random_space(1, res=1.0, sensor=SensorModel(0.8, 0.9, 58.0, 8, True))  # no cell centre 0.8-0.9 m away
+    assert len(space.stencil.annulus) == 0 and _kernel_tables(space.scene, space.stencil) is None
+    p_sum, n, sp, sn = look(space.scene, space.stencil, space.scene.flat([5], [5]), True)
+    assert p_sum.tolist() == n.tolist() == [0.0] and sp.shape == sn.shape == (1, 8) and not sp.any()
+
+
 def test_search_path_gives_the_numpy_bits_on_the_example_house(house_space):
     rows, cols = np.nonzero(house_space.standable)
     o = house_space.scene.flat(rows[::97] + house_space.origin[0], cols[::97] + house_space.origin[1])
