@@ -252,7 +252,10 @@ def test_interrupt_leaves_one_line_no_worker_tracebacks_and_resume_finishes(corp
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "objsearch_cli.main", "benchmark", "--corpus", str(corpus), "--strategy", "random",
            "--seeds", "15", "--starts", "home", "--jobs", "2", "-o", str(out)]
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    # SIGINT as a terminal delivers it: a shell starts a background job (`pytest &`) with SIGINT
+    # ignored, which the command would inherit and then run to the end
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     ep = out / "episodes.jsonl"
     for _ in range(1200):
         if ep.is_file() and ep.read_text().count("\n") >= 2:
