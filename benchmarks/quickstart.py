@@ -33,14 +33,16 @@ QUICK = ["search", str(ROOT / "examples/small_house/world.yaml"), "--target", "c
 HEAVY = "{'numpy', 'scipy', 'matplotlib', 'yaml', 'cv2', 'pandas', 'torch', 'PIL'}"
 
 
-#: the quick start's imports, cumulatively, each timed in a fresh process
+#: the quick start's imports, cumulatively, each timed in a fresh process; the last row is what
+#: scipy's two modules, which the quick start no longer imports, would add on top
+LIBRARY = ("import objsearch.search, objsearch.simulation, objsearch.plotting, objsearch.native.gridpath, PIL.ImageDraw, "
+           "PIL.ImageFont")
 IMPORTS = {
     "python + click + the CLI (objsearch --help)": "from objsearch_cli.main import cli",
     "... + numpy": "from objsearch_cli.main import cli; import numpy",
-    "... + scipy.ndimage, scipy.sparse.csgraph": "from objsearch_cli.main import cli; import scipy.ndimage, scipy.sparse.csgraph",
-    "... + the library and Pillow": ("from objsearch_cli.main import cli; import scipy.ndimage, scipy.sparse.csgraph; "
-                                     "import objsearch.search, objsearch.simulation, objsearch.plotting, PIL.ImageDraw, "
-                                     "PIL.ImageFont, PIL.PngImagePlugin"),
+    "... + the library and Pillow": f"from objsearch_cli.main import cli; {LIBRARY}",
+    "(not imported) ... + scipy.ndimage, .sparse.csgraph": f"from objsearch_cli.main import cli; {LIBRARY}; "
+                                                           "import scipy.ndimage, scipy.sparse.csgraph",
 }
 FIGURE = """
 import time, numpy as np
@@ -81,7 +83,8 @@ def main(argv=None):
     args = ap.parse_args(argv)
     refs = args.reference or [BEFORE_PIL, BEFORE_18]
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
-    base = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}  # a user's shell: no settings of ours
+    # a user's shell: no settings of ours (PYTHONDONTWRITEBYTECODE would compile every module on every run)
+    base = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "PYTHONDONTWRITEBYTECODE")}
     envs = {"today": dict(base), **{r: {**base, "PYTHONPATH": str(reference_path(r))} for r in refs}}
     cli = [sys.executable, "-m", "objsearch_cli.main"]
     numpy_only = [sys.executable, "-c", "import numpy"]
@@ -117,8 +120,8 @@ def main(argv=None):
                   f"{m / r:.2f}x {ref}, {m / f:.1f}x importing numpy")
     print("where today's quick start goes (CPU medians of a fresh process doing only that, same run):")
     for k, t in parts.items():
-        print(f"  {k:44s} {np.median(t):.2f} s")
-    print(f"  {'one figure (plot_probmap, in process)':44s} {float(figure[0]):.3f} s (median of 5), the two ~{2 * float(figure[0]):.2f} s")
+        print(f"  {k:52s} {np.median(t):.2f} s")
+    print(f"  {'one figure (plot_probmap, in process)':52s} {float(figure[0]):.3f} s (median of 5), the two ~{2 * float(figure[0]):.2f} s")
     for name in envs:
         print(f"first run    {name:8s} CPU {first[name]:.2f} s (fresh .pyc cache and matplotlib config), "
               f"{first[name] / np.median(times[name]['quick start']):.2f}x its later runs")
