@@ -4,6 +4,7 @@ matplotlib and stay legible (colour bar, title, legend, start marker)."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
@@ -157,6 +158,27 @@ def test_quick_start_draws_its_figures_without_matplotlib_and_writes_valid_pngs(
         assert _colour_present(rgb, "#fcffa4", tol=40) > 20  # the colour bar's top (inferno's brightest)
         assert _colour_present(rgb, "#1f5fa8") > 200  # room outlines
     assert _colour_present(np.asarray(Image.open(tmp_path / "out" / "episode.png")), "#76ff03") > 30  # start
+
+
+@pytest.mark.slow
+def test_the_quick_start_without_the_compiled_kernels_writes_the_same_files(tmp_path):
+    """OBJSEARCH_NATIVE=0 (what an install without a C compiler runs): the numpy look and scipy's
+    Dijkstra give the same map, goals and episode, byte for byte, and the same figures."""
+    import os
+
+    outs = {}
+    for native in ("1", "0"):
+        out = tmp_path / native
+        env = {**os.environ, "OBJSEARCH_NATIVE": native}
+        env.pop("OBJSEARCH_REQUIRE_NATIVE", None)
+        r = subprocess.run([sys.executable, "-m", "objsearch_cli.main", "search", str(EXAMPLE), "--target", "cup",
+                            "-o", str(out)], capture_output=True, text=True, env=env)
+        assert r.returncode == 0, r.stderr
+        outs[native] = (r.stdout, {f.name: f.read_bytes() for f in sorted(out.iterdir())})
+    assert outs["1"][0] == outs["0"][0] and json.loads(outs["0"][0].splitlines()[-1])["found"]
+    assert set(outs["1"][1]) == {"cup.yaml", "cup.npy", "goals.yaml", "episode.json", "heatmap.png", "episode.png"}
+    for name, data in outs["1"][1].items():
+        assert outs["0"][1][name] == data, name
 
 
 @pytest.mark.parametrize("log", [False, True])
