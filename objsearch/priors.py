@@ -23,7 +23,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .errors import InputError, MissingFileError
@@ -103,25 +103,13 @@ class Priors:
     def __post_init__(self):
         if not (isinstance(self.alpha, (int, float)) and math.isfinite(self.alpha) and self.alpha > 0):
             raise InputError(f"{self.path or 'priors'}: smoothing: alpha must be a positive number, got {self.alpha!r}")
-        self._sum: dict[str, dict[tuple[str, str], list[float]]] = {k: {} for k in KINDS}
-        self._marginal: dict[str, dict[str, list[float]]] = {k: {} for k in KINDS}
-        for s in self.sources:
-            agg = self._sum[s.kind]
-            marg = self._marginal[s.kind]
-            total = sum(s.givens.values())
-            for t in s.classes:
-                m = marg.setdefault(t, [0.0, 0.0])
-                m[1] += total
-            for g, n in s.givens.items():
-                for t in s.classes:
-                    if t == g:
-                        continue
-                    cell = agg.setdefault((t, g), [0.0, 0.0])
-                    cell[0] += s.pairs.get((t, g), 0.0)
-                    cell[1] += n
-            for (t, g), n in s.pairs.items():
-                if t in s.classes and t != g:
-                    marg[t][0] += n
+        # class pairs are summed per (kind, target) when first asked for (:meth:`_row`): a search
+        # asks for one target, and summing every pair of every source was most of loading
+        self._rows: dict[tuple[str, str], dict[str, list[float]]] = {}
+        self._margins: dict[tuple[str, str], list[float] | None] = {}
+        # (target, room type, α) → room_mixture's estimate: eq. (1) asks it for every room of the
+        # map on every probmap, and it depends only on the counts
+        self._mixtures: dict[tuple[str, str, float], Estimate | None] = {}
         # the support model (what stands on what): per target, its placements on each support class
         self._support: dict[str, dict[str, float]] = {}
         self._supports: set[str] = set()
@@ -144,12 +132,47 @@ class Priors:
     def _p(self, n_both, n_given):
         return (n_both + self.alpha) / (n_given + 2.0 * self.alpha)
 
+    def _row(self, kind: str, target: str) -> dict[str, list[float]]:
+        """given → [n(target, given), n(given)] summed over the ``kind`` sources that observe
+        ``target``, in source order (so the sums are those of an eager pass, bit for bit)."""
+        row = self._rows.get((kind, target))
+        if row is None:
+            row = {}
+            for s in self.sources:
+                if s.kind != kind or target not in s.classes:
+                    continue
+                for g, n in s.givens.items():
+                    if g == target:
+                        continue
+                    cell = row.setdefault(g, [0.0, 0.0])
+                    cell[0] += s.pairs.get((target, g), 0.0)
+                    cell[1] += n
+            self._rows[(kind, target)] = row
+        return row
+
+    def _margin(self, kind: str, target: str) -> list[float] | None:
+        """[Σ n(target, g), Σ n(g)] over every given of the ``kind`` sources observing ``target``;
+        None when none does."""
+        key = (kind, target)
+        if key not in self._margins:
+            m = None
+            for s in self.sources:
+                if s.kind != kind or target not in s.classes:
+                    continue
+                m = m or [0.0, 0.0]
+                m[1] += sum(s.givens.values())
+                for (t, g), n in s.pairs.items():
+                    if t == target and g != target:
+                        m[0] += n
+            self._margins[key] = m
+        return self._margins[key]
+
     def estimate(self, kind: str, target: str, given: str) -> Estimate | None:
         """p(target | given) with its counts, or None when no source observes the pair.
 
         For ``object-object`` an unknown ``given`` is looked up through the vocabulary's proxies.
         """
-        cell = self._sum[kind].get((target, given))
+        cell = self._row(kind, target).get(given)
         if cell is None and kind == "object-object" and given in self.proxies:
             proxy = self.proxies[given]
             e = self.estimate(kind, target, proxy)
@@ -177,7 +200,7 @@ class Priors:
             if e is not None:
                 e.given, e.fallback = room_type, f"room type in no source: proxy {proxy!r}"
                 return e
-        m = self._marginal["object-room"].get(target)
+        m = self._margin("object-room", target)
         if m is None:
             raise InputError(self._no_room_source(target))
         return Estimate(target, room_type, m[0], m[1], self._p(m[0], m[1]), fallback="room type in no source: marginal over all rooms")
@@ -199,7 +222,15 @@ class Priors:
         weighted counts Σ w_k n(τ, k) and Σ w_k n(k), for audit; ``mixture`` the weights.
         None when no source counts r's composition together with a room that holds τ.
         """
-        holds = {g for (t, g) in self._sum["object-room"] if t == target}
+        key = (target, room_type, self.alpha)
+        if key not in self._mixtures:
+            self._mixtures[key] = self._room_mixture(target, room_type)
+        e = self._mixtures[key]
+        # a copy: callers may set .given or .fallback on what they get
+        return None if e is None else replace(e, mixture=dict(e.mixture))
+
+    def _room_mixture(self, target: str, room_type: str) -> Estimate | None:
+        holds = set(self._row("object-room", target))
         comps = [s for s in self.sources if s.kind == "object-room" and target not in s.classes
                  and s.givens.get(room_type, 0) > 0 and s.classes]
         refs = sorted({k for k in holds for s in comps if s.givens.get(k, 0) > 0})
@@ -229,7 +260,7 @@ class Priors:
 
     def room_marginal(self, target: str) -> float:
         """The target's marginal over every room of the object–room sources (the average room)."""
-        m = self._marginal["object-room"].get(target)
+        m = self._margin("object-room", target)
         if m is None:
             raise InputError(self._no_room_source(target))
         return self._p(m[0], m[1])
@@ -239,7 +270,7 @@ class Priors:
         over the support classes that COCO has a category for (ratio of sums; 0 when none is shared)."""
         num = den = 0.0
         for c in sorted(self._supports):
-            cell = self._sum["object-object"].get((target, c))
+            cell = self._row("object-object", target).get(c)
             if cell is None or c == target:
                 continue
             num += self.support(target, c).probability
@@ -306,14 +337,15 @@ class Priors:
     def check_target(self, target: str) -> None:
         if target not in self.targets():
             raise InputError(f"unknown target class {target!r} in {self.path or 'priors'} ({self.nearest(target)})")
-        if target not in self.targets("object-room") and target not in self._marginal["object-room"]:
+        if self._margin("object-room", target) is None:
             raise InputError(self._no_room_source(target))
 
     def rows(self, kind: str) -> list[Estimate]:
         """Every (target, given) pair the sources observe, sorted, for ``priors table``."""
         out = []
-        for (t, g), (nb, ng) in sorted(self._sum[kind].items()):
-            out.append(Estimate(t, g, nb, ng, self._p(nb, ng)))
+        for t in sorted(self.targets(kind)):
+            row = self._row(kind, t)
+            out.extend(Estimate(t, g, *row[g], self._p(*row[g])) for g in sorted(row))
         return out
 
     def ranked(self, target: str) -> dict[str, list[Estimate]]:
@@ -323,7 +355,7 @@ class Priors:
             if kind == "object-support":  # p(on g | target): where the target stands, floor included
                 rows = [self.support(target, g) for g in self._supports] + ([self.support_floor(target)] if self._supports else [])
             else:
-                rows = [Estimate(t, g, nb, ng, self._p(nb, ng)) for (t, g), (nb, ng) in self._sum[kind].items() if t == target]
+                rows = [Estimate(target, g, nb, ng, self._p(nb, ng)) for g, (nb, ng) in self._row(kind, target).items()]
                 if kind == "object-room":  # room types counted without the target: their mixture estimate
                     direct = {e.given for e in rows}
                     rows += [e for g in sorted(self.givens(kind) - direct)

@@ -52,15 +52,37 @@ def rank_rooms(world: World, priors: Priors, target: str) -> list[RankedRoom]:
     marginal over rooms (see :meth:`objsearch.priors.Priors.object_room`).
     """
     priors.check_target(target)
-    ranked = []
+    ranked, by_type = [], {}
     for room in world.rooms:
-        e = priors.object_room(target, room.type)
+        # once per room type: a tiled or large house repeats its types, and a type's estimate
+        # (a composition mixture for NYU's rooms) costs more than the rest of a room's ranking
+        if room.type not in by_type:
+            by_type[room.type] = priors.object_room(target, room.type)
+        e = by_type[room.type]
         ranked.append(RankedRoom(room.id, room.type, e.probability, e.fallback))
     order = sorted(range(len(ranked)), key=lambda k: (-ranked[k].probability, k))
     return [ranked[k] for k in order]
 
 
 CALIBRATIONS = ("none", "support")
+
+#: arrays at least this large [bytes] come from :func:`map_zeros`'s anonymous mapping
+LAZY_ZEROS_BYTES = 1 << 20
+
+
+def map_zeros(shape: tuple[int, int]) -> np.ndarray:
+    """A writable (H, W) float64 array of zeros whose memory is touched only where it is written.
+
+    np.zeros of a map (32 MB at 2000 x 2000) costs a pass over the map once the allocator keeps
+    freed blocks of that size on its heap (glibc does after the first free, up to 32 MB): calloc
+    then clears all of it, 7 ms, more than a room's whole eq. (2). An anonymous mapping is zero
+    pages the kernel fills on first write, so a map that holds one room costs that room's rows."""
+    import mmap
+
+    n = int(np.prod(shape)) * 8
+    if n < LAZY_ZEROS_BYTES:
+        return np.zeros(shape, dtype=np.float64)
+    return np.frombuffer(mmap.mmap(-1, n), dtype=np.float64).reshape(shape)
 
 
 def prior_gaps(world: World, priors: Priors) -> list[str]:
@@ -244,7 +266,13 @@ def room_probability(
     """
     notices = []
     if window is None:
-        window = (slice(0, world.map.data.shape[0]), slice(0, world.map.data.shape[1]))
+        # computed over the room's box, the same values (the blur stays on the room's cells),
+        # then put into a map of zeros that is touched only there
+        box = world.room_box(room_id)
+        m, n = room_probability(world, priors, target, room_id, sigma_m, room_prior, background_scale, box, calibration)
+        out = map_zeros(world.map.data.shape)
+        out[box] = m
+        return out, n
     support = world.searchable(room_id, window)
     if not support.any():
         raise InputError(f"{world.path}: rooms: room {room_id!r} has no free cell to search")
@@ -318,7 +346,7 @@ def build_probmap(
     # each room's map is computed over its own box (the blur stays inside the room), so the house
     # costs the sum of its rooms: linear in cells, not rooms x cells
     margin = 0
-    values = np.zeros(world.map.data.shape, dtype=np.float64)
+    values = map_zeros(world.map.data.shape)
     if all_rooms:
         windows = {r.room_id: world.room_box(r.room_id, margin) for r in ranked}
         empty = {r.room_id for r in ranked if not world.searchable(r.room_id, windows[r.room_id]).any()}

@@ -213,3 +213,83 @@ def test_help_loads_click_only_and_blas_is_single_threaded():
     env = {k: v for k, v in __import__("os").environ.items() if k != "OPENBLAS_NUM_THREADS"}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env).stdout
     assert out.split() == ["[]", "1"]
+
+
+#: sha256 (first 16 hex digits) of build_probmap(...).values on the example house, computed before
+#: issue #18's room-bounded probmap (1e787b6): the cached priors and the room's window give these bits
+PINNED_ROOM_MAPS = {
+    ("cup", "kitchen", "none"): "264fa2c0750d8c4c",
+    ("cup", "dining_room", "none"): "43a20fbc5d19415a",
+    ("book", "bedroom", "none"): "cf4ec22f39771a55",
+    ("laptop", "playroom", "support"): "f100f07bed5020aa",
+    ("remote", "living_room", "none"): "37159793932e316b",
+    ("book", "exercise_room", "support"): "59d5f99b636d198c",
+}
+
+
+def test_a_room_probmap_is_the_whole_map_computation_bit_for_bit():
+    import hashlib
+
+    from objsearch.priors import load_priors
+    from objsearch.probmap import build_probmap, room_probability
+    from objsearch.world import load_world
+    from tests.conftest import EXAMPLE, PRIORS
+
+    world, priors = load_world(EXAMPLE), load_priors(PRIORS)
+    whole = (slice(0, world.map.data.shape[0]), slice(0, world.map.data.shape[1]))
+    cases = dict(PINNED_ROOM_MAPS)
+    cases.update({("cup", r.id, cal): None for r in world.rooms for cal in ("none", "support")})
+    for (target, room, cal), digest in cases.items():
+        pm, _ = build_probmap(world, priors, target, room_id=room, calibration=cal)
+        # the straightforward computation: eq. (2) over every cell of the map, priors asked afresh
+        plain, _ = room_probability(world, load_priors(PRIORS), target, room, window=whole, calibration=cal)
+        assert plain.any()
+        np.testing.assert_array_equal(pm.values, plain)
+        np.testing.assert_array_equal(room_probability(world, priors, target, room, calibration=cal)[0], plain)
+        if digest is not None:
+            assert hashlib.sha256(pm.values.tobytes()).hexdigest()[:16] == digest, (target, room, cal)
+
+
+def test_a_room_probmap_on_a_tiled_house_costs_the_room(tmp_path, monkeypatch):
+    """Issue #18: on the house tiled 2 x 2 (4x the cells, 4x the rooms and objects) one room's
+    probmap considers the same objects, computes no room mixture again and allocates no more than
+    on the house itself; the map it returns holds the house's values in tile (0, 0)."""
+    import sys
+    import tracemalloc
+
+    from objsearch import probmap
+    from objsearch.priors import Priors, load_priors
+    from objsearch.world import load_world
+    from tests.conftest import EXAMPLE, PRIORS, ROOT
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        from _tiles import tile_world
+    finally:
+        sys.path.pop(0)
+    worlds = {"house": load_world(EXAMPLE), "tiled": load_world(tile_world(2, tmp_path))}
+    priors = load_priors(PRIORS)
+    considered, mixtures = [], []
+    weights, mix = probmap.object_weights, Priors._room_mixture
+    monkeypatch.setattr(probmap, "object_weights", lambda *a: considered.append(len(a[4])) or weights(*a))
+    monkeypatch.setattr(Priors, "_room_mixture", lambda self, *a: mixtures.append(a) or mix(self, *a))
+    seen, maps = {}, {}
+    for name, w in worlds.items():
+        w.room_labels, w.object_mask  # once per world, as every search does
+        probmap.build_probmap(w, priors, "cup", room_id="kitchen")
+        considered.clear()
+        mixtures.clear()
+        tracemalloc.start()
+        maps[name], _ = probmap.build_probmap(w, priors, "cup", room_id="kitchen")
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        seen[name] = (list(considered), len(mixtures), peak)
+    H, W = worlds["house"].map.data.shape
+    assert len(worlds["tiled"].rooms) == 4 * len(worlds["house"].rooms)
+    np.testing.assert_array_equal(maps["tiled"].values[-H:, :W], maps["house"].values)
+    assert not maps["tiled"].values[:-H].any() and not maps["tiled"].values[:, W:].any()
+    assert seen["tiled"][:2] == seen["house"][:2] and seen["tiled"][1] == 0
+    assert 0 < seen["house"][0][0] < len(worlds["house"].objects)
+    # the old code's map-sized np.zeros alone was 8 MB here, 2 MB on the house
+    assert seen["tiled"][2] < 1.5 * seen["house"][2] + 100_000
+    assert seen["tiled"][2] < worlds["tiled"].map.data.size * 8 / 8

@@ -367,3 +367,58 @@ def test_shipped_dining_room_no_longer_ties_with_the_kitchen():
     assert p.object_room("cup", "playroom").mixture is not None
     # NYU has no exercise room: the hand proxy stays for it
     assert p.object_room("cup", "exercise room").fallback == "room type in no source: proxy 'living room'"
+
+
+def eager_counts(sources):
+    """The aggregation Priors did at load before issue #18, every class pair of every source:
+    kind → (target, given) → [n(target, given), n(given)], kind → target → marginal counts."""
+    agg, marg = {}, {}
+    for s in sources:
+        a, m = agg.setdefault(s.kind, {}), marg.setdefault(s.kind, {})
+        total = sum(s.givens.values())
+        for t in s.classes:
+            m.setdefault(t, [0.0, 0.0])[1] += total
+        for g, n in s.givens.items():
+            for t in s.classes:
+                if t != g:
+                    cell = a.setdefault((t, g), [0.0, 0.0])
+                    cell[0] += s.pairs.get((t, g), 0.0)
+                    cell[1] += n
+        for (t, g), n in s.pairs.items():
+            if t in s.classes and t != g:
+                m[t][0] += n
+    return agg, marg
+
+
+def test_lazy_aggregation_equals_the_eager_one_for_every_shipped_target():
+    p = load_priors(PRIORS)
+    assert p._rows == {} and p._margins == {}  # loading sums no pair
+    p.estimate("object-object", "cup", "dining table")
+    assert set(p._rows) == {("object-object", "cup")}  # a question sums its target's pairs only
+    agg, marg = eager_counts(p.sources)
+    for kind in ("object-object", "object-room"):
+        givens = p.givens(kind)
+        for t in sorted(p.targets(kind)):
+            for g in sorted(givens):
+                e, want = p.estimate(kind, t, g), agg[kind].get((t, g))
+                if want is None:
+                    assert e is None or e.fallback  # a proxy stands in for a given no source has
+                    continue
+                assert (e.count_both, e.count_given) == tuple(want), (kind, t, g)
+                assert e.probability == (want[0] + p.alpha) / (want[1] + 2 * p.alpha)
+        got = [(e.target, e.given, e.count_both, e.count_given, e.probability) for e in p.rows(kind)]
+        assert got == [(t, g, nb, ng, (nb + p.alpha) / (ng + 2 * p.alpha)) for (t, g), (nb, ng) in sorted(agg[kind].items())]
+    for t in sorted(p.targets("object-room")):
+        m = marg["object-room"][t]
+        assert p.room_marginal(t) == (m[0] + p.alpha) / (m[1] + 2 * p.alpha)
+
+
+def test_a_cached_room_mixture_is_a_copy():
+    p = load_priors(PRIORS)
+    e = p.object_room("cup", "dining room")
+    assert e.mixture is not None
+    want = (e.probability, e.fallback, dict(e.mixture))
+    e.fallback, e.given = "changed", "x"
+    e.mixture.clear()
+    again = p.object_room("cup", "dining room")
+    assert (again.probability, again.fallback, again.mixture) == want and again.given == "dining room"
