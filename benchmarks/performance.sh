@@ -10,7 +10,7 @@ out=docs/figures/performance.txt
   echo "# objsearch $(git describe --always --dirty) on $(uname -n), $(nproc) cores, $(date -u +%Y-%m-%dT%H:%MZ)"
   # scaling.py re-measures generation and the map rows on the code before issue #18's generation
   # work (71b6a76) in the same run, as docs/performance.md's table shows
-  for s in "scaling --reference 71b6a76" quickstart viewpoints planning map_load probmap detector priors_coco; do
+  for s in "scaling --reference 71b6a76" quickstart viewpoints planning map_load probmap priors_load detector priors_coco; do
     # shellcheck disable=SC2086  # the script name and its arguments
     set -- $s
     echo; echo "## python benchmarks/$1.py ${*:2}"
