@@ -101,6 +101,11 @@ def main(argv=None):
             floor.append(cpu_of(numpy_only, base, out))
             for k, code in IMPORTS.items():
                 parts[k].append(cpu_of([sys.executable, "-c", code], base, out))
+        # the same command run again straight after itself, nothing between (a user re-running it):
+        # the alternating runs above each follow other programs, whose memory traffic leaves the
+        # caches cold (+0.3-0.5 s here), so both are printed
+        again = {name: [cpu_of(cli + QUICK + [out], env, out) for _ in range(args.repeat + 1)][1:]
+                 for name, env in envs.items()}
         figure = subprocess.run([sys.executable, "-c", FIGURE.format(out=out, world=QUICK[1])], env=base, cwd=out,
                                 capture_output=True, text=True, check=True).stdout.split()
         first = {}
@@ -118,6 +123,11 @@ def main(argv=None):
             m = float(np.median(t))
             print(f"{what:12s} {name:8s} CPU median {m:.2f} s (min {min(t):.2f}, max {max(t):.2f}, {len(t)} runs), "
                   f"{m / r:.2f}x {ref}, {m / f:.1f}x importing numpy")
+    r = np.median(again[ref])
+    for name, t in again.items():
+        m = float(np.median(t))
+        print(f"back to back {name:8s} CPU median {m:.2f} s (min {min(t):.2f}, max {max(t):.2f}, {len(t)} runs in a row "
+              f"after one more), {m / r:.2f}x {ref}, {m / f:.1f}x importing numpy")
     print("where today's quick start goes (CPU medians of a fresh process doing only that, same run):")
     for k, t in parts.items():
         print(f"  {k:52s} {np.median(t):.2f} s")
