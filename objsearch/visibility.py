@@ -97,6 +97,12 @@ class Stencil:
     #: (len(annulus), Q + 1) float32: ``sectors`` and a column of ones; 0/1 counts up to 2^24
     #: are exact in float32, so one product gives every segment's count and the annulus'
     count_weights: np.ndarray = None
+    # the compiled look kernel's view of the sectors: membership as bytes, and the annulus
+    # grouped by its row of sectors (each group's sum serves every segment it is in): the
+    # positions of the annulus in group order, and where each group starts among them
+    sector_bytes: np.ndarray = None
+    group_order: np.ndarray = None
+    group_starts: np.ndarray = None
 
 
 @lru_cache(maxsize=16)
@@ -140,8 +146,18 @@ def stencil(resolution: float, sensor: SensorModel, map_yaw: float = 0.0) -> Ste
     in_annulus = np.zeros(len(cells), dtype=bool)
     in_annulus[remap[annulus]] = True
     weights = np.column_stack([sectors, np.ones(len(annulus))]).astype(np.float32)
+    sector_bytes = np.ascontiguousarray(sectors > 0, dtype=np.uint8)
+    group_order = group_starts = np.zeros(0, dtype=np.int64)
+    if len(annulus):
+        # each row packed to bytes, compared as one value: np.unique(axis=0)'s groups in its
+        # (lexicographic) order, 5 ms instead of ~80 on the Xtion's stencil
+        packed = np.packbits(sector_bytes, axis=1)
+        group = np.unique(packed.view(f"V{packed.shape[1]}").ravel(), return_inverse=True)[1].ravel()
+        group_order = np.argsort(group, kind="stable").astype(np.int64)
+        group_starts = np.searchsorted(group[group_order], np.arange(group.max() + 2)).astype(np.int64)
     return Stencil(R, dr, dc, parent, ring_starts, annulus, dist[annulus], sectors,
-                   cells, los_parent, los_starts, remap[annulus], np.flatnonzero(~in_annulus), weights)
+                   cells, los_parent, los_starts, remap[annulus], np.flatnonzero(~in_annulus), weights,
+                   sector_bytes, group_order, group_starts)
 
 
 @dataclass
@@ -366,42 +382,20 @@ def look(scene: Scene, st: Stencil, origins: np.ndarray, occlusion: bool, chunk:
 
 
 def _kernel_tables(scene: Scene, st: Stencil):
-    """The stencil as ``native.look`` takes it, kept per scene: line-of-sight offsets, parents,
-    the annulus' places among them, sectors as bytes, and the annulus grouped by its row of
-    sectors (each group's sum serves every segment it is in). None where the kernel cannot take
-    the stencil (no annulus; offsets beyond ±2³⁰ cells)."""
+    """The stencil as ``native.look`` takes it, kept per scene: line-of-sight offsets on this
+    scene, then the stencil's own tables (parents, the annulus' places among the line-of-sight
+    cells, :attr:`Stencil.sector_bytes`, :attr:`Stencil.group_order`, :attr:`Stencil.group_starts`).
+    None where the kernel cannot take the stencil (no annulus; offsets beyond ±2³⁰ cells)."""
     cache = scene.__dict__.setdefault("_kernel", {})
     key = id(st)
     if key not in cache:
         los = scene.offsets(st)[1]
         tables = None
         if len(st.annulus) and np.abs(los).max() < 2**30:
-            tables = (np.ascontiguousarray(los, dtype=np.int64),) + _sector_groups(st)
+            tables = (np.ascontiguousarray(los, dtype=np.int64), st.los_parent, st.los_annulus, st.sector_bytes,
+                      st.group_order, st.group_starts)
         cache[key] = (st, tables)  # st kept: its id stays its own
     return cache[key][1]
-
-
-_SECTOR_GROUPS: dict = {}
-
-
-def _sector_groups(st: Stencil) -> tuple:
-    """The scene-independent part of :func:`_kernel_tables`, kept per stencil: a search builds a
-    scene per look, and ``np.unique(axis=0)`` over the annulus' rows costs ~90 ms a time here."""
-    hit = _SECTOR_GROUPS.get(id(st))
-    if hit is None or hit[0] is not st:
-        sectors = np.ascontiguousarray(st.sectors > 0, dtype=np.uint8)
-        # each row packed to bytes, compared as one value: np.unique(axis=0)'s groups in its
-        # (lexicographic) order, 5 ms instead of ~80 on the Xtion's stencil
-        rows = np.packbits(sectors, axis=1)
-        group = np.unique(rows.view(f"V{rows.shape[1]}").ravel(), return_inverse=True)[1].ravel()
-        order = np.argsort(group, kind="stable")
-        starts = np.searchsorted(group[order], np.arange(group.max() + 2))
-        tables = tuple(np.ascontiguousarray(a, dtype=np.int64) for a in (st.los_parent, st.los_annulus)) + (
-            sectors, order.astype(np.int64), starts.astype(np.int64))
-        if len(_SECTOR_GROUPS) >= 16:  # as many as stencil()'s cache holds
-            _SECTOR_GROUPS.clear()
-        hit = _SECTOR_GROUPS[id(st)] = (st, tables)  # st kept: its id stays its own
-    return hit[1]
 
 
 def look_numpy(scene: Scene, st: Stencil, origins: np.ndarray, occlusion: bool, chunk: int = 64):

@@ -17,7 +17,7 @@ import pytest
 from objsearch import native
 from objsearch.mapio import MapInfo
 from objsearch.viewpoints import SearchSpace, score_dense
-from objsearch.visibility import SensorModel, _kernel_tables, _sector_groups, look, look_numpy, reference_look, stencil
+from objsearch.visibility import SensorModel, _kernel_tables, look, look_numpy, reference_look, stencil
 from tests.test_fast_paths import random_space
 
 KERNEL = native.load("look")
@@ -174,7 +174,7 @@ def test_the_numpy_path_runs_where_the_kernel_is_off(monkeypatch):
                                     SensorModel(0.8, 3.5, 10.0, 360)], ids=["xtion", "13", "360deg", "360seg"])
 def test_sector_groups_are_the_rows_of_sectors(sensor):
     st = stencil(0.05, sensor)
-    *_, sectors, order, starts = _sector_groups(st)
+    sectors, order, starts = st.sector_bytes, st.group_order, st.group_starts
     rows, group = np.unique(st.sectors > 0, axis=0, return_inverse=True)  # the plain form
     np.testing.assert_array_equal(order, np.argsort(group.ravel(), kind="stable"))
     np.testing.assert_array_equal(np.diff(starts), np.bincount(group.ravel()))
