@@ -607,15 +607,13 @@ class SearchLoop:
         """The highest rate over :meth:`_rate_candidates` results whose segment shows unexplored
         cells; ties go to the earlier room, then the lower viewpoint id, then the lower segment.
         With ``selection: ahead`` the best ``SHORTLIST`` of them go to :meth:`_best_ahead`."""
-        from .visibility import segment_cells
-
         flat = [(-c.rate[k, q], i, k, q) for i, c in enumerate(candidates)
                 for k, q in zip(*np.nonzero(np.isfinite(c.rate)))]
         short = []
         for _, i, k, q in sorted(flat):
             c = candidates[i]
-            v, sp = c.scored[k], c.space
-            cells = segment_cells(sp.scene, sp.stencil, int(sp.scene.flat(v.row, v.col)), q, sp.sensor.occlusion)
+            v = c.scored[k]
+            cells = self._segment_cells(c.space, v, q)
             if (~c.explored[cells]).any():
                 if self.config.selection != "ahead":
                     return Step(c.room, v, [v.segments[q]], len(c.scored))
@@ -690,11 +688,15 @@ class SearchLoop:
             order = [k for k in utility_order(scored, d, self.beta, self.world.map.info.resolution)[0] if k in keep]
         return [scored[k] for k in order]
 
-    def _new_cells(self, sp, v, q, explored) -> int:
+    @staticmethod
+    def _segment_cells(sp, v, q) -> np.ndarray:
+        """Padded flat indices of the searchable cells segment ``q`` of viewpoint ``v`` shows in ``sp``."""
         from .visibility import segment_cells
 
-        cells = segment_cells(sp.scene, sp.stencil, int(sp.scene.flat(v.row, v.col)), q, sp.sensor.occlusion)
-        return int((~explored[cells]).sum())
+        return segment_cells(sp.scene, sp.stencil, int(sp.scene.flat(v.row, v.col)), q, sp.sensor.occlusion)
+
+    def _new_cells(self, sp, v, q, explored) -> int:
+        return int((~explored[self._segment_cells(sp, v, q)]).sum())
 
     def looked(self, step: Step, segment, detected: bool) -> bool:
         """Report one look; updates probabilities (eq. 10) and coverage (eq. 4). Returns found.
@@ -704,12 +706,9 @@ class SearchLoop:
         segments overlap are not halved twice. A new stop halves again. The Bayes update instead
         counts every look, since each detector run is one more observation with miss rate m.
         """
-        from .visibility import segment_cells
-
         self.s.looks += 1
         sp = self.space(step.room)
-        cells = segment_cells(sp.scene, sp.stencil, int(sp.scene.flat(step.viewpoint.row, step.viewpoint.col)),
-                              segment.q, sp.sensor.occlusion)
+        cells = self._segment_cells(sp, step.viewpoint, segment.q)
         self.s.explored[step.room] = _union(sp.scene.searchable.size, self.s.explored[step.room], cells)
         if detected:
             self.found = True
