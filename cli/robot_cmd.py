@@ -9,7 +9,7 @@ import time
 import click
 
 from .options import _non_negative, _positive, fail, handle_errors, parse_xy, priors_opt, profile_range
-from .search_cmd import _pop_search, _start, config_from, search_options
+from .search_cmd import _start, profile_from, settings_options
 
 DETECTION_TYPES = ["std_msgs/String", "vision_msgs/Detection2DArray", "darknet_ros_msgs/BoundingBoxes"]
 
@@ -186,12 +186,12 @@ def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
               help="A PNG redrawn after every look: the updated map, the path, the segment looked at (watch it live).")
 @click.option("--seed", type=int, default=0, show_default=True)
-@search_options
+@settings_options()
 @topic_options
 @handle_errors
 def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s, class_names_path, state_path, dry_run, from_xy,
                 auth_secret, pose_timeout_s, reconnect_timeout_s, max_reconnects, cafile, insecure, base_frame, plot_path,
-                seed, start, **kw):
+                seed, **kw):
     """Run the search on a ROS 1 robot through rosbridge: one JSON line per event on stdout.
 
     Events: planned, goal_sent, reached, looked, detected, updated, room_covered, found, gave_up
@@ -225,7 +225,9 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
         tls_options(u.hostname, cafile)
     class_names = load_class_names(class_names_path) if class_names_path else None
     topics = _topics(kw)
-    config, timing = config_from(_pop_search(kw))
+    profile = profile_from(kw)
+    profile.make_planner()  # the planner's settings checked before connecting
+    config, timing = profile.config, profile.robot
     target = normalise(target)
     p = load_priors(priors)
     p.check_target(target)
@@ -256,7 +258,7 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
         raise click.BadParameter(f"expected topic:/NAME or model:FILE, got {detector!r}", param_hint="--detector")
 
     if dry_run and from_xy is not None:
-        return _dry_run(world, p, target, config, from_xy, emit, seed, timing)
+        return _dry_run(world, p, target, profile, from_xy, emit, seed)
     auth = Auth.from_file(auth_secret) if auth_secret else None
     if state_path and __import__("os").path.exists(state_path):
         from objsearch.robot import load_state, state_identity
@@ -287,9 +289,10 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
         try:
             if dry_run:
                 x, y, yaw = robot.pose()
-                return _dry_run(world, p, target, config, (x, y, yaw), emit, seed, timing)
+                return _dry_run(world, p, target, profile, (x, y, yaw), emit, seed)
             code = serve(world, p, target, config, robot, emit, state_path, look_s, threshold, detect_fn, seed,
-                         on_update=_live_plot(world, target, config, plot_path) if plot_path else None, timing=timing)
+                         on_update=_live_plot(world, target, config, plot_path) if plot_path else None, timing=timing,
+                         planner=profile.make_planner())
         except RobotError as exc:
             robot_failure(exc)
     finally:
@@ -316,17 +319,49 @@ def _live_plot(world, target, config, path):
     return draw
 
 
-def _dry_run(world, priors, target, config, xy, emit, seed, timing=None):
-    from objsearch.search import SearchLoop
-    from .viewpoints_cmd import goal_list
+class _DryBody:
+    """A robot that stands at ``pose`` and only says which goals it would be sent."""
 
-    loop = SearchLoop(world, priors, target, config, rng=seed, robot=timing)
-    step = loop.plan(xy[0], xy[1], xy[2] if len(xy) > 2 else None)
-    if step is None:
-        emit("gave_up", rooms=[], looks=0)
-        return
-    v = step.viewpoint
-    emit("planned", room=step.room, viewpoint=v.id, x=v.x, y=v.y, p=v.p,
-         segments=[{"q": s.q, "yaw": round(s.yaw, 6), "p": s.p} for s in step.segments], dry_run=True)
-    for g in goal_list({"best": v.record(), "best_segments": [{"q": s.q, "yaw": s.yaw, "p": s.p} for s in step.segments]}, "map"):
-        emit("goal", dry_run=True, **g)
+    def __init__(self, pose, emit):
+        self._pose = (pose[0], pose[1], pose[2] if len(pose) > 2 else None)
+        self._emit = emit
+        self._seq = 0
+
+    def pose(self):
+        return self._pose
+
+    def go_to(self, x, y, yaw):
+        import math
+
+        from objsearch.episode import NavResult
+
+        self._emit("goal", dry_run=True, seq=self._seq, x=x, y=y, yaw=yaw, frame_id="map", qz=math.sin(yaw / 2),
+                   qw=math.cos(yaw / 2))
+        self._seq += 1
+        return NavResult.SUCCEEDED
+
+    def look(self):
+        from objsearch.episode import Sighting
+
+        return Sighting(False)
+
+    def cancel(self):
+        pass
+
+    def clock(self):
+        return 0.0
+
+
+def _dry_run(world, priors, target, profile, xy, emit, seed):
+    """The first step of the search from ``xy`` through the same driver as a real run
+    (objsearch/episode.py): its plan and the goals it would send, nothing moved."""
+    from objsearch import episode
+    from objsearch.search import SearchLoop
+
+    loop = SearchLoop(world, priors, target, profile.config, profile.make_planner(), rng=seed, robot=profile.robot)
+
+    def shown(kind, **fields):
+        if kind in ("planned", "gave_up"):
+            emit(kind, **fields, **({"dry_run": True} if kind == "planned" else {}))
+
+    episode.run(loop, _DryBody(xy, emit), shown, max_steps=1)

@@ -8,13 +8,7 @@ from pathlib import Path
 
 import click
 
-from .options import (fail, handle_errors, note, overwrite_opt, parse_xy, priors_opt, profile_range, refuse_outputs, seed_opt,
-                      sensor_options)
-
-STRATEGY_HELP = ("paper, greedy, shubina, nearest, random, oracle-prior, uniform-prior (simulation references); add switches: paper+occlusion, paper+path, paper+bayes, "
-                 "paper+here, paper+rate, paper+joint (rate with rooms: joint), paper+ahead (lookahead), +support "
-                 "(calibrated eq. 2), +budget (go on past coverage).")
-
+from .options import fail, handle_errors, note, overwrite_opt, parse_xy, priors_opt, refuse_outputs, seed_opt
 
 def _start(ctx, param, value):
     if value is None or value in ("entrance", "home"):
@@ -27,84 +21,76 @@ protocol_opt = click.option(
     help="house: search every room in eq. (1) order; room: the paper's protocol, the search confined to the "
          "target's room from its entrance.")
 
-profile_opt = click.option("--profile", type=click.Path(dir_okay=False), default=None,
-                           help="Search profile YAML, or a shipped one by name: paper (the paper's settings), default "
-                                "(the best measured, docs/results.md) [default: default]; options below override it.")
+def _planner_help():
+    from objsearch.planners import planners_help
+
+    return planners_help()
 
 
-def search_options(f):
-    for o in reversed([
-        profile_opt,
-        click.option("--beta", type=float, default=None, callback=profile_range("search.beta"),
-                     help="beta of eq. (7), in [0, 1000] [both profiles: 1.0]."),
-        click.option("--sigma", type=float, default=None, callback=profile_range("search.sigma"),
-                     help="Best-segment threshold of eq. (9), in [0, 1] [both profiles: 0.9, relative]."),
-        click.option("--sigma-mode", type=click.Choice(["relative", "absolute"]), default=None,
-                     help="relative: p(segment) >= sigma * best segment's p; absolute: p(segment) > sigma (the paper) "
-                          "[both profiles: relative]."),
-        click.option("--coverage", "rho", type=float, default=None, callback=profile_range("search.rho"),
-                     help="rho: a room is covered when C(r) > rho, in (0, 1] [both profiles: 0.85]."),
-        click.option("--distance", type=click.Choice(["euclidean", "path"]), default=None, help="d(V) of eq. (7) [both profiles: euclidean]."),
-        click.option("--update", type=click.Choice(["halve", "bayes"]), default=None,
-                     help="halve: eq. (10); bayes: Bayes' rule with the miss rate [both profiles: halve]."),
-        click.option("--selection", type=click.Choice(["utility", "rate", "ahead"]), default=None,
-                     help="utility: eq. (7)-(9); rate: the segment with the most probability per second of robot "
-                          "time, one look at a time; ahead: the first look of the sequence with the least expected time "
-                          "to find over --horizon looks [default: rate; --profile paper: utility]."),
-        click.option("--rooms", type=click.Choice(["in_order", "joint"]), default=None,
-                     help="in_order: one room at a time in eq. (1)'s order; joint: with --selection rate, every room "
-                          "not yet covered competes at each look [both profiles: in_order]."),
-        click.option("--background-scale", type=float, default=None, callback=profile_range("search.background_scale"),
-                     help="lambda: eq. (2)'s room prior off objects is multiplied by it, in (0, 1] [both profiles: 1, the paper]."),
-        click.option("--horizon", type=click.IntRange(1, 10), default=None,
-                     help="With --selection ahead: looks planned ahead (E[T] over the sequence) [both profiles: 3]."),
-        click.option("--stop", type=click.Choice(["covered", "budget"]), default=None,
-                     help="covered: the paper's rule, the search ends when the rooms are covered; budget: go on with "
-                          "the updated map until found or --max-time-s [default: budget; --profile paper: covered]."),
-        click.option("--max-time-s", type=click.FloatRange(min=0, min_open=True), default=None,
-                     help="Robot time budget of a search [s] [default: 1800; --profile paper: none]."),
-        click.option("--calibration", type=click.Choice(["none", "support"]), default=None,
-                     help="none: eq. (2) as written; support: its two lines on one scale by the support model "
-                          "(docs/method.md) [default: support; --profile paper: none]."),
-        click.option("--p-detect", type=float, default=None, callback=profile_range("robot.p_detect"),
-                     help="Simulated detector: probability to detect a visible target, in [0, 1] [0.9]."),
-        click.option("--detect-s", type=float, default=None, callback=profile_range("robot.detect_s"),
-                     help="Seconds per look (detector run), in [0, 3600], for the simulator's clock and the rate "
-                          "selection [both profiles: 20]."),
-        click.option("--start", default="entrance", show_default=True, callback=_start,
-                     help="entrance (of eq. (1)'s first room, the same for every strategy), home, or X,Y[,YAW]."),
-    ]):
-        f = o(f)
-    return sensor_options(f)
+class _PlannerChoice(click.ParamType):
+    """A registered planner's name (objsearch/planners.py); the list comes from the registry."""
+
+    name = "planner"
+
+    def get_metavar(self, param, *args):
+        return "NAME"
+
+    def convert(self, value, param, ctx):
+        from objsearch.planners import planner_names
+
+        if value not in planner_names():
+            self.fail(f"unknown planner {value!r} (known: {', '.join(planner_names())})", param, ctx)
+        return value
 
 
-def with_profile(record: dict, profile: str | None) -> dict:
-    """``record`` with ``profile`` (the --profile given, or ``default``) after its ``strategy``: the
-    same strategy runs with different settings under each profile (``paper`` under the default
-    profile is the rate selection with a budget), so a record says which settings produced it."""
+def settings_options(multiple_planners=False, default_profile="default"):
+    """--profile, --planner and --set: the one way to choose a search's settings (objsearch/profile.py)."""
+    def deco(f):
+        opts = [
+            click.option("--profile", type=click.Path(dir_okay=False), default=None,
+                         help="Search profile YAML, or a shipped one by name: paper (the paper's method exactly), "
+                              f"default (the best measured, docs/results.md) [default: {default_profile}]. "
+                              "`objsearch profile show` prints one."),
+            click.option("--planner", "planners" if multiple_planners else "planner", type=_PlannerChoice(),
+                         multiple=multiple_planners, default=None,
+                         help="The planner [default: the profile's]" + ("; repeatable, one series each" if multiple_planners
+                                                                         else "") + ". " + _planner_help() + "."),
+            click.option("--set", "sets", multiple=True, metavar="SECTION.KEY=VALUE",
+                         help="Change one setting of the profile, e.g. --set planner.beta=2 --set stop.max_time_s=600 "
+                              "--set sensor.occlusion=true (repeatable; keys in docs/formats.md)."),
+        ]
+        for o in reversed(opts):
+            f = o(f)
+        return f
+    return deco
+
+
+start_opt = click.option("--start", default="entrance", show_default=True, callback=_start,
+                         help="Where the robot starts: entrance (of eq. (1)'s first room, the same for every planner), "
+                              "home, or X,Y[,YAW] (metres, yaw in radians).")
+
+
+def profile_from(kwargs, default_profile="default", planner=None):
+    """The :class:`~objsearch.profile.Profile` of --profile (a file, or a shipped name), --planner
+    and --set, popped from ``kwargs``; without --profile, the shipped ``default_profile``."""
+    from objsearch.profile import load_profile
+
+    path = kwargs.pop("profile", None)
+    sets = kwargs.pop("sets", ())
+    planner = kwargs.pop("planner", None) or planner
+    return load_profile(path or default_profile, sets, planner)
+
+
+def with_profile(record: dict, profile) -> dict:
+    """``record`` with the profile's name and its settings' digest after ``planner``: a record says
+    which settings produced it (``objsearch profile show`` prints them)."""
     out = {}
     for k, v in record.items():
         out[k] = v
-        if k == "strategy":
-            out["profile"] = profile or "default"
+        if k == "planner":
+            out["profile"] = profile.label()
+            out["settings"] = profile.with_planner(v).digest()
     return out
-
-
-def config_from(kwargs, default_profile="default"):
-    """(SearchConfig, RobotModel) from --profile (a file, or a shipped name: paper, default) and the
-    options that override it; without --profile, the shipped ``default_profile``."""
-    from objsearch.profile import load_profile, override
-
-    config, robot, _ = load_profile(kwargs.pop("profile", None) or default_profile)
-    return override(config, robot, **kwargs)
-
-
-def _pop_search(kwargs):
-    keys = ("profile", "beta", "sigma", "sigma_mode", "rho", "distance", "update", "selection", "rooms", "background_scale",
-            "calibration", "stop", "max_time_s", "horizon", "p_detect",
-            "detect_s",
-            "d_min_m", "d_max_m", "fov_deg", "segments", "robot_radius_m", "occlusion")
-    return {k: kwargs.pop(k) for k in keys if k in kwargs}
 
 
 @click.command("search")
@@ -114,13 +100,13 @@ def _pop_search(kwargs):
 @click.option("--placements", type=click.Path(dir_okay=False), default=None,
               help="Ground-truth placements [default: targets.yaml beside the world, if any].")
 @click.option("--index", type=click.IntRange(min=0), default=0, show_default=True, help="Which placement of the target (from 0).")
-@click.option("--strategy", default="paper", show_default=True, help=STRATEGY_HELP)
 @click.option("-o", "--output", required=True, type=click.Path(file_okay=False), help="Output folder.")
-@search_options
+@settings_options()
+@start_opt
 @seed_opt
 @overwrite_opt
 @handle_errors
-def search(world_yaml, priors, target, placements, index, strategy, output, start, seed, overwrite, **kwargs):
+def search(world_yaml, priors, target, placements, index, output, start, seed, overwrite, **kwargs):
     """The main job: heat map, goal list and a whole simulated search of a target in a world.
 
     \b
@@ -138,7 +124,6 @@ def search(world_yaml, priors, target, placements, index, strategy, output, star
     """
     import yaml
 
-    from objsearch.benchmark import parse_strategy
     from objsearch.fileio import atomic_text, dumps_record
     from objsearch.plotting import plot_probmap
     from objsearch.priors import load_priors
@@ -151,15 +136,15 @@ def search(world_yaml, priors, target, placements, index, strategy, output, star
 
     from .options import refuse_outputs
 
-    profile = kwargs.get("profile")
-    config, robot = config_from(_pop_search(kwargs))
-    base, config = parse_strategy(strategy, config)
+    profile_path = kwargs.get("profile")
+    profile = profile_from(kwargs)
+    config, robot = profile.config, profile.robot
     out = Path(output)
     target = normalise(target)
     stem = target.replace(' ', '_')
     refuse_outputs([out / f for f in (f"{stem}.yaml", f"{stem}.npy", "goals.yaml", "heatmap.png", "episode.png",
                                       "episode.json")] if str(output) != "-" else ["-"],
-                   [world_yaml, priors, placements, profile], overwrite)
+                   [world_yaml, priors, placements, profile_path], overwrite)
     p = load_priors(priors)
     world = load_world(world_yaml)
     p.check_target(target)
@@ -171,7 +156,7 @@ def search(world_yaml, priors, target, placements, index, strategy, output, star
         note(f"note: {n}")
     note("p(%s | room): %s" % (target, ", ".join(f"{r.room_id} {r.probability:.3f}" for r in pm.ranked_rooms)))
 
-    loop = SearchLoop(world, p, target, config, strategy=base, rng=seed, robot=robot)
+    loop = SearchLoop(world, p, target, config, profile.make_planner(), rng=seed, robot=robot)
     x, y, yaw = start_pose(world, start, start_room(world, p, target))
     step = loop.plan(x, y, yaw)
     sel = None
@@ -190,8 +175,9 @@ def search(world_yaml, priors, target, placements, index, strategy, output, star
                                  f"{index} is out of range (0..{len(cands) - 1})")
             pl = cands[index]
             trace = []
-            record = run_episode(world, p, pl, config, strategy=base, seed=seed, start=start, robot=robot, trace=trace)
-            record = with_profile({**record, "strategy": strategy}, profile)
+            record = run_episode(world, p, pl, config, profile.make_planner(), seed=seed, start=start, robot=robot,
+                                 trace=trace)
+            record = with_profile(record, profile)
             from objsearch.plotting import episode_overlays
 
             house, _ = build_probmap(world, p, target, all_rooms=True, sigma_m=config.sigma_m,
@@ -207,7 +193,7 @@ def search(world_yaml, priors, target, placements, index, strategy, output, star
             yaml.safe_dump({"goals": goal_list(sel, "map")}, fh, sort_keys=False)
     if record is not None:
         plot_probmap(episode[0], world, out / "episode.png", overlays=episode[1], sensor=config.sensor,
-                     overwrite=overwrite, title=f"{strategy}, profile {Path(profile).stem if profile else 'default'}: {target} "
+                     overwrite=overwrite, title=f"{profile.planner} planner ({profile.label()} profile): {target} "
                                                 f"{'found' if record['found'] else 'not found'} after "
                                                 f"{record['distance_m']:.1f} m, {record['segments']} segment{'' if record['segments'] == 1 else 's'}")
         with atomic_text(out / "episode.json", overwrite=overwrite) as fh:
@@ -251,9 +237,11 @@ def placements_for(world, path, targets, samples, seed):
               help="Placements YAML, or ProcTHOR receptacles.json to sample them on mapped supports.")
 @click.option("--targets", default=None, help="Comma-separated targets to keep (or to sample).")
 @click.option("--samples", type=click.IntRange(min=1), default=3, show_default=True, help="Sampled placements per target (receptacles.json).")
-@click.option("--strategy", "strategies", multiple=True, help=STRATEGY_HELP + " Repeatable [default: paper].")
 @click.option("--seeds", type=click.IntRange(min=1), default=1, show_default=True, help="Episodes per placement: seeds 0..N-1.")
-@click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True, help="Parallel processes.")
+@click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Worker processes of a local Dask cluster (1: this process).")
+@click.option("--scheduler", default=None, metavar="tcp://HOST:PORT",
+              help="Run the episodes on a running Dask scheduler instead of a local cluster.")
 @click.option("--keep-path", is_flag=True, help="Keep the driven path in each record.")
 @click.option("--trace", "trace_dir", type=click.Path(file_okay=False), default=None, help="Folder for a PNG per look of each episode and an animated episode.gif.")
 @click.option("--detector-model", type=click.Path(dir_okay=False), default=None,
@@ -261,28 +249,34 @@ def placements_for(world, path, targets, samples, seed):
 @click.option("--images", "images_dir", type=click.Path(file_okay=False), default=None,
               help="With --detector-model: IMAGES/TARGET/* show the target, IMAGES/background/* do not.")
 @protocol_opt
-@search_options
+@settings_options(multiple_planners=True)
+@start_opt
 @handle_errors
-def simulate(world_yaml, priors, placements, targets, samples, strategies, seeds, jobs, keep_path, trace_dir,
+def simulate(world_yaml, priors, placements, targets, samples, planners, seeds, jobs, scheduler, keep_path, trace_dir,
              detector_model, images_dir, protocol, start, **kwargs):
     """Simulated searches: one JSON Lines record per episode on stdout.
 
-    Each record: target, x, y, strategy, seed, found, distance_m, time_s, coverage, viewpoints,
-    segments, rooms_searched, spl (and first_room, shortest_m, success).
+    Each record: target, x, y, planner, profile, settings (the digest of the effective settings:
+    `objsearch profile show`), seed, found, distance_m, time_s, coverage, viewpoints, segments,
+    rooms_searched, spl (and first_room, shortest_m, success), in the order of the episodes.
 
     \b
     Examples:
       objsearch simulate examples/small_house/world.yaml --placements examples/small_house/targets.yaml \\
-        --strategy paper --strategy random --seeds 3 --jobs 2 > episodes.jsonl
+        --planner rate --planner random --seeds 3 --jobs 2 > episodes.jsonl
+      objsearch simulate examples/small_house/world.yaml --placements examples/small_house/targets.yaml \
+        --profile paper --set planner.beta=2 > paper_beta2.jsonl
       objsearch simulate examples/small_house/world.yaml --placements receptacles.json --targets cup,laptop --samples 5
     """
-    from objsearch import benchmark
+    from objsearch import engine
     from objsearch.fileio import dumps_record
     from objsearch.priors import load_priors
     from objsearch.world import load_world
 
-    profile = kwargs.get("profile")
-    config, robot = config_from(_pop_search(kwargs))
+    profile = profile_from(kwargs)
+    planners = list(planners) or [profile.planner]
+    for name in planners:
+        profile.with_planner(name).make_planner()  # every planner's settings checked before any episode
     p = load_priors(priors)
     world = load_world(world_yaml)
     from objsearch.errors import InputError
@@ -296,13 +290,11 @@ def simulate(world_yaml, priors, placements, targets, samples, strategies, seeds
         p.check_target(pl.target)
     if not pls:
         raise InputError(f"{placements}: placements: none of target(s) {', '.join(tlist or [])}: nothing to simulate")
-    strategies = list(strategies) or ["paper"]
-
     from .options import detail, progress as progress_bar
 
     def progress(i, n, rec):
         # which cup: the placement's position tells the three apart
-        text = (f"{rec['strategy']} {rec['target']} at ({rec['x']:g}, {rec['y']:g}) seed {rec['seed']}: "
+        text = (f"{rec['planner']} {rec['target']} at ({rec['x']:g}, {rec['y']:g}) seed {rec['seed']}: "
                 f"{'found' if rec['found'] else 'not found'}, {rec['distance_m']:.1f} m")
         bar.set_postfix_str(text, refresh=False)
         bar.update(1)
@@ -317,38 +309,48 @@ def simulate(world_yaml, priors, placements, targets, samples, strategies, seeds
 
         det = load_detector(detector_model, threshold=0.05)
         cameras = {t: ImageCamera.from_folder(det, images_dir, t) for t in sorted({pl.target for pl in pls})}
-    it = benchmark.iterate({"world": world}, {"world": pls}, p, config, robot, strategies, range(seeds), [start], jobs,
-                           keep_path=keep_path or bool(trace_dir), in_room=protocol == "room", cameras=cameras)
-    n = next(it)
-    with progress_bar(total=n, desc="simulate", unit="episode") as bar:
-        for i, rec in enumerate(it, 1):  # streamed: a pipeline sees each episode as soon as it ends
-            progress(i, n, rec)
-            rec.pop("world", None)
-            if trace_dir:
-                _trace(world, p, rec, config, robot, Path(trace_dir), protocol == "room")
-                if not keep_path:
-                    rec.pop("path", None)
-            # one write per record: a full disk or a closed pipe never sees half a line from us
-            sys.stdout.write(dumps_record(with_profile(rec, profile)) + "\n")
-            sys.stdout.flush()
+    source = engine.Source(str(world_yaml), world=str(world_yaml), inline=tuple(pls))
+    start_text = start if isinstance(start, str) else ",".join(map(str, start))
+    jobs_list = engine.make_jobs([source], {source.key: pls}, planners, range(seeds), [start_text])
+    settings = engine.Settings(priors, profile, in_room=protocol == "room", keep_path=keep_path or bool(trace_dir),
+                               cameras=cameras)
+    done = [0]
+
+    def on_record(rec):
+        done[0] += 1
+        progress(done[0], len(jobs_list), rec)
+        rec.pop("world", None)
+        rec.pop("episode", None)
+        if trace_dir:
+            _trace(world, p, rec, profile, Path(trace_dir), protocol == "room")
+            if not keep_path:
+                rec.pop("path", None)
+        # one write per record: a full disk or a closed pipe never sees half a line from us
+        sys.stdout.write(dumps_record(rec) + "\n")
+        sys.stdout.flush()
+
+    with progress_bar(total=len(jobs_list), desc="simulate", unit="episode") as bar:
+        # streamed in job order: a pipeline sees each episode as soon as those before it ended
+        engine.run(jobs_list, settings, workers=jobs, scheduler=scheduler, on_record=on_record, ordered=True,
+                   loaded={source.key: (world, pls)}, priors=p, on_start=note)
     _note_prior_gaps({world_yaml: world}, p)
 
 
-def _trace(world, priors, rec, config, robot, folder, in_room=False):
+def _trace(world, priors, rec, profile, folder, in_room=False):
     """Re-run an episode with its trace and draw one PNG per look."""
-    from objsearch.benchmark import parse_strategy
+    from objsearch.engine import _start_spec
     from objsearch.plotting import plot_episode_steps
     from objsearch.probmap import build_probmap
     from objsearch.simulation import Placement, run_episode
 
     pl = Placement(rec["target"], rec["x"], rec["y"])
-    base, cfg = parse_strategy(rec["strategy"], config)
+    prof = profile.with_planner(rec["planner"])
+    cfg = prof.config
     trace = []
-    start = rec["start"] if rec["start"] in ("entrance", "home") else tuple(float(v) for v in rec["start"].split(","))
-    run_episode(world, priors, pl, cfg, strategy=base, seed=rec["seed"], start=start, robot=robot, trace=trace,
-                in_room=in_room)
+    run_episode(world, priors, pl, cfg, prof.make_planner(), seed=rec["seed"], start=_start_spec(rec["start"]),
+                robot=prof.robot, trace=trace, in_room=in_room)
     house, _ = build_probmap(world, priors, rec["target"], all_rooms=True, sigma_m=cfg.sigma_m, background_scale=cfg.background_scale, calibration=cfg.calibration)
-    dest = folder / f"{rec['strategy']}_{rec['target']}_{rec['x']:g}_{rec['y']:g}_seed{rec['seed']}"
+    dest = folder / f"{rec['planner']}_{rec['target']}_{rec['x']:g}_{rec['y']:g}_seed{rec['seed']}"
     plot_episode_steps(house, world, rec, trace, pl, dest, cfg.sensor)
     note(f"trace: {dest}/ ({len(trace)} steps)")
 
@@ -366,7 +368,6 @@ def _trace(world, priors, rec, config, robot, folder, in_room=False):
               help="Report worlds the profile was tuned on (meta.tuned_on); the report's header then says so.")
 @click.option("--placements", "placement_files", multiple=True, type=click.Path(dir_okay=False),
               help="Placements per world, in the order of WORLDS [default: targets.yaml beside each world].")
-@click.option("--strategy", "strategies", multiple=True, help=STRATEGY_HELP + " Repeatable [default: paper, random].")
 @click.option("--seeds", type=click.IntRange(min=1), default=5, show_default=True)
 @click.option("--starts", default="entrance,home", show_default=True, help="Comma-separated: entrance, home.")
 @click.option("--jobs", type=click.IntRange(min=1), default=2, show_default=True,
@@ -379,25 +380,22 @@ def _trace(world, priors, rec, config, robot, folder, in_room=False):
 @click.option("--report", type=click.Path(dir_okay=False), default=None, help="Also write the Markdown report here (e.g. docs/results.md).")
 @click.option("--title", default=None, help="What the report's heading says the runs are [default: from --protocol].")
 @protocol_opt
-@search_options
+@settings_options(multiple_planners=True)
 @overwrite_opt
 @handle_errors
-def benchmark_cmd(worlds, priors, corpus_path, split, houses, allow_tuned, placement_files, strategies, seeds, starts, jobs,
-                  scheduler, resume, output, report, title, protocol, overwrite, start, **kwargs):
-    """Many searches (worlds x placements x strategies x seeds x starts) in parallel, and summary
+def benchmark_cmd(worlds, priors, corpus_path, split, houses, allow_tuned, placement_files, planners, seeds, starts, jobs,
+                  scheduler, resume, output, report, title, protocol, overwrite, **kwargs):
+    """Many searches (worlds x placements x planners x seeds x starts) in parallel, and summary
     tables laid out like the paper's Tables I and III, with distance and time distributions.
 
     \b
     Example (docs/results.md itself is regenerated by benchmarks/results.sh):
-      objsearch benchmark examples/small_house/world.yaml --strategy paper --strategy random \\
+      objsearch benchmark examples/small_house/world.yaml --planner rate --planner random \\
         --seeds 5 --jobs 2 -o results/ --report results/report.md
     """
     import signal
     import time
 
-    if click.get_current_context().get_parameter_source("start") != click.core.ParameterSource.DEFAULT:
-        raise click.UsageError("benchmark takes --starts entrance,home (every episode from each); --start is for "
-                               "search and simulate")
     out_dir = Path(output)
     inputs = list(worlds) + list(placement_files) + [priors, kwargs.get("profile"), corpus_path]
     refuse_outputs([out_dir / f for f in ("episodes.jsonl", "summary.csv", "summary.md", "distributions.png")],
@@ -408,13 +406,12 @@ def benchmark_cmd(worlds, priors, corpus_path, split, houses, allow_tuned, place
     from objsearch.corpus import holdout_check
     from objsearch.fileio import atomic_text, dumps_record
     from objsearch.priors import load_priors
-    from objsearch.profile import load_profile
 
     from .options import progress
 
     profile_path = kwargs.get("profile")
-    profile_meta = load_profile(profile_path)[2]
-    config, robot = config_from(_pop_search(kwargs))
+    profile = profile_from(kwargs)
+    profile_meta = profile.meta
     p = load_priors(priors)
     sources, split_note = world_sources(worlds, placement_files, corpus_path, split, houses)
     out = Path(output)
@@ -424,20 +421,20 @@ def benchmark_cmd(worlds, priors, corpus_path, split, houses, allow_tuned, place
         for pl in pls[key]:
             p.check_target(pl.target)
     holdout_note = holdout_check(profile_meta, pls, allow_tuned, profile_path or "the paper profile")
-    strategies = list(strategies) or ["paper", "random"]
-    for s in strategies:
-        benchmark.parse_strategy(s, config)
+    planners = list(dict.fromkeys(planners or [profile.planner, "random"]))
+    for name in planners:
+        profile.with_planner(name).make_planner()  # every planner's settings checked before any episode
     start_list = [s.strip() for s in starts.split(",") if s.strip()] if protocol == "house" else ["entrance"]
     for s in start_list:
         if s not in ("entrance", "home"):
             raise click.BadParameter(f"expected entrance or home, got {s!r}", param_hint="--starts")
-    jobs_list = engine.make_jobs(sources, pls, strategies, range(seeds), start_list)
+    jobs_list = engine.make_jobs(sources, pls, planners, range(seeds), start_list)
     ids = [j.id for j in jobs_list]
     done = engine.read_done(episodes_path, set(ids)) if resume else {}
     todo = [j for j in jobs_list if j.id not in done]
     if resume:
         note(f"resume: {len(done)} of {len(jobs_list)} episodes already in {episodes_path}, {len(todo)} to run")
-    settings = engine.Settings(priors, config, robot, in_room=protocol == "room")
+    settings = engine.Settings(priors, profile, in_room=protocol == "room")
     out.mkdir(parents=True, exist_ok=True)
     with atomic_text(episodes_path, overwrite=True) as fh:  # the kept episodes, without a cut last line
         for r in done.values():
@@ -476,13 +473,13 @@ def benchmark_cmd(worlds, priors, corpus_path, split, houses, allow_tuned, place
         summ.to_csv(fh, index=False, float_format="%.4f")
     benchmark.plot_distributions(records, out / "distributions.png", overwrite=True)
     per_house = None
-    if len(pls) > 1 and "random" in strategies:
+    if len(pls) > 1 and "random" in planners:
         per_house = out / "per_house.png"
         benchmark.plot_per_house(records, per_house)
     cmd = " ".join(["objsearch"] + [a for a in sys.argv[1:] if a != "--resume"])  # a resumed run equals this one
     where = f"{len(todo)} episodes run in {elapsed:.0f} s" + (f" ({len(done) - len(todo)} resumed)" if resume else "")
     where += f" on {'the Dask scheduler ' + scheduler if scheduler else f'{jobs} local worker process(es)'}"
-    md = render_report(records, summ, cmd, elapsed, jobs, config, robot, out / "distributions.png", report, protocol, title,
+    md = render_report(records, summ, cmd, elapsed, jobs, profile, out / "distributions.png", report, protocol, title,
                        notes=[n for n in (split_note, holdout_note) if n], corpus=bool(corpus_path), run_line=where,
                        per_house=per_house)
     with atomic_text(out / "summary.md", overwrite=True) as fh:
@@ -538,7 +535,7 @@ def world_set(worlds, placement_files, corpus_path, split, houses):
     return ws, pls, line
 
 
-def render_report(records, summ, cmd, elapsed, jobs, config, robot, plot_path, report_path, protocol="house", title=None,
+def render_report(records, summ, cmd, elapsed, jobs, profile, plot_path, report_path, protocol="house", title=None,
                   notes=(), corpus=False, run_line=None, per_house=None):
     import os
 
@@ -553,13 +550,10 @@ def render_report(records, summ, cmd, elapsed, jobs, config, robot, plot_path, r
         f"Regenerate with:\n\n```bash\n{cmd}\n```\n",
         *[n + "\n" for n in notes],
         (f"{len(records)} episodes; {run_line}." if run_line else f"{len(records)} episodes in {elapsed:.0f} s with {jobs} processes.")
-        + f" Settings: beta {config.beta}, sigma {config.sigma} "
-        f"({config.sigma_mode}), rho {config.rho}, distance {config.distance}, update {config.update}, "
-        f"selection {config.selection}, background scale {config.background_scale}, occlusion {config.sensor.occlusion}; "
-        f"robot {robot.speed_mps} m/s, {robot.turn_radps} rad/s, {robot.detect_s:g} s per look; simulated detector "
-        f"p_detect {robot.p_detect}.",
+        + f" Profile `{profile.label()}` (settings {profile.digest()}; `objsearch profile show --profile "
+        f"{profile.name}` prints them); every planner keeps the profile's other settings.",
         "",
-        "## All strategies and starts (means)",
+        "## All planners and starts (means)",
         "",
         benchmark.markdown_table(summ),
         "",
@@ -585,9 +579,9 @@ def render_report(records, summ, cmd, elapsed, jobs, config, robot, plot_path, r
                           benchmark.by_world_kind(records, start), ""]
             bt = benchmark.between_table(records, start)
             if bt:
-                lines += [f"### Between the reference strategies (start: {start})", "",
-                          "0 = as `uniform-prior` (the planner with no priors), 1 = as `oracle-prior` (the planner given "
-                          "a heat map with all mass at the true target): (uniform − strategy) / (uniform − oracle) of "
+                lines += [f"### Between the reference planners (start: {start})", "",
+                          "0 = as `uniform` (the planner with no priors), 1 = as `oracle` (the planner given "
+                          "a heat map with all mass at the true target): (uniform − planner) / (uniform − oracle) of "
                           "the means over the same episodes, with a house-clustered 95 % interval. Above 1 beats the "
                           "oracle's planner; below 0 the priors hurt.", "", bt, ""]
             ci = benchmark.ratio_intervals(records, start) if len(houses) == 1 else ""
@@ -598,13 +592,13 @@ def render_report(records, summ, cmd, elapsed, jobs, config, robot, plot_path, r
             if len(fr):
                 lines += [f"### Episodes whose target is in the first room searched (start: {start})", "",
                           "The paper's setting, the target in the room searched first: the episodes (placement and seed) "
-                          "in which every strategy of the run searched the target's room first, the same episodes "
+                          "in which every planner of the run searched the target's room first, the same episodes "
                           "in every row.", "",
                           benchmark.markdown_table(fr), ""]
-            for strategy in ("paper", "paper+rate"):
-                pt = benchmark.per_target(records, strategy, start)
+            for planner in dict.fromkeys(r["planner"] for r in records if r["planner"] not in ("random", "oracle", "uniform")):
+                pt = benchmark.per_target(records, planner, start)
                 if len(pt):
-                    lines += [f"### {strategy}, per target (start: {start})", "", benchmark.markdown_table(pt), ""]
+                    lines += [f"### {planner}, per target (start: {start})", "", benchmark.markdown_table(pt), ""]
     lines += [f"![distributions]({plot_rel})", ""]
     if per_house:
         rel = os.path.relpath(per_house, Path(report_path).parent) if report_path else Path(per_house).name

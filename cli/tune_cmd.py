@@ -9,7 +9,7 @@ from pathlib import Path
 import click
 
 from .options import handle_errors, note, overwrite_opt, priors_opt, progress, refuse_outputs
-from .search_cmd import _pop_search, config_from, search_options
+from .search_cmd import profile_from, settings_options, start_opt
 
 
 @click.command("tune-beta")
@@ -27,8 +27,10 @@ from .search_cmd import _pop_search, config_from, search_options
               help="Further seeds (not used to fit) to compare beta* with beta = 0, 1 and the grid's best.")
 @click.option("--measurements", type=click.Path(dir_okay=False), default=None,
               help="Fit measured data instead: CSV with at least beta,target,distance_m.")
-@click.option("--strategy", default="paper", show_default=True, help="Strategy whose beta is tuned (paper, or with switches).")
-@click.option("--jobs", type=click.IntRange(min=1), default=2, show_default=True)
+@click.option("--jobs", type=click.IntRange(min=1), default=2, show_default=True,
+              help="Worker processes of a local Dask cluster (1: this process).")
+@click.option("--scheduler", default=None, metavar="tcp://HOST:PORT",
+              help="Run the episodes on a running Dask scheduler instead of a local cluster.")
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="Profile YAML to write (the input profile with beta*).")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, help="PNG of the data and the fitted curve.")
 @click.option("--report", type=click.Path(dir_okay=False), default=None, help="Markdown report (fit and held-out evaluation).")
@@ -38,11 +40,12 @@ from .search_cmd import _pop_search, config_from, search_options
                                              "the result equals an uninterrupted run's.")
 @click.option("--force", is_flag=True, help="Write beta* even when the fit explains almost nothing (R^2 < 0.2, no minimum, "
                                             "outside the grid) or loses on the held-out seeds.")
-@search_options
+@settings_options(default_profile="paper")
+@start_opt
 @overwrite_opt
 @handle_errors
-def tune_beta(worlds, priors, corpus_path, houses, placement_files, betas, seeds, holdout_seeds, measurements, strategy, jobs,
-              output, plot_path, report, episodes_path, resume, force, overwrite, start, **kwargs):
+def tune_beta(worlds, priors, corpus_path, houses, placement_files, betas, seeds, holdout_seeds, measurements, jobs,
+              scheduler, output, plot_path, report, episodes_path, resume, force, overwrite, start, **kwargs):
     """Tune beta of U = p(V) (1 + beta / d(V)) with scipy's least_squares(method='lm').
 
     Runs simulated searches over a grid of beta x placements x seeds (at least 100 points), fits
@@ -58,20 +61,19 @@ def tune_beta(worlds, priors, corpus_path, houses, placement_files, betas, seeds
     import numpy as np
     import pandas as pd
 
-    from objsearch import benchmark
+    from objsearch import benchmark, engine
     from objsearch.errors import InputError
     from objsearch.fileio import atomic_text
     from objsearch.profile import save_profile
     from objsearch.tuning import fit_beta, parse_grid, plot_fit
 
-    profile = kwargs.get("profile")
-    inputs = list(worlds) + list(placement_files) + [priors, profile, measurements, corpus_path]
+    inputs = list(worlds) + list(placement_files) + [priors, kwargs.get("profile"), measurements, corpus_path]
     refuse_outputs([output, plot_path, report], inputs, overwrite)
     episodes = None
     if not measurements:
         episodes = Path(episodes_path) if episodes_path else Path(output).with_suffix(".episodes.jsonl")
         refuse_outputs([episodes], inputs + [output, plot_path, report], overwrite or resume)
-    config, robot = config_from(_pop_search(kwargs), default_profile="paper")  # beta belongs to eq. (7)
+    profile = profile_from(kwargs, default_profile="paper")  # beta belongs to eq. (7)
     rows = None
     evaluation = None
     if measurements:
@@ -80,15 +82,21 @@ def tune_beta(worlds, priors, corpus_path, houses, placement_files, betas, seeds
     else:
         if not worlds and not corpus_path:
             raise click.UsageError("give WORLD files or --corpus to simulate, or --measurements FILE.csv")
-        if config.selection in ("rate", "ahead"):
-            raise InputError("search.selection: rate has no beta to tune (it weighs probability by the robot's "
-                             "time, not by eq. (7)); tune with selection: utility")
+        from objsearch.planners import accepted
+
+        if "beta" not in accepted(profile.planner, profile.params):
+            raise InputError(f"planner {profile.planner} has no beta to tune (only eq. (7)'s utility planner has); "
+                             "tune with --planner utility")
         from objsearch.priors import load_priors
 
         p = load_priors(priors)
-        from .search_cmd import world_set
+        from .search_cmd import world_sources
 
-        ws, pls, _ = world_set(worlds, placement_files, corpus_path, "tune", houses)  # tuning reads only `tune`
+        sources, _ = world_sources(worlds, placement_files, corpus_path, "tune", houses)  # tuning reads only `tune`
+        loaded = {src.key: src.load() for src in sources}
+        ws = {k: v[0] for k, v in loaded.items()}
+        pls = {k: v[1] for k, v in loaded.items()}
+        start_text = start if isinstance(start, str) else ",".join(map(str, start))
         grid = parse_grid(betas)
         per_seed = sum(len(v) for v in pls.values())
         n_points = len(grid) * per_seed * seeds
@@ -104,9 +112,12 @@ def tune_beta(worlds, priors, corpus_path, houses, placement_files, betas, seeds
                 for b, seed in todo:
                     out = stream.done(b, seed)
                     if not out:
-                        cfg = replace(config, beta=b)
-                        out = benchmark.run(ws, pls, p, cfg, robot, [strategy], [seed], [start], jobs,
-                                            progress=lambda i, n, r: (stream.add(r, b, what), bar.update(1)))
+                        settings = engine.Settings(priors, replace(profile, params={**profile.params, "beta": b}))
+                        out = []
+                        engine.run(engine.make_jobs(sources, pls, [profile.planner], [seed], [start_text]), settings,
+                                   workers=jobs, scheduler=scheduler, ordered=True, loaded=loaded, priors=p,
+                                   on_record=lambda r: (r.pop("episode", None), out.append(r), stream.add(r, b, what),
+                                                        bar.update(1)))
                     recs.extend(out)
             # one order whatever was resumed: the fit sees the same rows as an uninterrupted run
             df = pd.DataFrame(recs)
@@ -160,7 +171,8 @@ def tune_beta(worlds, priors, corpus_path, houses, placement_files, betas, seeds
                             "worlds": list(ws)}
     if evaluation:
         meta["held_out"] = [{k: _sig(v, 5) for k, v in e.items()} for e in evaluation]
-    save_profile(replace(config, beta=round(float(chosen), 4)), robot, output, meta=meta, overwrite=overwrite)
+    save_profile(replace(profile, params={**profile.params, "beta": round(float(chosen), 4)}, meta=meta), output,
+                 overwrite=overwrite)
     if plot_path:
         plot_fit(rows["beta"].to_numpy(float), rows["distance_m"].to_numpy(float), fit, plot_path, overwrite=overwrite,
                  groups=groups)
@@ -183,7 +195,7 @@ def read_measurements(path):
     import pandas as pd
 
     from objsearch.errors import InputError
-    from objsearch.profile import check_value
+    from objsearch.planners import _BETA
 
     try:
         df = pd.read_csv(path, dtype=str, keep_default_na=False)
@@ -200,7 +212,7 @@ def read_measurements(path):
             bv, dv = float(b), float(d)
         except ValueError:
             raise InputError(f"{path}: row {i}: beta/distance_m: expected numbers, got {b!r}, {d!r}") from None
-        betas.append(check_value("search.beta", bv, f"{path}: row {i}: beta"))
+        betas.append(_BETA.check("beta", bv, f"{path}: row {i}"))
         if not math.isfinite(dv) or not 0 <= dv <= 1e6:
             raise InputError(f"{path}: row {i}: distance_m: expected a distance in [0, 1e6] m, got {d!r}")
         dists.append(dv)
@@ -219,7 +231,7 @@ class EpisodeStream:
     loses nothing; ``--resume`` reuses every complete (beta, seed) set. The file is a log, not a
     result: a line cut by a kill is dropped on resume."""
 
-    KEY = ("beta", "seed", "world", "target", "x", "y", "strategy")
+    KEY = ("beta", "seed", "world", "target", "x", "y", "planner")
 
     def __init__(self, path, resume, per_seed):
         from objsearch.fileio import read_log

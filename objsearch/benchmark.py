@@ -1,32 +1,11 @@
-"""Many simulated searches (worlds × placements × strategies × seeds × starts) and their summary
+"""Many simulated searches (worlds × placements × planners × seeds × starts) and their summary
 tables, laid out like Tables I and III of the paper (METHOD.md §6)."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import replace
-from typing import Callable
 
 import numpy as np
-
-from .errors import InputError
-from .search import STRATEGIES, SearchConfig
-
-#: extension switches that can follow a strategy name: ``paper+occlusion+path``
-#: [s] the time budget of the ``+budget`` switch when the profile sets none: half an hour of robot time
-DEFAULT_BUDGET_S = 1800.0
-
-SWITCHES = {
-    "occlusion": lambda c: replace(c, sensor=replace(c.sensor, occlusion=True)),
-    "path": lambda c: replace(c, distance="path"),
-    "bayes": lambda c: replace(c, update="bayes"),
-    "here": lambda c: replace(c, look_from_here=True),
-    "rate": lambda c: replace(c, selection="rate"),
-    "joint": lambda c: replace(c, selection="ahead" if c.selection == "ahead" else "rate", rooms="joint"),
-    "ahead": lambda c: replace(c, selection="ahead"),
-    "support": lambda c: replace(c, calibration="support"),
-    "budget": lambda c: replace(c, stop="budget", max_time_s=c.max_time_s or DEFAULT_BUDGET_S),
-}
 
 #: the paper's averages (Hernandez et al. 2020): Table I (method, simulated home), Table III (random baseline)
 PAPER = {
@@ -34,98 +13,6 @@ PAPER = {
     "random": {"time_s": 395.31, "distance_m": 4.41, "coverage": 0.28, "viewpoints": 2.16, "segments": 9.09},
 }
 METRICS = ("found", "time_s", "distance_m", "coverage", "viewpoints", "segments", "rooms_searched", "spl")
-
-
-def parse_strategy(name: str, config: SearchConfig) -> tuple[str, SearchConfig]:
-    """``paper+occlusion+bayes`` → ("paper", config with those switches on)."""
-    base, *switches = name.split("+")
-    if base not in STRATEGIES:
-        raise InputError(f"strategy: unknown {base!r} (known: {', '.join(STRATEGIES)}; switches: {', '.join(SWITCHES)})")
-    for s in switches:
-        if s not in SWITCHES:
-            raise InputError(f"strategy {name!r}: unknown switch {s!r} (known: {', '.join(SWITCHES)})")
-        config = SWITCHES[s](config)
-    return base, config
-
-
-_SHARED: dict = {}
-
-
-def _run(job):
-    from .simulation import run_episode
-
-    wkey, pl, strategy, seed, start = job
-    world = _SHARED["worlds"][wkey]
-    base, cfg = parse_strategy(strategy, _SHARED["config"])
-    cameras = _SHARED.get("cameras") or {}
-    rec = run_episode(world, _SHARED["priors"], pl, cfg, strategy=base, seed=seed, start=start, robot=_SHARED["robot"],
-                      in_room=_SHARED.get("in_room", False), camera=cameras.get(pl.target))
-    rec["strategy"] = strategy
-    rec["world"] = wkey
-    rec["start"] = start if isinstance(start, str) else ",".join(map(str, start))
-    if not _SHARED.get("keep_path"):
-        rec.pop("path", None)
-    return rec
-
-
-def _worker_signals():
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-
-
-def _terminated(signum, frame):
-    raise SystemExit(128 + signum)
-
-
-def iterate(worlds: dict, placements: dict, priors, config, robot, strategies, seeds, starts=("entrance",), jobs=1,
-            keep_path=False, in_room=False, cameras: dict | None = None):
-    """Episodes for every combination, yielded in job order as they finish (for streaming output).
-
-    ``worlds`` and ``placements`` are keyed by world name. Workers are forked, so worlds and priors
-    are shared, not pickled. ``in_room``: the paper's protocol (search confined to the target's room,
-    from its entrance). ``cameras``: target → :class:`~objsearch.simulation.ImageCamera`.
-    """
-    for s in strategies:
-        parse_strategy(s, config)
-    _SHARED.update(worlds=worlds, priors=priors, config=config, robot=robot, keep_path=keep_path, in_room=in_room,
-                   cameras=cameras)
-    job_list = [(w, pl, s, seed, start) for w in worlds for start in starts for s in strategies
-                for pl in placements[w] for seed in seeds]
-    yield len(job_list)
-    if jobs > 1:
-        from multiprocessing import get_context
-
-        import signal
-
-        # Ctrl-C and SIGTERM are the parent's to handle: it stops the pool (whose exit terminates
-        # the workers), so no worker prints a KeyboardInterrupt or BrokenPipeError traceback
-        previous = signal.getsignal(signal.SIGTERM)
-        if previous in (signal.SIG_DFL, None):
-            signal.signal(signal.SIGTERM, _terminated)
-        try:
-            with get_context("fork").Pool(jobs, initializer=_worker_signals) as pool:
-                yield from pool.imap(_run, job_list, chunksize=1)
-        finally:
-            if previous in (signal.SIG_DFL, None):
-                signal.signal(signal.SIGTERM, previous)
-    else:
-        yield from map(_run, job_list)
-
-
-def run(worlds: dict, placements: dict, priors, config, robot, strategies, seeds, starts=("entrance",), jobs=1,
-        keep_path=False, progress: Callable[[int, int, dict], None] | None = None, in_room=False,
-        cameras: dict | None = None) -> list[dict]:
-    """All episodes of :func:`iterate` as a list; ``progress(i, n, record)`` after each."""
-    it = iterate(worlds, placements, priors, config, robot, strategies, seeds, starts, jobs, keep_path, in_room, cameras)
-    n = next(it)
-    out = []
-    for i, rec in enumerate(it, 1):
-        out.append(rec)
-        if progress:
-            progress(i, n, rec)
-    return out
 
 
 def mean_ci(x) -> tuple[float, float]:
@@ -138,7 +25,7 @@ def mean_ci(x) -> tuple[float, float]:
     return float(x.mean()), float(1.96 * x.std(ddof=1) / math.sqrt(len(x)))
 
 
-def summary(records: list[dict], by=("start", "strategy")):
+def summary(records: list[dict], by=("start", "planner")):
     """A pandas DataFrame of the metrics' means per group (and ``n``)."""
     import pandas as pd
 
@@ -161,9 +48,13 @@ def markdown_table(df, floatfmt=".2f") -> str:
     return "\n".join(lines)
 
 
+#: planners that are baselines or references, not a method to compare with the paper's Table I
+REFERENCE_PLANNERS = ("random", "oracle", "uniform")
+
+
 def _paper_variants(df) -> list[str]:
-    """The run's ``paper`` strategies (``paper``, ``paper+rate``, ...) in the order they appear."""
-    return [s for s in dict.fromkeys(df.strategy) if s.split("+")[0] == "paper"] if len(df) else []
+    """The run's planners that are methods (not ``random`` or a reference), in the order they appear."""
+    return [s for s in dict.fromkeys(df.planner) if s not in REFERENCE_PLANNERS] if len(df) else []
 
 
 def paper_comparison(records, start="entrance", where="this house") -> str:
@@ -175,11 +66,11 @@ def paper_comparison(records, start="entrance", where="this house") -> str:
     keys = list(PAPER["paper"])
     variants = _paper_variants(df)
 
-    def means(strategy):
-        sub = df[df.strategy == strategy] if len(df) else df
+    def means(planner):
+        sub = df[df.planner == planner] if len(df) else df
         return {k: sub[k].mean() if len(sub) else math.nan for k in keys}
 
-    rows = [{"": f"{s} (objsearch, {where})", **means(s)} for s in variants or ["paper"]]
+    rows = [{"": f"{s} (objsearch, {where})", **means(s)} for s in variants]
     rows.append({"": "paper (paper, Table I)", **PAPER["paper"]})
     rows.append({"": f"random (objsearch, {where})", **means("random")})
     rows.append({"": "random (paper, Table III)", **PAPER["random"]})
@@ -200,14 +91,14 @@ def ratio_intervals(records, start="entrance", keys=("time_s", "distance_m", "se
     import pandas as pd
 
     df = pd.DataFrame([r for r in records if r.get("start") == start])
-    if not len(df) or "random" not in set(df.strategy):
+    if not len(df) or "random" not in set(df.planner):
         return ""
     pair = [c for c in ("world", "target", "x", "y", "seed") if c in df.columns]
-    base = df[df.strategy == "random"][pair + list(keys)]
+    base = df[df.planner == "random"][pair + list(keys)]
     rng = np.random.default_rng(seed)
     rows = []
     for s in _paper_variants(df):
-        joined = df[df.strategy == s][pair + list(keys)].merge(base, on=pair, suffixes=("", "_random"))
+        joined = df[df.planner == s][pair + list(keys)].merge(base, on=pair, suffixes=("", "_random"))
         if not len(joined):
             continue
         idx = rng.integers(0, len(joined), (n_boot, len(joined)))
@@ -238,37 +129,37 @@ def _group_means(rows, by, sort):
 
 
 def first_room_subset(records, start="entrance"):
-    """Means per strategy over the episodes in which *every* strategy of the run searched the
+    """Means per planner over the episodes in which *every* planner of the run searched the
     target's room first (the paper's setting: the target is in the room searched), so that each
     row averages the same placements and seeds.
 
-    An episode is (world, target, x, y, seed) at ``start``; it counts when each strategy has a
-    record of it whose ``first_room`` is its ``target_room``. Each strategy's own subset would not
-    do: ``random``'s first room is its own shuffle and ``oracle-prior``'s always the target's, so
+    An episode is (world, target, x, y, seed) at ``start``; it counts when each planner has a
+    record of it whose ``first_room`` is its ``target_room``. Each planner's own subset would not
+    do: ``random``'s first room is its own shuffle and ``oracle``'s always the target's, so
     the rows would average different, differently hard placements.
     """
     rows = [r for r in records if r.get("start") == start]
-    strategies = set(r.get("strategy") for r in rows)
+    planners = set(r.get("planner") for r in rows)
     first = {}
     for r in rows:
         hit = r.get("target_room") is not None and r.get("target_room") == r.get("first_room")
-        first.setdefault(_episode_key(r), {})[r.get("strategy")] = hit
-    same = {k for k, hits in first.items() if set(hits) == strategies and all(hits.values())}
-    return _group_means([r for r in rows if _episode_key(r) in same], "strategy", sort=False)
+        first.setdefault(_episode_key(r), {})[r.get("planner")] = hit
+    same = {k for k, hits in first.items() if set(hits) == planners and all(hits.values())}
+    return _group_means([r for r in rows if _episode_key(r) in same], "planner", sort=False)
 
 
 def _episode_key(r):
     return tuple(r.get(c) for c in ("world", "target", "x", "y", "seed"))
 
 
-def per_target(records, strategy="paper", start="entrance"):
-    """Means per target for one strategy and start."""
-    rows = [r for r in records if r.get("strategy") == strategy and r.get("start") == start]
+def per_target(records, planner="paper", start="entrance"):
+    """Means per target for one planner and start."""
+    rows = [r for r in records if r.get("planner") == planner and r.get("start") == start]
     return _group_means(rows, "target", sort=True)
 
 
 def distribution_groups(records):
-    """Box-plot groups per (start, strategy), in first-seen order: ``(label, found, n_missed)``.
+    """Box-plot groups per (start, planner), in first-seen order: ``(label, found, n_missed)``.
 
     ``found`` holds the records of the episodes that found the target. A search that gave up ran
     until its rooms were covered (or its budget ran out): mixing its distance into the same box
@@ -276,13 +167,13 @@ def distribution_groups(records):
     """
     groups: dict[tuple, list] = {}
     for r in records:
-        groups.setdefault((r.get("start"), r.get("strategy")), []).append(r)
+        groups.setdefault((r.get("start"), r.get("planner")), []).append(r)
     return [(f"{s}\n{st}", [r for r in rs if r.get("found")], sum(1 for r in rs if not r.get("found")))
             for (st, s), rs in groups.items()]
 
 
 def plot_distributions(records, path, overwrite=True):
-    """Box plots of distance and time per strategy (and start), found episodes only."""
+    """Box plots of distance and time per planner (and start), found episodes only."""
     from matplotlib.lines import Line2D
 
     from .plotting import _plt, _save
@@ -304,7 +195,7 @@ def plot_distributions(records, path, overwrite=True):
     axes[0].invert_yaxis()
     axes[1].legend([Line2D([], [], color="C1"), Line2D([], [], marker="^", color="green", linestyle="none")],
                    ["median", "mean"], fontsize=7, loc="lower right")
-    fig.suptitle("objsearch benchmark: episodes that found the target, per strategy and start", fontsize=10)
+    fig.suptitle("objsearch benchmark: episodes that found the target, per planner and start", fontsize=10)
     _save(fig, path, 130, overwrite, bottom=0.15, left=0.33)
 
 
@@ -318,7 +209,7 @@ PAIR = ("world", "target", "x", "y", "seed", "start")
 def cluster_bootstrap(a_sums, b_sums, n_boot=N_BOOT, rng=None) -> np.ndarray:
     """Bootstrap samples of Σ a / Σ b, resampling clusters (houses) with replacement.
 
-    ``a_sums[h]`` and ``b_sums[h]`` are house h's totals over its paired episodes (strategy and
+    ``a_sums[h]`` and ``b_sums[h]`` are house h's totals over its paired episodes (planner and
     reference), so a resample's ratio of means is the ratio of its houses' summed totals.
     """
     a, b = np.asarray(a_sums, float), np.asarray(b_sums, float)
@@ -328,15 +219,15 @@ def cluster_bootstrap(a_sums, b_sums, n_boot=N_BOOT, rng=None) -> np.ndarray:
         return a[idx].sum(axis=1) / b[idx].sum(axis=1)
 
 
-def paired_house_sums(records, strategy, reference="random", start=None, keys=("distance_m",)):
-    """(houses, {key: (sums of strategy, sums of reference)}, pairs) over episodes paired by world,
+def paired_house_sums(records, planner, reference="random", start=None, keys=("distance_m",)):
+    """(houses, {key: (sums of planner, sums of reference)}, pairs) over episodes paired by world,
     placement, seed and start."""
     import pandas as pd
 
     df = pd.DataFrame([r for r in records if start is None or r.get("start") == start])
     pair = [c for c in PAIR if c in df.columns]
-    base = df[df.strategy == reference][pair + list(keys)]
-    joined = df[df.strategy == strategy][pair + list(keys)].merge(base, on=pair, suffixes=("", "_ref"))
+    base = df[df.planner == reference][pair + list(keys)]
+    joined = df[df.planner == planner][pair + list(keys)].merge(base, on=pair, suffixes=("", "_ref"))
     g = joined.groupby("world", sort=True)
     sums = {k: (g[k].sum().to_numpy(float), g[k + "_ref"].sum().to_numpy(float)) for k in keys}
     return list(g.groups), sums, len(joined)
@@ -344,12 +235,12 @@ def paired_house_sums(records, strategy, reference="random", start=None, keys=("
 
 def cluster_ratio_table(records, start="entrance", keys=("distance_m", "time_s", "segments"), reference="random",
                         n_boot=N_BOOT, seed=0) -> str:
-    """Every strategy's mean / ``reference``'s with a house-clustered 95 % interval, as Markdown."""
+    """Every planner's mean / ``reference``'s with a house-clustered 95 % interval, as Markdown."""
     import pandas as pd
 
-    strategies = [s for s in dict.fromkeys(r["strategy"] for r in records if r.get("start") == start) if s != reference]
+    planners = [s for s in dict.fromkeys(r["planner"] for r in records if r.get("start") == start) if s != reference]
     rows = []
-    for s in strategies:
+    for s in planners:
         houses, sums, n = paired_house_sums(records, s, reference, start, keys)
         if not n:
             continue
@@ -364,14 +255,14 @@ def cluster_ratio_table(records, start="entrance", keys=("distance_m", "time_s",
 
 
 def success_table(records, start="entrance") -> str:
-    """Per strategy: episodes, houses, found, success, SPL, and SPL over episodes with ℓ > 0."""
+    """Per planner: episodes, houses, found, success, SPL, and SPL over episodes with ℓ > 0."""
     import pandas as pd
 
     df = pd.DataFrame([r for r in records if r.get("start") == start])
     rows = []
-    for s, sub in df.groupby("strategy", sort=False):
+    for s, sub in df.groupby("planner", sort=False):
         far = sub[sub["shortest_m"].fillna(0) > 0] if "shortest_m" in sub else sub.iloc[:0]
-        rows.append({"strategy": s, "n": len(sub), "houses": sub["world"].nunique(), "found": sub["found"].mean(),
+        rows.append({"planner": s, "n": len(sub), "houses": sub["world"].nunique(), "found": sub["found"].mean(),
                      "success": sub["success"].mean() if "success" in sub else math.nan, "SPL": sub["spl"].mean(),
                      "n (ℓ > 0)": len(far), "SPL (ℓ > 0)": far["spl"].mean() if len(far) else math.nan,
                      "distance_m": sub["distance_m"].mean()})
@@ -379,14 +270,14 @@ def success_table(records, start="entrance") -> str:
 
 
 def plot_per_house(records, path, reference="random", metric="distance_m", overwrite=True):
-    """Per strategy, each house's mean ``metric`` / the reference's in the same house (log scale)."""
+    """Per planner, each house's mean ``metric`` / the reference's in the same house (log scale)."""
     from .plotting import _plt, _save
 
     plt = _plt()
-    strategies = [s for s in dict.fromkeys(r["strategy"] for r in records) if s != reference]
-    fig, ax = plt.subplots(figsize=(max(6, 1.4 * len(strategies) + 2), 4.2))
+    planners = [s for s in dict.fromkeys(r["planner"] for r in records) if s != reference]
+    fig, ax = plt.subplots(figsize=(max(6, 1.4 * len(planners) + 2), 4.2))
     rng = np.random.default_rng(0)
-    for k, s in enumerate(strategies):
+    for k, s in enumerate(planners):
         _, sums, n = paired_house_sums(records, s, reference, None, (metric,))
         a, b = sums[metric]
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -398,35 +289,35 @@ def plot_per_house(records, path, reference="random", metric="distance_m", overw
         ax.scatter(k + rng.uniform(-0.18, 0.18, len(ratio)), ratio, s=8, alpha=0.5, color="#1f5fa8", zorder=3)
     ax.axhline(1.0, color="#c62828", lw=0.8, ls="--")
     ax.set_yscale("log")
-    ax.set_xticks(range(len(strategies)), strategies, fontsize=8)
+    ax.set_xticks(range(len(planners)), planners, fontsize=8)
     ax.set_ylabel(f"{metric} / {reference}'s, per house")
     ax.grid(axis="y", alpha=0.3)
     fig.suptitle("objsearch benchmark: per-house spread of the ratio to random", fontsize=10)
     _save(fig, path, 130, overwrite)
 
 
-def between_table(records, start="entrance", keys=("distance_m", "time_s"), low="uniform-prior", high="oracle-prior",
+def between_table(records, start="entrance", keys=("distance_m", "time_s"), low="uniform", high="oracle",
                   n_boot=N_BOOT, seed=0) -> str:
-    """Where each strategy sits between two references: (mean_low − mean_s) / (mean_low − mean_high),
+    """Where each planner sits between two references: (mean_low − mean_s) / (mean_low − mean_high),
     0 = as ``low`` (the planner without priors), 1 = as ``high`` (the planner told where the target
     is), over episodes paired across the three, with a house-clustered 95 % interval."""
     import pandas as pd
 
     df = pd.DataFrame([r for r in records if r.get("start") == start])
-    if not len(df) or not {low, high} <= set(df.strategy):
+    if not len(df) or not {low, high} <= set(df.planner):
         return ""
     pair = [c for c in PAIR if c in df.columns]
-    refs = df[df.strategy == low][pair + list(keys)].merge(df[df.strategy == high][pair + list(keys)], on=pair,
+    refs = df[df.planner == low][pair + list(keys)].merge(df[df.planner == high][pair + list(keys)], on=pair,
                                                            suffixes=("_low", "_high"))
     rows = []
-    for s in dict.fromkeys(df.strategy):
+    for s in dict.fromkeys(df.planner):
         if s in (low, high):
             continue
-        j = df[df.strategy == s][pair + list(keys)].merge(refs, on=pair)
+        j = df[df.planner == s][pair + list(keys)].merge(refs, on=pair)
         if not len(j):
             continue
         g = j.groupby("world", sort=True)
-        row = {"strategy": s, "houses": g.ngroups, "pairs": len(j)}
+        row = {"planner": s, "houses": g.ngroups, "pairs": len(j)}
         rng = np.random.default_rng([seed, len(rows)])
         idx = rng.integers(0, g.ngroups, (n_boot, g.ngroups))
         for k in keys:
@@ -448,7 +339,7 @@ def world_kind(key: str) -> str:
 
 
 def by_world_kind(records, start="entrance", reference="random") -> str:
-    """Means per strategy for the generated houses and for each real world, with distance and
+    """Means per planner for the generated houses and for each real world, with distance and
     segments relative to ``reference`` on the same rows: the real-house row beside the corpus."""
     import pandas as pd
 
@@ -458,9 +349,9 @@ def by_world_kind(records, start="entrance", reference="random") -> str:
     df["kind"] = df["world"].map(world_kind)
     rows = []
     for kind, sub in df.groupby("kind", sort=True):
-        ref = sub[sub.strategy == reference]
-        for s, g in sub.groupby("strategy", sort=False):
-            rows.append({"worlds": kind, "houses": g["world"].nunique(), "strategy": s, "n": len(g), "found": g["found"].mean(),
+        ref = sub[sub.planner == reference]
+        for s, g in sub.groupby("planner", sort=False):
+            rows.append({"worlds": kind, "houses": g["world"].nunique(), "planner": s, "n": len(g), "found": g["found"].mean(),
                          "distance_m": g["distance_m"].mean(), "segments": g["segments"].mean(),
                          f"distance / {reference}": g["distance_m"].mean() / ref["distance_m"].mean() if len(ref) else math.nan,
                          f"segments / {reference}": g["segments"].mean() / ref["segments"].mean() if len(ref) else math.nan})

@@ -1,7 +1,7 @@
 """Episodes as tasks on Dask (``dask.distributed``): a local cluster or any running scheduler.
 
 Each task is one episode (:class:`Job`): a world source (a generated house's seed and index, or a
-world file), a placement, a strategy, a seed and a start. A worker builds or loads each world once
+world file), a placement, a planner, a seed and a start. A worker builds or loads each world once
 and keeps it (:data:`WORLD_CACHE` worlds, least recently used first out): a world's map, clearance
 and path graph are the expensive part, an episode the cheap one. Tasks are submitted world by world
 so that a worker's consecutive tasks mostly share one world.
@@ -30,11 +30,14 @@ class Source:
     spec: object = None  # objsearch.corpus.WorldSpec
     world: str | None = None
     placements: str | None = None
+    inline: tuple | None = None  # the placements themselves (sampled ones, simulate's --targets)
 
     def load(self, cache_dir=None):
         from .simulation import load_placements
         from .world import load_world
 
+        if self.inline is not None:
+            return load_world(self.world), list(self.inline)
         if self.spec is not None:
             from .corpus import default_cache
 
@@ -45,6 +48,8 @@ class Source:
         """The placements, without building the world's rasters (the scheduler side needs no more)."""
         from .simulation import Placement, load_placements
 
+        if self.inline is not None:
+            return list(self.inline)
         spec = self.spec
         if spec is not None and spec.generated:
             from .housegen import generate_house, targets_doc
@@ -59,25 +64,25 @@ class Job:
     source: Source
     placement: int  # index into the world's placements
     target: str
-    strategy: str
+    planner: str
     seed: int
     start: str
 
     @property
     def id(self) -> str:
         """The episode's name in episodes.jsonl: what --resume matches on."""
-        return f"{self.source.key}|{self.placement}|{self.target}|{self.strategy}|{self.seed}|{self.start}"
+        return f"{self.source.key}|{self.placement}|{self.target}|{self.planner}|{self.seed}|{self.start}"
 
 
 @dataclass(frozen=True)
 class Settings:
-    """What every task shares: priors file, search configuration, robot, protocol."""
+    """What every task shares: priors file, the profile (objsearch/profile.py), protocol, cameras."""
 
     priors: str | None
-    config: object  # SearchConfig
-    robot: object  # RobotModel
+    profile: object  # Profile
     in_room: bool = False
     keep_path: bool = False
+    cameras: dict | None = None  # target → ImageCamera (a real detector on images): run in this process
 
 
 _WORLDS: OrderedDict = OrderedDict()
@@ -103,17 +108,29 @@ def _priors(path):
     return _PRIORS[path]
 
 
-def run_job(job: Job, settings: Settings) -> dict:
-    """One episode, as the record benchmark writes (with its ``episode`` id and ``world`` key)."""
-    from .benchmark import parse_strategy
+def _start_spec(start: str):
+    """A job's start as run_episode takes it: entrance, home, or an (x, y, yaw) tuple from "x,y,yaw"."""
+    if start in ("entrance", "home"):
+        return start
+    return tuple(float(v) for v in start.split(","))
+
+
+def run_job(job: Job, settings: Settings, loaded=None, priors=None) -> dict:
+    """One episode, as the record benchmark writes (with its ``episode`` id and ``world`` key).
+
+    ``loaded``: (world, placements) already in memory (a run in this process), else built from the
+    job's source and kept (:data:`WORLD_CACHE`); ``priors``: loaded priors, else read once per worker."""
     from .simulation import run_episode
 
-    world, placements = _world(job.source)
+    world, placements = loaded if loaded is not None else _world(job.source)
     pl = placements[job.placement]
-    base, cfg = parse_strategy(job.strategy, settings.config)
-    rec = run_episode(world, _priors(settings.priors), pl, cfg, strategy=base, seed=job.seed, start=job.start,
-                      robot=settings.robot, in_room=settings.in_room)
-    rec["strategy"] = job.strategy
+    profile = settings.profile.with_planner(job.planner)
+    cameras = settings.cameras or {}
+    rec = run_episode(world, priors if priors is not None else _priors(settings.priors), pl, profile.config,
+                      profile.make_planner(), seed=job.seed, start=_start_spec(job.start), robot=profile.robot,
+                      in_room=settings.in_room, camera=cameras.get(pl.target))
+    rec["profile"] = profile.label()
+    rec["settings"] = profile.digest()
     rec["world"] = job.source.key
     rec["start"] = job.start
     if not settings.keep_path:
@@ -121,25 +138,29 @@ def run_job(job: Job, settings: Settings) -> dict:
     return {"episode": job.id, **rec}
 
 
-def make_jobs(sources: Iterable[Source], placements: dict, strategies, seeds, starts) -> list[Job]:
+def make_jobs(sources: Iterable[Source], placements: dict, planners, seeds, starts) -> list[Job]:
     """Every combination, world by world (the order of the final episodes.jsonl)."""
-    return [Job(src, i, pl.target, s, int(seed), start) for src in sources for start in starts for s in strategies
+    return [Job(src, i, pl.target, s, int(seed), start) for src in sources for start in starts for s in planners
             for i, pl in enumerate(placements[src.key]) for seed in seeds]
 
 
 def run(jobs: list[Job], settings: Settings, workers: int = 1, scheduler: str | None = None,
-        on_record: Callable[[dict], None] = lambda r: None, on_start: Callable[[str], None] = lambda s: None) -> None:
-    """Run ``jobs``; ``on_record(record)`` as each finishes, in completion order.
+        on_record: Callable[[dict], None] = lambda r: None, on_start: Callable[[str], None] = lambda s: None,
+        ordered: bool = False, loaded: dict | None = None, priors=None) -> None:
+    """Run ``jobs``; ``on_record(record)`` as each finishes: in completion order, or with ``ordered``
+    in the order of ``jobs`` (a finished record waits for those before it).
 
     ``scheduler`` (``tcp://HOST:PORT``): an existing Dask cluster. Otherwise ``workers`` > 1 starts
-    a local cluster of that many single-threaded worker processes; ``workers`` == 1 runs here, in
-    this process, with no cluster to start.
+    a local cluster of that many single-threaded worker processes; ``workers`` == 1 (or cameras,
+    whose detectors stay in this process) runs here, with no cluster to start, on the worlds in
+    ``loaded`` ({source key: (world, placements)}) and ``priors`` when given.
     """
     if not jobs:
         return
-    if scheduler is None and workers <= 1:
+    if (scheduler is None and workers <= 1) or settings.cameras:
+        loaded = loaded or {}
         for job in jobs:
-            on_record(run_job(job, settings))
+            on_record(run_job(job, settings, loaded.get(job.source.key), priors))
         return
     import logging
 
@@ -165,9 +186,18 @@ def run(jobs: list[Job], settings: Settings, workers: int = 1, scheduler: str | 
     futures = []
     try:
         futures = client.map(run_job, jobs, settings=settings, pure=False, key=[f"episode-{k}" for k in range(len(jobs))])
+        index = {fut.key: k for k, fut in enumerate(futures)}
+        waiting, next_k = {}, 0
         for fut in as_completed(futures):
-            on_record(fut.result())
+            rec = fut.result()
             fut.release()
+            if not ordered:
+                on_record(rec)
+                continue
+            waiting[index[fut.key]] = rec
+            while next_k in waiting:
+                on_record(waiting.pop(next_k))
+                next_k += 1
     finally:
         if futures:
             client.cancel(futures)

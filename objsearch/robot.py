@@ -17,23 +17,16 @@ import threading
 import time
 import uuid
 from dataclasses import dataclass
-from enum import Enum, IntEnum
+from enum import IntEnum
 from urllib.parse import urlparse
 
 from . import rosmsg
+from .episode import NavResult, Sighting  # NavResult: re-exported
 from .errors import InputError, ObjsearchError
 
 
 class RobotError(ObjsearchError, RuntimeError):
     """The robot or its bridge failed: no connection, refused authentication, no pose."""
-
-
-class NavResult(Enum):
-    SUCCEEDED = "succeeded"
-    ABORTED = "aborted"
-    REJECTED = "rejected"
-    PREEMPTED = "preempted"
-    LOST = "lost"
 
 
 class Exit(IntEnum):
@@ -742,22 +735,61 @@ def load_state(path, identity: dict | None = None) -> dict:
     return doc
 
 
+class RobotBody:
+    """A rosbridge robot (:class:`RosbridgeRobot`, or a test double offering ``pose()``, ``go_to()``,
+    ``detections()``, ``cancel()``) as the episode driver's :class:`~objsearch.episode.Body`: looks
+    are the detections of the target above ``threshold`` within ``look_s`` seconds (or ``detect_fn``,
+    the in-process detector), the clock is wall-clock time since the body was made."""
+
+    def __init__(self, robot, target, look_s=1.0, threshold=0.5, detect_fn=None, clock=time.monotonic):
+        self.robot, self.target, self.look_s, self.threshold, self.detect_fn = robot, target, look_s, threshold, detect_fn
+        self._clock = clock
+        self._t0 = clock()
+        self.path = []  # (x, y) where the robot planned from and where it looked
+
+    def pose(self):
+        x, y, yaw = self.robot.pose()
+        self.path.append((x, y))
+        return x, y, yaw
+
+    def go_to(self, x, y, yaw):
+        result = self.robot.go_to(x, y, yaw)
+        if result is NavResult.SUCCEEDED:
+            self.path.append((x, y))
+        return result
+
+    def look(self) -> Sighting:
+        from .vocabulary import normalise
+
+        dets = self.detect_fn(self.robot) if self.detect_fn is not None else self.robot.detections(self.look_s)
+        hits = [d for d in dets if normalise(d.cls) == self.target and d.score >= self.threshold]
+        best = max(hits, key=lambda d: d.score) if hits else None
+        return Sighting(bool(hits), len(dets), (best.cls, best.score) if best else None)
+
+    def cancel(self):
+        self.robot.cancel()
+
+    def clock(self) -> float:
+        return self._clock() - self._t0
+
+
 def serve(world, priors, target, config, robot, emit, state_path=None, look_s=1.0, threshold=0.5,
-          detect_fn=None, seed=0, on_update=None, timing=None) -> Exit:
+          detect_fn=None, seed=0, on_update=None, timing=None, planner=None) -> Exit:
     """Run a whole search on a robot; returns the outcome. ``emit(kind, **fields)`` gets every event.
 
     ``robot`` offers ``pose()``, ``go_to()``, ``detections()``, ``cancel()``, ``publish_map()`` and
     ``publish_markers()`` (:class:`RosbridgeRobot`, or a test double). ``detect_fn(robot)``, when
     given, replaces topic detections (the in-process detector on camera images). ``on_update(loop,
     path, viewpoint, segment, detected)`` is called after every look (live plots). ``timing``: the
-    robot's :class:`~objsearch.search.RobotModel` (speeds, time per look) for the ``rate`` selection.
+    robot's :class:`~objsearch.search.RobotModel` (speeds, time per look) for the rate planners.
+    ``planner``: a planner object or name (objsearch/planners.py; default the paper's ``utility``).
+    The search itself is :func:`objsearch.episode.run`, the simulator's driver too.
     """
+    from . import episode
     from .probmap import build_probmap
     from .search import SearchLoop
 
-    from .vocabulary import normalise
-
-    loop = SearchLoop(world, priors, target, config, rng=seed, robot=timing)
+    loop = SearchLoop(world, priors, target, config, planner, rng=seed, robot=timing)
     identity = state_identity(world, target)
     found_at = None
     if state_path and os.path.exists(state_path):
@@ -772,12 +804,24 @@ def serve(world, priors, target, config, robot, emit, state_path=None, look_s=1.
             return Exit.FOUND
         emit("resumed", looks=loop.s.looks, room=loop.room)
 
-    def checkpoint():
+    def checkpoint(at=None):
+        nonlocal found_at
+        found_at = at or found_at
         if state_path:
             save_state(state_path, loop, {**identity, **({"found_at": found_at} if found_at else {})})
 
     def handler(signum, frame):
         raise Interrupted(signum)
+
+    body = RobotBody(robot, target, look_s, threshold, detect_fn)
+
+    def on_plan(step):  # the viewpoint and its segments for RViz
+        robot.publish_markers(rosmsg.marker_array([step.viewpoint], step.viewpoint.id, step.segments,
+                                                  config.sensor.d_max_m))
+
+    def on_look(loop_, step, seg, detected, pose):
+        if on_update is not None:
+            on_update(loop_, body.path, step.viewpoint, seg, detected)
 
     old = {s: signal.signal(s, handler) for s in (signal.SIGTERM, signal.SIGINT)}
     try:
@@ -787,68 +831,8 @@ def serve(world, priors, target, config, robot, emit, state_path=None, look_s=1.
             robot.publish_map(rosmsg.occupancy_grid(house.values, world.map.info))
         except Exception:  # visualisation must never stop a search
             pass
-        standable = world.standable()
-        path = []
-
-        def update(v, seg, detected):
-            if on_update is not None:
-                try:
-                    on_update(loop, path, v, seg, detected)
-                except Exception:  # a plot must never stop a search
-                    pass
-
-        t0 = time.monotonic()  # max_time_s counts the wall-clock time of this run (not of earlier runs resumed)
-        while True:
-            x, y, yaw = robot.pose()
-            path.append((x, y))
-            done_before = set(loop.rooms_done())
-            step = loop.plan(x, y, yaw, elapsed_s=time.monotonic() - t0)
-            for room in loop.rooms_done():
-                if room not in done_before:
-                    emit("room_covered", room=room, coverage=round(loop.coverage(room), 4))
-            if step is None:
-                break
-            v = step.viewpoint
-            emit("planned", room=step.room, viewpoint=v.id, x=v.x, y=v.y, p=v.p,
-                 segments=[{"q": s.q, "yaw": round(s.yaw, 6), "p": s.p} for s in step.segments])
-            try:
-                robot.publish_markers(rosmsg.marker_array([v], v.id, step.segments, config.sensor.d_max_m))
-            except Exception:
-                pass
-            if not standable[v.row, v.col]:  # never send a goal outside the map's free space
-                emit("skipped", viewpoint=v.id, reason="not in free space")
-                loop.block(v.x, v.y)
-                continue
-            for seg in step.segments:
-                result = robot.go_to(v.x, v.y, seg.yaw)
-                if result is not NavResult.SUCCEEDED:
-                    emit("unreachable", viewpoint=v.id, x=v.x, y=v.y, result=result.value)
-                    loop.block(v.x, v.y)
-                    checkpoint()
-                    break
-                emit("reached", viewpoint=v.id, segment=seg.q, yaw=round(seg.yaw, 6))
-                path.append((v.x, v.y))
-                if detect_fn is not None:
-                    dets = detect_fn(robot)
-                else:
-                    dets = robot.detections(look_s)
-                hits = [d for d in dets if normalise(d.cls) == target and d.score >= threshold]
-                emit("looked", viewpoint=v.id, segment=seg.q, detections=len(dets), detected=bool(hits))
-                if hits:
-                    loop.looked(step, seg, True)
-                    found_at = {"x": v.x, "y": v.y, "yaw": round(seg.yaw, 6)}
-                    checkpoint()
-                    update(v, seg, True)
-                    best = max(hits, key=lambda d: d.score)
-                    emit("detected", cls=best.cls, score=round(best.score, 4))
-                    emit("found", x=v.x, y=v.y, yaw=round(seg.yaw, 6), looks=loop.s.looks)
-                    return Exit.FOUND
-                loop.looked(step, seg, False)
-                emit("updated", room=step.room, coverage=round(loop.coverage(step.room), 4))
-                checkpoint()
-                update(v, seg, False)
-        emit("gave_up", rooms=loop.s.rooms_searched, looks=loop.s.looks)
-        return Exit.NOT_FOUND
+        outcome = episode.run(loop, body, emit, checkpoint, on_look, on_plan)
+        return Exit.FOUND if outcome.found else Exit.NOT_FOUND
     except Interrupted as exc:
         robot.cancel()
         checkpoint()

@@ -9,13 +9,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError
-from .lookahead import DEFAULT_MAX_NODES
 from .mapio import in_bounds, world_to_cell
-from .utility import (DEFAULT_BETA, DEFAULT_SIGMA, SIGMA_MODES, Selection, check_sigma_can_pass, euclidean_distances, geodesic_distance, path_distances,
-                      segment_rates, select)
-from .viewpoints import DEFAULT_COVERAGE, Generation, SearchSpace, Viewpoint, generate, score
-
-DISTANCES = ("euclidean", "path")
+from .planners import DISTANCES
+from .utility import DEFAULT_BETA, DEFAULT_SIGMA, Selection, euclidean_distances, geodesic_distance, path_distances, select
+from .viewpoints import DEFAULT_COVERAGE, Generation, SearchSpace, generate, score
 
 
 @dataclass(frozen=True)
@@ -71,15 +68,14 @@ def decide(world, space: SearchSpace, start_xy, rho=DEFAULT_COVERAGE, beta=DEFAU
 
 
 UPDATES = ("halve", "bayes")
-SELECTIONS = ("utility", "rate", "ahead")
-ROOM_MODES = ("in_order", "joint")
 STOPS = ("covered", "budget")
+PRIORS = ("priors", "uniform", "oracle")
 
 
 @dataclass
 class RobotModel:
     """The robot's timing and detector (TurtleBot 2 defaults): the simulator's clock, and the costs of
-    the ``rate`` selection."""
+    the ``rate`` and ``lookahead`` planners."""
 
     speed_mps: float = 0.2  # [m/s]
     turn_radps: float = 0.5  # [rad/s]
@@ -99,9 +95,8 @@ class RobotModel:
 
 def _union(size: int, *parts: np.ndarray, minus: np.ndarray | None = None) -> np.ndarray:
     """The sorted int64 indices in range(``size``) that are in any of ``parts`` and not in ``minus``:
-    ``np.union1d`` (and, with ``minus``, ``np.setdiff1d``) through a mask. The same array, for a
-    pass over ``size`` bytes instead of a hash table and a sort per look (and without np.unique's
-    first-use import of numpy.ma, 70 ms of the quick start)."""
+    ``np.union1d`` (and, with ``minus``, ``np.setdiff1d``) through a mask, one pass over ``size``
+    bytes instead of a hash table and a sort per look."""
     mask = np.zeros(size, dtype=bool)
     for p in parts:
         mask[p] = True
@@ -137,31 +132,17 @@ def update_bayes(prob: np.ndarray, explored: np.ndarray, miss_rate: float) -> np
 
 @dataclass
 class SearchConfig:
-    """Everything a search needs besides world, priors and target (a search profile)."""
+    """The belief's settings and when a search stops (a profile's ``sensor``, ``belief`` and ``stop``
+    sections and the robot's radius; the planner is handed apart, objsearch/planners.py)."""
 
     sensor: object = None  # SensorModel
     robot_radius_m: float = 0.18
-    rho: float = DEFAULT_COVERAGE
-    beta: float = DEFAULT_BETA
-    sigma: float = DEFAULT_SIGMA
-    sigma_mode: str = "relative"
-    distance: str = "euclidean"
-    update: str = "halve"
-    miss_rate: float = 0.2
-    sigma_m: float = 0.3
-    background_scale: float = 1.0
+    rho: float = DEFAULT_COVERAGE  # eq. (4): a room is covered when C(r) > rho
+    update: str = "halve"  # eq. (10); [beyond] "bayes"
+    miss_rate: float = 0.2  # [0, 1): the Bayes update's detector miss rate
+    sigma_m: float = 0.3  # [m] eq. (2)'s Gaussian
+    background_scale: float = 1.0  # eq. (2)'s room prior off objects is multiplied by it
     calibration: str = "none"  # eq. (2) as written; [beyond] "support": both branches on one scale (probmap.py)
-    look_from_here: bool = False  # [beyond] the robot's own cell is the first candidate viewpoint
-    selection: str = "utility"  # eq. (7)-(9); [beyond] "rate": probability mass per second, one segment a look;
-    # [beyond] "ahead": the look that begins the sequence of ``horizon`` looks with the least E[T] (lookahead.py)
-    horizon: int = 3
-    beam: int = 8
-    # the lookahead's work per decision (lookahead.py): at most plan_nodes scored sequences (a count:
-    # the same cut on every machine), and none after plan_deadline_s [s] of the decision (a safety
-    # net; a cut by it is counted in SearchLoop.plan_cuts, and the episode then depends on the machine)
-    plan_nodes: int = DEFAULT_MAX_NODES
-    plan_deadline_s: float = 0.3
-    rooms: str = "in_order"  # eq. (1)'s order, one room at a time; [beyond] "joint": all rooms compete (rate only)
     max_looks: int = 200
     # the paper's rule: the search ends when the rooms are covered; [beyond] "budget": go on with the
     # updated map (eq. 10 leaves mass where a look may have missed) until found or max_time_s
@@ -175,8 +156,6 @@ class SearchConfig:
             self.sensor = SensorModel()
         if self.update not in UPDATES:
             raise InputError(f"update: expected one of {', '.join(UPDATES)}, got {self.update!r}")
-        if self.selection not in SELECTIONS:
-            raise InputError(f"selection: expected one of {', '.join(SELECTIONS)}, got {self.selection!r}")
         from .probmap import CALIBRATIONS
 
         if self.calibration not in CALIBRATIONS:
@@ -186,33 +165,6 @@ class SearchConfig:
         if self.max_time_s is not None and not (isinstance(self.max_time_s, (int, float)) and self.max_time_s > 0
                                                 and math.isfinite(self.max_time_s)):
             raise InputError(f"max_time_s: must be a positive number of seconds or null, got {self.max_time_s!r}")
-        if not (isinstance(self.horizon, int) and self.horizon >= 1 and isinstance(self.beam, int) and self.beam >= 1):
-            raise InputError(f"horizon, beam: must be integers >= 1, got {self.horizon!r}, {self.beam!r}")
-        if not (isinstance(self.plan_nodes, int) and self.plan_nodes >= 1):
-            raise InputError(f"plan_nodes: must be an integer >= 1, got {self.plan_nodes!r}")
-        if not (isinstance(self.plan_deadline_s, (int, float)) and self.plan_deadline_s > 0
-                and math.isfinite(self.plan_deadline_s)):
-            raise InputError(f"plan_deadline_s: must be a positive number of seconds, got {self.plan_deadline_s!r}")
-        if self.rooms not in ROOM_MODES:
-            raise InputError(f"rooms: expected one of {', '.join(ROOM_MODES)}, got {self.rooms!r}")
-        if self.sigma_mode not in SIGMA_MODES:
-            raise InputError(f"sigma_mode: expected one of {', '.join(SIGMA_MODES)}, got {self.sigma_mode!r}")
-        if self.sigma_mode == "relative" and not 0 < self.sigma <= 1:
-            raise InputError(f"sigma: in relative mode it must lie in (0, 1], got {self.sigma}")
-
-
-STRATEGIES = {
-    # name: (use priors, how V* is chosen, beta override)
-    "paper": (True, "utility", None),
-    "greedy": (True, "utility", 0.0),
-    "shubina": (True, "utility", 1.0),
-    "nearest": (True, "nearest", None),
-    "random": (False, "random", None),
-    # reference points of a benchmark (simulation only): the planner on a heat map with all mass at
-    # the true target (what the planner alone loses), and on a uniform map (what the priors add)
-    "oracle-prior": (True, "utility", None),
-    "uniform-prior": (False, "utility", None),
-}
 
 
 @dataclass
@@ -223,21 +175,6 @@ class Step:
     viewpoint: object
     segments: list
     candidates: int
-
-
-@dataclass(frozen=True)
-class RateCandidates:
-    """One fresh draw of a room for the rate selection: its scored viewpoints, their rates (V, Q)
-    (−inf where a viewpoint is blocked or a segment empty), the room's explored cells, d(V) [m]
-    and the room's weight (its share of eq. (1) in ``rooms: joint``, else 1)."""
-
-    room: str
-    space: object  # SearchSpace
-    scored: list
-    rate: np.ndarray
-    explored: np.ndarray | None
-    d: np.ndarray
-    weight: float
 
 
 @dataclass
@@ -253,7 +190,7 @@ class SearchState:
     rooms_searched: list = field(default_factory=list)
     blocked: list = field(default_factory=list)  # [x, y] of viewpoints the robot could not reach
     last_stop: list | None = None  # [row, col] of the last planned viewpoint: a viewpoint is counted once per stop
-    closed: list = field(default_factory=list)  # rooms: "joint": rooms that no fresh draw shows anything new in
+    closed: list = field(default_factory=list)  # joint rooms: rooms that no fresh draw shows anything new in
     visit: list | None = None  # [room, row, col] of the stop the last look was made from
     visit_halved: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # cells halved there
     passes: int = 1  # stop: "budget": how many times the rooms were gone through (coverage reset each time)
@@ -261,11 +198,12 @@ class SearchState:
 
 
 class SearchLoop:
-    """A robot-independent search: the caller moves the robot and runs the detector.
+    """The belief of a robot-independent search, handed a planner (objsearch/planners.py): the caller
+    (objsearch/episode.py) moves the robot and runs the detector.
 
     Use::
 
-        loop = SearchLoop(world, priors, "cup", config)
+        loop = SearchLoop(world, priors, "cup", config, make_planner("utility"))
         while (step := loop.plan(x, y)) is not None:
             ...drive to step.viewpoint...
             for seg in step.segments:
@@ -273,33 +211,37 @@ class SearchLoop:
                 if loop.looked(step, seg, detected):
                     break  # found
         # loop.found tells the outcome; every room is covered when it is False
+
+    ``planner``: a planner object, or a registered planner's name (its default parameters).
     """
 
-    def __init__(self, world, priors, target: str, config: SearchConfig, strategy: str = "paper", rng=None,
+    def __init__(self, world, priors, target: str, config: SearchConfig, planner=None, rng=None,
                  room: str | None = None, robot: RobotModel | None = None, oracle: tuple[float, float] | None = None):
         from .probmap import rank_rooms
 
-        if strategy not in STRATEGIES:
-            raise InputError(f"strategy: expected one of {', '.join(STRATEGIES)}, got {strategy!r}")
-        self.world, self.priors, self.target, self.config, self.strategy = world, priors, target, config, strategy
-        self.use_priors, self.chooser, beta = STRATEGIES[strategy]
-        self.beta = config.beta if beta is None else beta
+        if planner is None or isinstance(planner, str):
+            from .planners import make_planner
+
+            planner = make_planner(planner or "utility")
+        if getattr(planner, "prior", None) not in PRIORS:
+            raise InputError(f"planner {getattr(planner, 'name', planner)!r}: prior: expected one of {', '.join(PRIORS)}")
+        self.world, self.priors, self.target, self.config, self.planner = world, priors, target, config, planner
         self.robot = robot or RobotModel()
         self.rng = np.random.default_rng(rng)
         self.found = False
         self._spaces = {}
         self._views = {}
         self._room_p = {}
-        if strategy == "oracle-prior" and oracle is None:
-            raise InputError("strategy oracle-prior needs the target's true position: it exists only in simulation")
-        self.oracle = oracle if strategy == "oracle-prior" else None
+        if planner.prior == "oracle" and oracle is None:
+            raise InputError(f"planner {planner.name}: needs the target's true position: it exists only in simulation")
+        self.oracle = oracle if planner.prior == "oracle" else None
         if room is not None:
             order = [room]
         elif self.oracle is not None:  # all mass in the target's room: it comes first
             at = world.room_at(*self.oracle)
             order = [r.room_id for r in rank_rooms(world, priors, target)]
             order = ([at.id] if at else []) + [r for r in order if not at or r != at.id]
-        elif self.use_priors:
+        elif planner.prior == "priors":
             ranked = rank_rooms(world, priors, target)
             order = [r.room_id for r in ranked]
             self._room_p = {r.room_id: r.probability for r in ranked}
@@ -308,16 +250,27 @@ class SearchLoop:
             self.rng.shuffle(order)
         order = [r for r in order if world.standable(r).any()]
         self.s = SearchState(room_order=order)
-        #: decisions whose lookahead the deadline cut (machine-dependent; not part of the state)
-        self.plan_cuts = 0
-        #: the last lookahead's :class:`~objsearch.lookahead.Plan` (None before one ran)
-        self.last_plan = None
-        self._decision_t0 = None
+        #: when the current decision began (the lookahead's deadline counts from here)
+        self.decision_t0 = None
         if self.joint:
             # every room's map is needed at the first decision: build them with the loop (a one-off
             # setup, like loading the map) so that no decision pays for all rooms at once
             for r in order:
                 self.space(r)
+
+    @property
+    def plan_cuts(self) -> int:
+        """Decisions whose lookahead the deadline cut (machine-dependent; not part of the state)."""
+        return getattr(self.planner, "plan_cuts", 0)
+
+    @property
+    def joint(self) -> bool:
+        """Whether rooms compete at every look (a planner with ``rooms: joint``, more than one room)."""
+        return bool(self.planner.joint) and len(self.s.room_order) > 1
+
+    def room_weight(self, room_id) -> float:
+        """p(o_τ | l_j) of eq. (1) for the room (0 without priors)."""
+        return self._room_p.get(room_id, 0.0)
 
     # -- state ---------------------------------------------------------------------------------
 
@@ -335,7 +288,7 @@ class SearchLoop:
             window = space_window(self.world, room_id, self.config.sensor)
             if self.oracle is not None:
                 prob = self._oracle_map(room_id, window)
-            elif self.use_priors:
+            elif self.planner.prior == "priors":
                 prob, _ = room_probability(self.world, self.priors, self.target, room_id, self.config.sigma_m,
                                            background_scale=self.config.background_scale, window=window,
                                            calibration=self.config.calibration)
@@ -343,8 +296,7 @@ class SearchLoop:
                 m = self.world.searchable(room_id, window)
                 prob = m / m.sum()
             sp = search_space(self.world, prob, room_id, self.config.sensor, self.config.robot_radius_m, window)
-            if self.chooser != "random" and not self.rate:
-                check_sigma_can_pass(self.config.sigma, self.config.sigma_mode, float(sp.prob.max()), f"room {room_id!r}")
+            self.planner.check_room(sp, room_id)
             self._spaces[room_id] = sp
         sp = self._spaces[room_id]
         # outside the build: a restored state may lack a room whose space was built before it
@@ -358,9 +310,7 @@ class SearchLoop:
         return view[1]
 
     def _oracle_map(self, room_id, window) -> np.ndarray:
-        """oracle-prior: all mass on the target's cell in its room; other rooms uniform."""
-        from .mapio import world_to_cell
-
+        """The oracle reference: all mass on the target's cell in its room; other rooms uniform."""
         m = self.world.searchable(room_id, window)
         r, c = world_to_cell(self.world.map.info, *self.oracle)
         r, c = int(r) - window[0].start, int(c) - window[1].start
@@ -380,6 +330,7 @@ class SearchLoop:
         return self.s.room_order[self.s.room_index] if self.s.room_index < len(self.s.room_order) else None
 
     def coverage(self, room_id=None) -> float:
+        """Eq. (4) of ``room_id`` (default: the current room) from what was looked at."""
         room_id = room_id or self.room
         if room_id is None or room_id not in self.s.explored:
             return 0.0
@@ -415,7 +366,7 @@ class SearchLoop:
                 raise InputError(f"state: prob.{room}: {prob.size} values where the room's window has "
                                  f"{(rs.stop - rs.start) * (cs.stop - cs.start)} (a state of another world, sensor or version)")
 
-    # -- planning ------------------------------------------------------------------------------
+    # -- what planners ask of the belief -------------------------------------------------------
 
     BLOCK_RADIUS_M = 0.3  # viewpoints this close to an unreachable one are skipped
 
@@ -423,9 +374,32 @@ class SearchLoop:
         """Mark a viewpoint unreachable (move_base aborted or rejected it): never plan near it again."""
         self.s.blocked.append([float(x), float(y)])
 
+    def blocked(self, v) -> bool:
+        """Whether viewpoint ``v`` lies within BLOCK_RADIUS_M of one the robot could not reach."""
+        return any(math.hypot(v.x - bx, v.y - by) <= self.BLOCK_RADIUS_M for bx, by in self.s.blocked)
+
+    def explored_mask(self, room, sp) -> np.ndarray:
+        """The room's scene-sized mask of the cells looked at."""
+        explored = np.zeros(sp.scene.searchable.shape, dtype=bool)
+        explored[self.s.explored[room]] = True
+        return explored
+
+    @staticmethod
+    def segment_cells(sp, v, q) -> np.ndarray:
+        """Padded flat indices of the searchable cells segment ``q`` of viewpoint ``v`` shows in ``sp``."""
+        from .visibility import segment_cells
+
+        return segment_cells(sp.scene, sp.stencil, int(sp.scene.flat(v.row, v.col)), q, sp.sensor.occlusion)
+
+    def new_cells(self, sp, v, q, explored) -> int:
+        """How many cells segment ``q`` of ``v`` shows that ``explored`` does not hold."""
+        return int((~explored[self.segment_cells(sp, v, q)]).sum())
+
+    # -- planning ------------------------------------------------------------------------------
+
     def plan(self, x: float, y: float, yaw: float | None = None, elapsed_s: float | None = None) -> Step | None:
-        """The next viewpoint and segments from the robot at (x, y) [m] facing ``yaw`` [rad] (used by
-        the ``rate`` selection's turning cost; None: no turning cost); None when the search is over.
+        """The next viewpoint and segments from the robot at (x, y) [m] facing ``yaw`` [rad] (the
+        turning cost of the rate planners; None: no turning cost); None when the search is over.
 
         ``elapsed_s``: the robot time spent so far; with ``max_time_s`` the search ends once it is
         reached. With ``stop: budget`` a search whose rooms are all covered starts another pass over
@@ -434,7 +408,7 @@ class SearchLoop:
         budget = self.config.max_time_s
         if budget is not None and elapsed_s is not None and elapsed_s >= budget:
             return None
-        self._decision_t0 = time.perf_counter()  # the lookahead's deadline counts from here
+        self.decision_t0 = time.perf_counter()
         step = self._plan(x, y, yaw)
         while (step is None and self.config.stop == "budget" and not self.found
                and self.s.looks < self.config.max_looks and self._next_pass()):
@@ -461,10 +435,12 @@ class SearchLoop:
         self.s.last_stop = None
         return True
 
+    #: fresh viewpoint sets drawn before a room counts as covered as it gets
+    PLAN_ATTEMPTS = 3
+
     def _plan(self, x, y, yaw) -> Step | None:
-        rate = self.rate
         here = None
-        if self.config.look_from_here or rate:
+        if self.planner.wants_here:
             r, c = world_to_cell(self.world.map.info, x, y)
             if in_bounds(self.world.map.info, r, c):
                 here = (int(r), int(c))
@@ -472,32 +448,35 @@ class SearchLoop:
             return self._plan_joint(x, y, yaw, here)
         while not self.found and self.room is not None and self.s.looks < self.config.max_looks:
             room = self.room
-            sp = self.space(room)
+            self.space(room)
             if room not in self.s.rooms_searched:
                 self.s.rooms_searched.append(room)
             if self.coverage(room) > self.config.rho:
                 self.s.room_index += 1
                 continue
             for _ in range(self.PLAN_ATTEMPTS):
-                if rate:
-                    step = self._best_rate([self._rate_candidates(room, sp, x, y, yaw, here)], yaw)
-                else:
-                    step = self._plan_room(room, sp, x, y, here)
+                step = self.planner.choose(self, [room], x, y, yaw, here)
                 if step is not None:
                     return self._count_stop(step)
             # no fresh set of viewpoints shows anything new: the room is as covered as it gets
             self.s.room_index += 1
         return None
 
-    @property
-    def rate(self) -> bool:
-        """Whether the rate selection plans (it replaces eq. (7)-(9) for the prior-based strategies)."""
-        return self.config.selection in ("rate", "ahead") and self.chooser == "utility"
-
-    @property
-    def joint(self) -> bool:
-        """Whether rooms compete at every look (``rooms: joint`` with the rate selection)."""
-        return self.rate and self.config.rooms == "joint" and len(self.s.room_order) > 1
+    def _plan_joint(self, x, y, yaw, here) -> Step | None:
+        """[beyond] Every room not yet covered is handed to the planner at every look."""
+        while not self.found and self.s.looks < self.config.max_looks:
+            done = set(self.rooms_done())
+            open_rooms = [r for r in self.s.room_order if r not in done]
+            if not open_rooms:
+                break
+            for _ in range(self.PLAN_ATTEMPTS):
+                step = self.planner.choose(self, open_rooms, x, y, yaw, here)
+                if step is not None:
+                    self.s.room_index = self.s.room_order.index(step.room)
+                    return self._count_stop(step)
+            self.s.closed.extend(open_rooms)  # no draw shows anything new in any of them
+        self.s.room_index = len(self.s.room_order)
+        return None
 
     def rooms_done(self) -> list:
         """The rooms the search has left for good: covered (C > ρ) or as covered as they get."""
@@ -515,188 +494,7 @@ class SearchLoop:
             self.s.rooms_searched.append(step.room)
         return step
 
-    def _plan_joint(self, x, y, yaw, here) -> Step | None:
-        """[beyond] ``rooms: joint``: every room not yet covered competes at every look, its map
-        weighted by w_j = p(o_τ | l_j) / Σ_j' p(o_τ | l_j') (eq. 1's numbers as a distribution over
-        rooms), so a likely room next door can come before a slightly likelier one across the house.
-        d(V) is the path length on the grid here, since straight lines cross the walls between rooms."""
-        total = sum(self._room_p.get(r, 0.0) for r in self.s.room_order) or 1.0
-        field_m = None
-        while not self.found and self.s.looks < self.config.max_looks:
-            done = set(self.rooms_done())
-            open_rooms = [r for r in self.s.room_order if r not in done]
-            if not open_rooms:
-                break
-            if field_m is None:
-                field_m = path_field(self.world, x, y, self.config.robot_radius_m)
-            for _ in range(self.PLAN_ATTEMPTS):
-                cands = [self._rate_candidates(r, self.space(r), x, y, yaw, here, self._room_p.get(r, 0.0) / total,
-                                               field_m) for r in open_rooms]
-                step = self._best_rate(cands, yaw)
-                if step is not None:
-                    self.s.room_index = self.s.room_order.index(step.room)
-                    return self._count_stop(step)
-            self.s.closed.extend(open_rooms)  # no draw shows anything new in any of them
-        self.s.room_index = len(self.s.room_order)
-        return None
-
-    #: fresh viewpoint sets drawn before a room counts as covered as it gets
-    PLAN_ATTEMPTS = 3
-
-    def _plan_room(self, room, sp, x, y, here) -> Step | None:
-        """One draw of viewpoints (eq. 3-4), scored (eq. 5-6), ranked (eq. 7-8): the best viewpoint
-        whose best segments (eq. 9) show unexplored cells, with those segments; None when no
-        viewpoint of this draw has one (the caller draws again before leaving the room)."""
-        from .utility import best_segments
-
-        gen = generate(sp, rho=self.config.rho, rng=self.rng, first_cell=here)
-        scored = score(sp, gen.viewpoints)
-        explored = self._explored_mask(room, sp)
-        d = distances_from(self.world, scored, x, y, self.config.distance, self.config.robot_radius_m)
-        for v in self._rank(scored, d):
-            # eq. (9), then the best segments that would show nothing new are dropped
-            segs = [s for s in best_segments(v, self.config.sigma, self.config.sigma_mode)
-                    if self._new_cells(sp, v, s.q, explored) > 0]
-            if not segs and self.chooser == "random":
-                segs = [s for s in v.segments if self._new_cells(sp, v, s.q, explored) > 0]
-            if segs:
-                return Step(room, v, segs, len(scored))
-        return None
-
-    def _rate_candidates(self, room, sp, x, y, yaw, here, weight=1.0, field_m=None):
-        """[beyond] The ``rate`` selection (:func:`~objsearch.utility.segment_rates`): over every
-        candidate viewpoint of a fresh draw and the robot's own cell, the segment that shows the most
-        probability per second of robot time (drive, turn, look) wins, one look at a time. M(θ_q), the
-        probability mass the segment shows, is the chance (under the current, eq.-(10)-updated map)
-        that the target lies there: the index rule of optimal search (probability of detection per
-        unit cost) rather than eq. (7)'s mean probability with a β / d(V) bonus that is unbounded at
-        d → 0. Only segments that show unexplored cells compete (see :meth:`_best_rate`).
-
-        Returns a :class:`RateCandidates`; M is multiplied by ``weight`` (a room's share, for
-        ``rooms: joint``), and ``field_m`` (a geodesic distance field) gives d(V) as path lengths
-        when given.
-        """
-        # the first pass draws with the robot's own cell first; after coverage (stop: budget) the
-        # cell is a candidate beside the draw instead: counted in the draw's coverage, a look from
-        # the entrance of a small room covers ρ alone, the robot's cell is then the only candidate,
-        # and the cells within d_min of it would never be seen, pass after pass
-        later = self.s.passes > 1
-        gen = generate(sp, rho=self.config.rho, rng=self.rng, first_cell=None if later else here)
-        vps = list(gen.viewpoints)
-        lr, lc = (here[0] - sp.origin[0], here[1] - sp.origin[1]) if here is not None else (-1, -1)
-        H, W = sp.standable.shape
-        if later and 0 <= lr < H and 0 <= lc < W and sp.standable[lr, lc] and all((v.row, v.col) != here for v in vps):
-            from .mapio import cell_to_world
-
-            hx, hy = cell_to_world(sp.info, here[0], here[1])
-            vps.append(Viewpoint(len(vps), float(hx), float(hy), int(here[0]), int(here[1])))
-        scored = score(sp, vps)
-        if not scored:
-            return RateCandidates(room, sp, scored, np.zeros((0, 0)), None, np.zeros(0), weight)
-        if field_m is not None:
-            d = path_distances(scored, field_m)
-        else:
-            d = distances_from(self.world, scored, x, y, self.config.distance, self.config.robot_radius_m)
-        rate = segment_rates(scored, d, self.robot.speed_mps, self.robot.turn_radps, self.robot.detect_s, yaw, weight)
-        for k, v in enumerate(scored):
-            if self._blocked(v):
-                rate[k] = -np.inf
-        return RateCandidates(room, sp, scored, rate, self._explored_mask(room, sp), d, weight)
-
-    def _best_rate(self, candidates, yaw=None) -> Step | None:
-        """The highest rate over :meth:`_rate_candidates` results whose segment shows unexplored
-        cells; ties go to the earlier room, then the lower viewpoint id, then the lower segment.
-        With ``selection: ahead`` the best ``SHORTLIST`` of them go to :meth:`_best_ahead`."""
-        flat = [(-c.rate[k, q], i, k, q) for i, c in enumerate(candidates)
-                for k, q in zip(*np.nonzero(np.isfinite(c.rate)))]
-        short = []
-        for _, i, k, q in sorted(flat):
-            c = candidates[i]
-            v = c.scored[k]
-            cells = self._segment_cells(c.space, v, q)
-            if (~c.explored[cells]).any():
-                if self.config.selection != "ahead":
-                    return Step(c.room, v, [v.segments[q]], len(c.scored))
-                short.append((i, k, q, cells))  # the cells go on to the lookahead: computed once
-                if len(short) >= self.SHORTLIST:
-                    break
-        if not short:
-            return None
-        i, k, q, _ = short[self._best_ahead(candidates, short, yaw)]
-        c = candidates[i]
-        return Step(c.room, c.scored[k], [c.scored[k].segments[q]], len(c.scored))
-
-    #: single looks (the best by rate) that the lookahead planner sequences
-    SHORTLIST = 12
-
-    def _best_ahead(self, candidates, short, yaw) -> int:
-        """[beyond] ``selection: ahead`` (objsearch/lookahead.py): of the shortlisted looks (i, k, q,
-        cells), the one that begins the sequence of up to ``horizon`` looks with the least E[T] / P,
-        P_j from the current maps (weighted by each room's share in ``rooms: joint``). The search
-        evaluates at most ``plan_nodes`` sequences and none after ``plan_deadline_s`` of the decision."""
-        from . import lookahead
-
-        keys, values, sizes = [], [], []
-        for i, k, q, cells in short:
-            c = candidates[i]
-            sp = c.space
-            keys.append(cells.astype(np.int64) * len(candidates) + i)  # one index per (room's draw, cell)
-            values.append(c.weight * sp.scene.prob[cells])
-            sizes.append(len(cells))
-        uniq, first, inverse = np.unique(np.concatenate(keys), return_index=True, return_inverse=True)
-        mass = np.concatenate(values)[first]
-        bounds = np.cumsum([0] + sizes)
-        looks = []
-        for n, (i, k, q, _) in enumerate(short):
-            c = candidates[i]
-            v = c.scored[k]
-            looks.append(lookahead.Look(v.x, v.y, v.segments[q].yaw, inverse[bounds[n]:bounds[n + 1]], float(c.d[k]), c.room))
-        rooms = {}
-        for c in candidates:
-            rooms[c.room] = c.weight * float(self.s.prob[c.room].sum())
-        t0 = self._decision_t0 if self._decision_t0 is not None else time.perf_counter()
-        found = lookahead.plan(looks, mass, max(self.robot.p_detect, 1e-6), self.robot.speed_mps,
-                               self.robot.turn_radps, self.robot.detect_s, yaw, self.config.horizon, self.config.beam,
-                               total=sum(rooms.values()), max_nodes=self.config.plan_nodes,
-                               deadline=t0 + self.config.plan_deadline_s)
-        self.last_plan = found
-        if found.cut == "deadline":
-            self.plan_cuts += 1
-        return found.sequence[0] if found.sequence else 0
-
-    def _blocked(self, v) -> bool:
-        """Whether viewpoint ``v`` lies within BLOCK_RADIUS_M of one the robot could not reach."""
-        return any(math.hypot(v.x - bx, v.y - by) <= self.BLOCK_RADIUS_M for bx, by in self.s.blocked)
-
-    def _explored_mask(self, room, sp) -> np.ndarray:
-        explored = np.zeros(sp.scene.searchable.shape, dtype=bool)
-        explored[self.s.explored[room]] = True
-        return explored
-
-    def _rank(self, scored, d):
-        """The reachable, unblocked viewpoints in the chooser's order: eq. (7)-(8)'s ranking
-        (:func:`~objsearch.utility.utility_order`, as ``select``), nearest first, or at random."""
-        from .utility import utility_order
-
-        ok = [k for k in range(len(scored)) if np.isfinite(d[k]) and not self._blocked(scored[k])]
-        if self.chooser == "random":
-            order = list(self.rng.permutation(ok))
-        elif self.chooser == "nearest":
-            order = sorted(ok, key=lambda k: (d[k], scored[k].id))
-        else:
-            keep = set(ok)
-            order = [k for k in utility_order(scored, d, self.beta, self.world.map.info.resolution)[0] if k in keep]
-        return [scored[k] for k in order]
-
-    @staticmethod
-    def _segment_cells(sp, v, q) -> np.ndarray:
-        """Padded flat indices of the searchable cells segment ``q`` of viewpoint ``v`` shows in ``sp``."""
-        from .visibility import segment_cells
-
-        return segment_cells(sp.scene, sp.stencil, int(sp.scene.flat(v.row, v.col)), q, sp.sensor.occlusion)
-
-    def _new_cells(self, sp, v, q, explored) -> int:
-        return int((~explored[self._segment_cells(sp, v, q)]).sum())
+    # -- update --------------------------------------------------------------------------------
 
     def looked(self, step: Step, segment, detected: bool) -> bool:
         """Report one look; updates probabilities (eq. 10) and coverage (eq. 4). Returns found.
@@ -708,7 +506,7 @@ class SearchLoop:
         """
         self.s.looks += 1
         sp = self.space(step.room)
-        cells = self._segment_cells(sp, step.viewpoint, segment.q)
+        cells = self.segment_cells(sp, step.viewpoint, segment.q)
         self.s.explored[step.room] = _union(sp.scene.searchable.size, self.s.explored[step.room], cells)
         if detected:
             self.found = True

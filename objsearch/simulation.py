@@ -175,14 +175,83 @@ def start_pose(world, spec, first_room: str | None):
     raise InputError(f"start: expected entrance, home or X,Y,YAW, got {spec!r}")
 
 
-def run_episode(world, priors, placement: Placement, config: SearchConfig, strategy="paper", seed=0,
+class SimulatedBody:
+    """A simulated TurtleBot as the episode driver's :class:`~objsearch.episode.Body`: it drives the
+    shortest path on the grid (robot radius kept) at ``robot.speed_mps``, turns on the spot at
+    ``robot.turn_radps``, and a look costs ``robot.detect_s`` and detects a target the camera truly
+    sees with probability ``p_detect`` (a false positive with ``p_false`` elsewhere), or through a
+    real detector on images (``camera``). Its clock is simulated robot time."""
+
+    def __init__(self, world, placement: Placement, config: SearchConfig, robot: RobotModel, pose, rng,
+                 camera: ImageCamera | None = None):
+        self.world, self.placement, self.config, self.robot, self.rng, self.camera = world, placement, config, robot, rng, camera
+        self.x, self.y, self.yaw = pose
+        self.passable = passable_grid(world, config.robot_radius_m)
+        self.opaque = world.opaque
+        self.distance_m = 0.0
+        self.t = 0.0
+        self.looks = 0
+        self.path = [(self.x, self.y)]
+
+    def pose(self):
+        return self.x, self.y, self.yaw
+
+    def go_to(self, x, y, yaw):
+        from .episode import NavResult
+
+        info = self.world.map.info
+        r, c = world_to_cell(info, self.x, self.y)
+        gr, gc = world_to_cell(info, x, y)
+        if (x, y) != (self.x, self.y):
+            field_m = geodesic_distance(self.passable, (int(r), int(c)), info.resolution)
+            leg = field_m[int(gr), int(gc)]
+            if not np.isfinite(leg):
+                leg = math.hypot(x - self.x, y - self.y)  # should not happen: viewpoints are standable
+            else:
+                self.path.extend(descend(field_m, (int(gr), int(gc)), info)[1:])
+            self.distance_m += leg
+            self.t += leg / self.robot.speed_mps
+            self.x, self.y = x, y
+        self.t += abs(float(wrap_angle(yaw - self.yaw))) / self.robot.turn_radps
+        self.yaw = yaw
+        return NavResult.SUCCEEDED
+
+    def visible(self) -> bool:
+        pl = self.placement
+        return target_visible(self.world, self.config.sensor, self.x, self.y, self.yaw, pl.x, pl.y, self.opaque)
+
+    def look(self):
+        from .episode import Sighting
+
+        self.t += self.robot.detect_s
+        self.looks += 1
+        visible = self.visible()
+        if self.camera is not None:
+            detected = self.camera.look(self.placement.target, visible, self.rng)
+        else:
+            detected = (visible and self.rng.random() < self.robot.p_detect) or \
+                       (not visible and self.rng.random() < self.robot.p_false)
+        return Sighting(bool(detected), int(bool(detected)), (self.placement.target, 1.0) if detected else None)
+
+    def cancel(self):
+        pass
+
+    def clock(self) -> float:
+        return self.t
+
+
+def run_episode(world, priors, placement: Placement, config: SearchConfig, planner=None, seed=0,
                 start="entrance", robot: RobotModel | None = None, trace: list | None = None,
                 in_room: bool = False, camera: ImageCamera | None = None) -> dict:
-    """One simulated search; returns the episode's metrics record (and fills ``trace`` if given).
+    """One simulated search (:func:`objsearch.episode.run` on a :class:`SimulatedBody`); returns the
+    episode's metrics record (and fills ``trace`` with one entry per look if given).
 
+    ``planner``: a planner object or a registered name (objsearch/planners.py; default ``utility``).
     ``in_room``: the paper's protocol for Tables I-III: the search is confined to the room that holds
     the target and starts at that room's entrance (``start`` is then ignored unless it is a pose).
     """
+    from . import episode
+
     robot = robot or RobotModel()
     rng = np.random.default_rng([seed, 7])
     room = None
@@ -191,69 +260,36 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, strat
         if r is None:
             raise InputError(f"placement ({placement.x:g}, {placement.y:g}) of {placement.target} lies in no room")
         room = r.id
-    loop = SearchLoop(world, priors, placement.target, config, strategy=strategy, rng=seed, room=room, robot=robot,
-                      oracle=(placement.x, placement.y) if strategy == "oracle-prior" else None)
-    info = world.map.info
-    opaque = world.opaque
-    passable = passable_grid(world, config.robot_radius_m)
+    loop = SearchLoop(world, priors, placement.target, config, planner, rng=seed, room=room, robot=robot,
+                      oracle=(placement.x, placement.y))
     x, y, yaw = start_pose(world, start, start_room(world, priors, placement.target, room))
     start_cell = start_cell_of(world, x, y)
-    ell = shortest_success_path(world, config.sensor, passable, start_cell, placement.x, placement.y, opaque)
-    dist = t = 0.0
-    segments = 0
-    path = [(x, y)]
+    body = SimulatedBody(world, placement, config, robot, (x, y, yaw), rng, camera)
+    ell = shortest_success_path(world, config.sensor, body.passable, start_cell, placement.x, placement.y, body.opaque)
     searched_first = loop.room
-    while True:
-        step = loop.plan(x, y, yaw, elapsed_s=t)
-        if step is None:
-            break
-        v = step.viewpoint
-        r, c = world_to_cell(info, x, y)
-        field_m = geodesic_distance(passable, (int(r), int(c)), info.resolution)
-        leg = field_m[v.row, v.col]
-        if not np.isfinite(leg):
-            leg = math.hypot(v.x - x, v.y - y)  # should not happen: viewpoints are standable
-        else:
-            path.extend(descend(field_m, (v.row, v.col), info)[1:])
-        dist += leg
-        t += leg / robot.speed_mps
-        x, y = v.x, v.y
-        found = False
-        for seg in step.segments:
-            if loop.s.looks >= config.max_looks or (config.max_time_s is not None and t >= config.max_time_s):
-                break
-            t += abs(float(wrap_angle(seg.yaw - yaw))) / robot.turn_radps + robot.detect_s
-            yaw = seg.yaw
-            segments += 1
-            visible = target_visible(world, config.sensor, x, y, yaw, placement.x, placement.y, opaque)
-            if camera is not None:
-                detected = camera.look(placement.target, visible, rng)
-            else:
-                detected = (visible and rng.random() < robot.p_detect) or (not visible and rng.random() < robot.p_false)
-            if trace is not None:
-                trace.append(plain({"room": step.room, "viewpoint": v.record(), "segment": seg.q, "yaw": seg.yaw,
-                                    "detected": bool(detected), "x": x, "y": y}))
-            if loop.looked(step, seg, detected):
-                found = True
-                break
-        if found:
-            break
-    if loop.s.rooms_searched:  # rooms: joint may begin elsewhere than eq. (1)'s first room
+
+    def on_look(loop_, step, seg, detected, pose):
+        trace.append(plain({"room": step.room, "viewpoint": step.viewpoint.record(), "segment": seg.q, "yaw": seg.yaw,
+                            "detected": bool(detected), "x": pose[0], "y": pose[1]}))
+
+    episode.run(loop, body, on_look=on_look if trace is not None else None)
+    if loop.s.rooms_searched:  # joint rooms may begin elsewhere than eq. (1)'s first room
         searched_first = loop.s.rooms_searched[0]
-    success = loop.found and target_visible_any(world, config.sensor, x, y, placement, opaque)
+    dist = body.distance_m
+    success = loop.found and target_visible_any(world, config.sensor, body.x, body.y, placement, body.opaque)
     target_room = world.room_at(placement.x, placement.y)
     if success and math.isfinite(ell):
         spl = ell / max(dist, ell) if max(dist, ell) > 0 else 1.0  # seen from the start: optimal
     else:
         spl = 0.0
     return plain({
-        "target": placement.target, "x": placement.x, "y": placement.y, "strategy": strategy, "seed": seed,
-        "found": bool(loop.found), "success": bool(success), "distance_m": round(dist, 4), "time_s": round(t, 3),
-        "coverage": round(loop.coverage(searched_first), 4), "viewpoints": loop.s.viewpoints, "segments": segments,
+        "target": placement.target, "x": placement.x, "y": placement.y, "planner": loop.planner.name, "seed": seed,
+        "found": bool(loop.found), "success": bool(success), "distance_m": round(dist, 4), "time_s": round(body.t, 3),
+        "coverage": round(loop.coverage(searched_first), 4), "viewpoints": loop.s.viewpoints, "segments": body.looks,
         "rooms_searched": len(loop.s.rooms_searched), "first_room": searched_first,
         "target_room": target_room.id if target_room else None,
         "shortest_m": round(ell, 4) if math.isfinite(ell) else None, "spl": round(spl, 4),
-        "path": [[round(a, 3), round(b, 3)] for a, b in path],
+        "path": [[round(a, 3), round(b, 3)] for a, b in body.path],
         **({"passes": loop.s.passes} if config.stop == "budget" else {}),
         # decisions whose lookahead the deadline cut: only such episodes depend on the machine's speed
         **({"plan_cuts": loop.plan_cuts} if loop.plan_cuts else {}),

@@ -1,4 +1,4 @@
-"""Pinned episodes: what every strategy does on the example house, so that a change meant to be
+"""Pinned episodes: what every planner does on the example house, so that a change meant to be
 faster (issue #18) is seen to leave results alone.
 
     python -m tests.golden            # print the records the current code gives
@@ -17,8 +17,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 GOLDEN = Path(__file__).parent / "data" / "golden_episodes.jsonl"
 
-#: (strategy, protocol, placement index, seed): every chooser, the extensions that touch geometry
-#: (occlusion, path distances), both updates, the rate and joint planners, both protocols
+#: (label, protocol, placement index, seed): every planner, the settings that touch geometry
+#: (occlusion, path distances), both updates, the rate planner in and across rooms, both protocols.
+#: The labels are those the cases had as strategy names before planners were objects (issue #23).
 CASES = [
     ("paper", "house", 0, 0), ("paper", "house", 12, 1), ("paper", "room", 6, 0),
     ("random", "house", 3, 0), ("random", "room", 0, 2),
@@ -29,9 +30,18 @@ CASES = [
     ("paper+joint", "house", 11, 0), ("random+occlusion+path", "house", 15, 1),
 ]
 
+#: label → (planner, --set settings) over the example house's tuned profile (utility, β = 2.2188)
+SETTINGS = {
+    "paper": ("utility", ()), "random": ("random", ()), "greedy": ("greedy", ()), "nearest": ("nearest", ()),
+    "shubina": ("shubina", ()), "paper+occlusion": ("utility", ("sensor.occlusion=true",)),
+    "paper+path": ("utility", ("planner.distance=path",)), "paper+bayes": ("utility", ("belief.update=bayes",)),
+    "paper+here": ("utility", ("planner.look_from_here=true",)), "paper+rate": ("rate", ()),
+    "paper+rate+occlusion": ("rate", ("sensor.occlusion=true",)), "paper+joint": ("rate", ("planner.rooms=joint",)),
+    "random+occlusion+path": ("random", ("sensor.occlusion=true", "planner.distance=path")),
+}
+
 
 def episodes(world=None, cases=CASES):
-    from objsearch.benchmark import parse_strategy
     from objsearch.priors import load_priors
     from objsearch.profile import load_profile
     from objsearch.simulation import load_placements, run_episode
@@ -40,14 +50,14 @@ def episodes(world=None, cases=CASES):
     house = ROOT / "examples" / "small_house"
     world = world or load_world(house / "world.yaml")
     priors = load_priors(ROOT / "priors" / "default.json")
-    config, robot, _ = load_profile(house / "profile.yaml")
     placements = load_placements(house / "targets.yaml")
     out = []
-    for strategy, protocol, i, seed in cases:
-        base, cfg = parse_strategy(strategy, config)
-        rec = run_episode(world, priors, placements[i], cfg, strategy=base, seed=seed, robot=robot,
+    for label, protocol, i, seed in cases:
+        planner, sets = SETTINGS[label]
+        prof = load_profile(house / "profile.yaml", sets, planner)
+        rec = run_episode(world, priors, placements[i], prof.config, prof.make_planner(), seed=seed, robot=prof.robot,
                           in_room=protocol == "room")
-        out.append({"case": [strategy, protocol, i, seed], **rec})
+        out.append({"case": [label, protocol, i, seed], **rec})
     return out
 
 
