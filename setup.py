@@ -6,8 +6,8 @@ Cython), so building them needs nothing beyond a C compiler. They are optional: 
 found the install still succeeds and :func:`objsearch.native.load` returns None, so the numpy /
 scipy paths they speed up run instead (the tests compare the two).
 
-``-ffp-contract=off``: no fused multiply-adds, so a kernel's float arithmetic is the same IEEE
-operations, in the same order, as the numpy or scipy code it stands in for.
+Their float results are compared with the numpy / scipy paths within stated tolerances
+(docs/testing.md, Tolerances), not bit for bit, so no floating-point flag is needed.
 """
 
 from pathlib import Path
@@ -17,7 +17,7 @@ from setuptools import Extension, setup
 setup(
     ext_modules=[
         Extension(f"objsearch.native.{src.stem}", [src.as_posix()], optional=True,
-                  extra_compile_args=["-O2", "-ffp-contract=off"])
+                  extra_compile_args=["-O2"])
         for src in sorted(Path("objsearch/native").glob("*.c"))
     ]
 )

@@ -165,54 +165,20 @@ def calibrated_weights(world: World, priors: Priors, target: str, room_prior: fl
     return out, floor
 
 
-def _gaussian_kernel(sigma: float, radius: int) -> np.ndarray:
-    """scipy.ndimage's order-0 Gaussian weights over -radius..radius, computed as it computes them
-    (``_gaussian_kernel1d``), so that :func:`gaussian_filter` gives its floats."""
-    x = np.arange(-radius, radius + 1)
-    phi = np.exp(-0.5 / (sigma * sigma) * x ** 2)
-    return phi / phi.sum()
-
-
-def gaussian_filter(image: np.ndarray, sigma: float, truncate: float = 4.0) -> np.ndarray:
-    """``scipy.ndimage.gaussian_filter(image, sigma, mode="constant", truncate=truncate)`` of a
-    float64 image of any shape, bit for bit, without importing scipy (its import is a third of
-    the quick start's CPU time).
-
-    The same weights and the same float operations in the same order: one axis after the other
-    (0 first), each a correlation with zeros beyond the edges whose sum at a cell is that of
-    scipy's ``NI_Correlate1D`` for a symmetric kernel, ``x[i] w[0]`` first, then ``(x[i - j] +
-    x[i + j]) w[j]`` added for j = r, ..., 1 (tests/test_exact_paths.py compares them).
-    """
-    out = np.asarray(image, dtype=np.float64)
-    if float(sigma) <= 1e-15:  # scipy filters no axis of so small a sigma
-        return out.copy()
-    r = int(truncate * float(sigma) + 0.5)
-    w = _gaussian_kernel(sigma, r)  # symmetric: scipy's reversal for a correlation changes nothing
-    for axis in range(out.ndim):
-        x = np.moveaxis(out, axis, 0)
-        n = x.shape[0]
-        padded = np.zeros((n + 2 * r,) + x.shape[1:])
-        padded[r : r + n] = x
-        acc = padded[r : r + n] * w[r]
-        term = np.empty_like(acc)
-        for j in range(r, 0, -1):
-            np.add(padded[r - j : r - j + n], padded[r + j : r + j + n], out=term)
-            term *= w[r + j]
-            acc += term
-        out = np.moveaxis(acc, 0, axis)
-    return np.ascontiguousarray(out)
-
-
 def gaussian_spread(values: np.ndarray, support: np.ndarray, sigma_px: float) -> np.ndarray:
     """Spread probability with a Gaussian of ``sigma_px`` cells, keep it on ``support``, renormalise.
 
-    One filter pass over the support's bounding box, whatever the number of objects: the
-    convolution is linear, so blurring the sum equals summing the blurred objects. No padding is
-    needed: outside the support ``values`` count as 0, which is what :func:`gaussian_filter` (scipy's
-    ``mode="constant"``) assumes beyond the window, and only cells of the support are kept. Mass that the blur moves off the
-    support (into walls) is returned by renormalising, so the result sums to what ``values``
-    summed to over the support.
+    One filter pass (``scipy.ndimage.gaussian_filter``, ``mode="constant"``, truncated at 4 σ)
+    over the support's bounding box, whatever the number of objects: the convolution is linear,
+    so blurring the sum equals summing the blurred objects. No padding is needed: outside the
+    support ``values`` count as 0, which is what ``mode="constant"`` assumes beyond the window,
+    and only cells of the support are kept. Mass that the blur moves off the support (into walls)
+    is returned by renormalising, so the result sums to what ``values`` summed to over the support.
+    The result agrees with the same formula computed over the whole map to round-off (scipy's
+    order of additions is its own; tests/test_fast_paths.py compares within 1e-12 relative).
     """
+    from scipy.ndimage import gaussian_filter
+
     if sigma_px <= 0 or not support.any():
         return values * support
     rows = np.flatnonzero(support.any(axis=1))
@@ -220,7 +186,7 @@ def gaussian_spread(values: np.ndarray, support: np.ndarray, sigma_px: float) ->
     window = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
     sub = values[window] * support[window]
     total = sub.sum()
-    blurred = gaussian_filter(sub, sigma_px, truncate=4.0) * support[window]
+    blurred = gaussian_filter(sub, sigma_px, mode="constant", truncate=4.0) * support[window]
     out = np.zeros_like(values, dtype=np.float64)
     s = blurred.sum()
     if s > 0:

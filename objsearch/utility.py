@@ -14,6 +14,47 @@ DEFAULT_BETA = 1.0  # Shubina & Tsotsos 2010, the paper's source for eq. (7)
 DEFAULT_SIGMA = 0.9  # best segments: p(θ_q) > σ · max_q p(θ_q) (relative mode)
 SIGMA_MODES = ("relative", "absolute")
 
+#: significant digits on which the search compares scores when it picks a best (:func:`tie_key`):
+#: float noise is ~1e-16 relative, 7 orders of magnitude below what 9 digits resolve (1e-9 to
+#: 1e-8 relative), and two genuinely different viewpoints or segments differ by far more
+TIE_DIGITS = 9
+
+
+def tie_key(values):
+    """``values`` rounded to :data:`TIE_DIGITS` significant digits: the key every choice of a best
+    among floats ranks on (eq. (8)'s V*, eq. (9)'s θ* and their order, the rate selection's best
+    segment), with the index (lower viewpoint id, lower segment q) as the next key.
+
+    Why: a score is a sum or product of many floats, and its last bits depend on the order of the
+    additions, which a library (BLAS, scipy's filters, numpy's pairwise sum) picks by CPU, version
+    or array size. Compared raw, two viewpoints or segments that tie mathematically (a symmetric
+    room, overlapping sectors that see the same cells) are ordered by that noise, and a search takes
+    a different path on another machine. Rounded, scores that agree to ~1e-9 relative are equal
+    and the tie goes to the lower index on every machine. Rounding is decimal (Python's correctly
+    rounded ``%e`` formatting), so the key itself is the same everywhere; ±inf and nan pass through.
+    Two values can still straddle a rounding boundary, but only where noise lands within ~1e-16 of
+    one (a chance of ~1e-7 per near-tie), not whenever they are within noise of each other.
+
+    A float for a scalar, an array of the same shape for an array.
+
+    Examples
+    --------
+    >>> tie_key(0.1 + 0.2) == tie_key(0.3), 0.1 + 0.2 == 0.3
+    (True, False)
+    >>> tie_key(1.0) > tie_key(1.0 - 1e-6)
+    True
+    """
+    a = np.asarray(values, dtype=float)
+    fmt = f"{{:.{TIE_DIGITS - 1}e}}"
+    out = np.array([float(fmt.format(v)) for v in a.ravel().tolist()], dtype=float).reshape(a.shape)
+    return float(out) if a.ndim == 0 else out
+
+
+def tie_argmax(values: np.ndarray, axis: int = -1) -> np.ndarray:
+    """``values.argmax(axis)`` on :func:`tie_key`'s rounded values: the lowest index among those
+    that tie with the maximum to :data:`TIE_DIGITS` significant digits."""
+    return np.asarray(tie_key(values)).argmax(axis=axis)
+
 
 def utility(p_v: np.ndarray, d_m: np.ndarray, beta: float, d_floor_m: float) -> np.ndarray:
     """Eq. (7): U(V) = p(o_τ | V) · (1 + β / d(V)).
@@ -55,11 +96,13 @@ def segment_rates(viewpoints: list[Viewpoint], distances_m: np.ndarray, speed_mp
 
 
 def rate_order(viewpoints: list[Viewpoint], rate: np.ndarray) -> tuple[list[int], np.ndarray, np.ndarray]:
-    """Viewpoints by their best segment's rate (:func:`segment_rates`), highest first, ties to the
-    lower id: ``(order, best q per viewpoint, its rate)``."""
-    best_q = rate.argmax(axis=1)
+    """Viewpoints by their best segment's rate (:func:`segment_rates`), highest first:
+    ``(order, best q per viewpoint, its rate)``. Rates equal to :data:`TIE_DIGITS` significant
+    digits (:func:`tie_key`) tie: the best segment is then the lower q, the order the lower id."""
+    best_q = tie_argmax(rate, axis=1)
     best_r = rate[np.arange(len(viewpoints)), best_q]
-    return sorted(range(len(viewpoints)), key=lambda k: (-best_r[k], viewpoints[k].id)), best_q, best_r
+    key = tie_key(best_r)
+    return sorted(range(len(viewpoints)), key=lambda k: (-key[k], viewpoints[k].id)), best_q, best_r
 
 
 def euclidean_distances(viewpoints: list[Viewpoint], x: float, y: float) -> np.ndarray:
@@ -208,7 +251,9 @@ def geodesic_distance(passable: np.ndarray, start: tuple[int, int], resolution: 
 
     The compiled kernel (objsearch/native/gridpath.c) gives the same field bit for bit as the
     reference, scipy.sparse.csgraph's ``dijkstra`` on :func:`_grid_graph`'s graph, which runs
-    where the kernel is not built or with ``OBJSEARCH_NATIVE=0`` (tests/test_fast_paths.py compares them).
+    where the kernel is not built or with ``OBJSEARCH_NATIVE=0`` (tests/test_exact_paths.py
+    compares them): each distance is the minimum over neighbours of one IEEE addition, which no
+    order of the heap changes, so this equality is arithmetic, not an imitation of scipy's order.
     """
     from .native import load
 
@@ -258,19 +303,26 @@ def best_segments(v: Viewpoint, sigma: float, mode: str = "relative") -> tuple[S
 
     ``relative`` (default): the threshold is σ · max_q p(θ_q), so σ ∈ (0, 1] is scale-free and the
     best segment is always kept. ``absolute``: the paper's literal rule, p(θ_q) > σ.
+
+    Ties: probabilities and the threshold are compared on :func:`tie_key` (:data:`TIE_DIGITS`
+    significant digits), so a segment within float noise of the threshold is in or out alike on
+    every machine, and segments equal to that precision are visited lower q first.
     """
     if mode not in SIGMA_MODES:
         raise InputError(f"sigma mode: expected one of {', '.join(SIGMA_MODES)}, got {mode!r}")
     if not v.segments:
         return ()
+    p = tie_key([s.p for s in v.segments])
     top = max(s.p for s in v.segments)
     if mode == "relative":
         if not 0 < sigma <= 1:
             raise InputError(f"sigma: in relative mode it must lie in (0, 1], got {sigma}")
-        chosen = [s for s in v.segments if s.p >= sigma * top and s.p > 0] if top > 0 else []
+        cut = tie_key(sigma * top)
+        chosen = [k for k, s in enumerate(v.segments) if p[k] >= cut and s.p > 0] if top > 0 else []
     else:
-        chosen = [s for s in v.segments if s.p > sigma]
-    return tuple(sorted(chosen, key=lambda s: (-s.p, s.q)))
+        cut = tie_key(sigma)
+        chosen = [k for k in range(len(v.segments)) if p[k] > cut]
+    return tuple(v.segments[k] for k in sorted(chosen, key=lambda k: (-p[k], v.segments[k].q)))
 
 
 def check_sigma_can_pass(sigma: float, mode: str, p_max: float, where: str) -> None:
@@ -287,15 +339,19 @@ def utility_order(viewpoints: list[Viewpoint], distances_m: np.ndarray, beta: fl
                   d_floor_m: float) -> tuple[list[int], np.ndarray]:
     """Eq. (7)-(8): indices of ``viewpoints`` by decreasing U(V), ties to the lower id, and U.
 
-    The one ranking behind :func:`select` and the search loop's choice of V*.
+    The one ranking behind :func:`select` and the search loop's choice of V*. Utilities equal to
+    :data:`TIE_DIGITS` significant digits (:func:`tie_key`) tie, so V* = argmax_V U(V) does not
+    depend on the last bits of a sum (a library's order of additions).
     """
     u = utility([v.p for v in viewpoints], distances_m, beta, d_floor_m)
-    return sorted(range(len(viewpoints)), key=lambda k: (-u[k], viewpoints[k].id)), u
+    key = tie_key(u)
+    return sorted(range(len(viewpoints)), key=lambda k: (-key[k], viewpoints[k].id)), u
 
 
 def select(viewpoints: list[Viewpoint], distances_m: np.ndarray, beta: float = DEFAULT_BETA,
            sigma: float = DEFAULT_SIGMA, sigma_mode: str = "relative", d_floor_m: float = 0.05) -> Selection:
-    """Eq. (7)–(9) over scored viewpoints; ties broken by lower viewpoint id."""
+    """Eq. (7)–(9) over scored viewpoints; ties (to :data:`TIE_DIGITS` significant digits,
+    :func:`tie_key`) broken by lower viewpoint id, then lower segment q."""
     if not math.isfinite(beta) or beta < 0:
         raise InputError(f"beta: must be a non-negative number, got {beta}")
     if any(v.p is None for v in viewpoints):

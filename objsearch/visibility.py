@@ -350,12 +350,12 @@ def look(scene: Scene, st: Stencil, origins: np.ndarray, occlusion: bool, chunk:
 
     With the compiled kernel (``objsearch/native/look.c``; :func:`look_numpy` where it is not
     built or ``OBJSEARCH_NATIVE=0``) each viewpoint walks its stencil once, line of sight and
-    mask in one pass. ``same_bits`` (what searches use): the kernel writes each chunk's masked
-    p and its counts, numpy sums them as :func:`look_numpy` does, so every output has the same
-    bits as the numpy path (tests/test_fast_paths.py; the golden episodes rest on it).
-    ``same_bits=False`` (dense heat maps): the kernel sums too, 1.9× faster again; ``p_sum``
-    and the counts still have the same bits, the segment sums (a BLAS product in numpy, whose
-    order of additions depends on the CPU) agree to round-off (~1e-15 relative).
+    mask in one pass, and sums as it goes. Against :func:`look_numpy`, its reference: the counts
+    are the same integers; the probability sums add in another order (plain sums in C, numpy's
+    pairwise sum and a BLAS product), so they agree to round-off, within 1e-12 relative
+    (tests/test_native_look.py). The search's choices rank on :func:`objsearch.utility.tie_key`,
+    so they do not depend on which path ran. ``chunk`` is :func:`look_numpy`'s; ``same_bits`` is
+    accepted for callers written when searches needed numpy's bits, and changes nothing.
     """
     origins = np.ascontiguousarray(origins, dtype=np.int64)
     kernel = native.load("look")
@@ -363,21 +363,8 @@ def look(scene: Scene, st: Stencil, origins: np.ndarray, occlusion: bool, chunk:
     if tables is None:
         return look_numpy(scene, st, origins, occlusion, chunk)
     B, Q = len(origins), st.sectors.shape[1]
-    n, sn = np.empty(B), np.empty((B, Q))
-    args = (scene.codes(), scene.prob, *tables)
-    if not same_bits:
-        p_sum, sp = np.empty(B), np.empty((B, Q))
-        kernel.look(*args, origins, occlusion, n, sn, p_sum, sp, None)
-        return p_sum, n, sp, sn
-    chunk = min(chunk, 64) if occlusion else chunk  # look_numpy's chunks: the same BLAS shapes
-    p_sum, sp = np.empty(B), np.empty((B, Q))
-    buf = np.empty((min(chunk, B), len(st.annulus)))
-    for s in range(0, B, chunk):
-        o = origins[s : s + chunk]
-        b = len(o)
-        kernel.look(*args, o, occlusion, n[s : s + b], sn[s : s + b], None, None, buf[:b])
-        p_sum[s : s + b] = buf[:b].sum(axis=1)
-        sp[s : s + b] = buf[:b] @ st.sectors
+    n, sn, p_sum, sp = np.empty(B), np.empty((B, Q)), np.empty(B), np.empty((B, Q))
+    kernel.look(scene.codes(), scene.prob, *tables, origins, occlusion, n, sn, p_sum, sp)
     return p_sum, n, sp, sn
 
 

@@ -296,42 +296,18 @@ class World:
 
 def within_distance(mask: np.ndarray, resolution: float, limit_m: float) -> np.ndarray:
     """(H, W) bool: the cells within ``limit_m`` metres of a True cell of ``mask`` (cell centres,
-    Euclidean), i.e. ``scipy.ndimage.distance_transform_edt(~mask) * resolution <= limit_m`` cell for
-    cell, without scipy's import (and faster than the transform).
+    Euclidean): ``scipy.ndimage.distance_transform_edt(~mask) * resolution <= limit_m``.
 
-    Thresholding the distance transform is a dilation by the disc of the offsets (dr, dc) with
-    ``sqrt(dr² + dc²) · resolution <= limit_m``, evaluated with the transform's own float operations
-    (the square root of the integer squared offset, then the scale), so the two agree on every
-    cell of the rim. The disc is a stack of row runs |dc| <= h(dr): ``mask`` dilated along its rows
-    by h (shifted copies, or-ed), then shifted by dr. A mask without True cells gives no cell
-    (scipy's transform, with no background, measures from a phantom cell (-1, 0) instead).
+    The transform's distances are square roots of integer squared offsets (correctly rounded by
+    IEEE 754), so a cell on the rim, exactly ``limit_m`` away, is within on every machine. A mask
+    without True cells gives no cell (scipy's transform, with no background, would measure from a
+    phantom cell instead).
     """
-    H, W = mask.shape
-    out = np.zeros((H, W), dtype=bool)
+    from scipy.ndimage import distance_transform_edt
+
     if not mask.any() or not limit_m >= 0:
-        return out
-    # offsets 0 .. reach - 1 hold the disc: reach * resolution > limit_m + one cell
-    reach = int(limit_m / resolution) + 2
-    d = np.arange(reach, dtype=np.float64)
-    inside = np.sqrt(d[:, None] * d[:, None] + d[None, :] * d[None, :]) * resolution <= limit_m
-    half = inside.sum(axis=1) - 1  # h(|dr|); -1 where the row |dr| is out of reach
-    wanted = {int(h) for h in half if h >= 0}
-    dilated, row = {}, mask  # each row dilated by h: the one by h - 1 and mask shifted by ±h
-    for h in range(max(wanted) + 1):
-        if h:
-            row = row.copy()
-            row[:, h:] |= mask[:, : W - h] if h < W else False
-            row[:, : max(W - h, 0)] |= mask[:, h:]
-        if h in wanted:
-            dilated[h] = row
-    for dr in range(min(reach, H)):
-        h = int(half[dr])
-        if h < 0:
-            break
-        out[dr:] |= dilated[h][: H - dr]
-        if dr:
-            out[: H - dr] |= dilated[h][dr:]
-    return out
+        return np.zeros(mask.shape, dtype=bool)
+    return distance_transform_edt(~mask) * resolution <= limit_m
 
 
 def rasterise_polygon(info, polygon) -> Footprint:
@@ -350,27 +326,23 @@ def rasterise_polygon(info, polygon) -> Footprint:
 
 
 def points_in_polygon(tx, ty, vx, vy) -> np.ndarray:
-    """(N,) bool: which points (tx, ty) lie inside the closed polygon (vx, vy).
+    """(N,) bool: which points (tx, ty) lie inside the closed polygon (vx, vy):
+    ``matplotlib.path.Path.contains_points`` (imported here, so only worlds pay for it).
 
-    The crossings test of matplotlib's ``Path.contains_points`` (Haines' "crossings multiply", a
-    ray along +x), with its very comparisons and products, so that a cell on a polygon's edge
-    falls on the same side as it did when worlds were rasterised by matplotlib (tested equal);
-    importing matplotlib cost the quick start ~0.3 s of its ~1.4 s.
+    On the edges: matplotlib's crossings test (a ray along +x, half-open in y) puts a point that
+    lies exactly on an edge on one side or the other; which one follows from its float products,
+    so it is defined for given coordinates but not promised by matplotlib's documentation. The
+    world does not rely on it: a footprint is "the cells whose centres lie inside", and a centre on
+    an edge may go either way (where rooms overlap or share an edge, :attr:`World.room_labels`
+    gives a cell to the first room listed). Fewer than 3 vertices enclose nothing.
     """
-    tx, ty = np.asarray(tx, dtype=float), np.asarray(ty, dtype=float)
-    vx, vy = np.asarray(vx, dtype=float), np.asarray(vy, dtype=float)
-    inside = np.zeros(tx.shape, dtype=bool)
-    if len(vx) < 3:
-        return inside
-    above0 = vy[-1] >= ty
-    for k in range(len(vx)):
-        # edge k-1 -> k; the last vertex closes onto the first (the implicit closing segment)
-        x0, y0, x1, y1 = vx[k - 1], vy[k - 1], vx[k], vy[k]
-        above1 = y1 >= ty
-        hit = (above0 != above1) & (((y1 - ty) * (x0 - x1) >= (x1 - tx) * (y0 - y1)) == above1)
-        inside ^= hit
-        above0 = above1
-    return inside
+    from matplotlib.path import Path as MplPath
+
+    tx, ty = np.asarray(tx, dtype=float).ravel(), np.asarray(ty, dtype=float).ravel()
+    vx, vy = np.asarray(vx, dtype=float).ravel(), np.asarray(vy, dtype=float).ravel()
+    if len(vx) < 3 or tx.size == 0:
+        return np.zeros(tx.shape, dtype=bool)
+    return MplPath(np.column_stack([vx, vy])).contains_points(np.column_stack([tx, ty]))
 
 
 def box_polygon(x: float, y: float, yaw: float, length: float, width: float):

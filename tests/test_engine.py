@@ -128,19 +128,19 @@ def _leaves(obj):
         yield obj
 
 
-def test_episode_records_hold_plain_python_numbers_with_the_pinned_bytes():
+def test_episode_records_hold_plain_python_numbers():
     """Any JSON tool reads a record as it is (np.float64 is no int, float or bool to a strict
-    reader, np.int64 not even to json.dumps); the values, and so the written bytes, are the
-    pinned ones of tests/data/golden_episodes.jsonl."""
+    reader, np.int64 not even to json.dumps): every leaf is a plain int, float, bool, str or None,
+    json.dumps needs no hook, and the text reads back to an equal record."""
     from objsearch.simulation import run_episode
-    from tests.golden import CASES, GOLDEN, episodes
+    from tests.golden import CASES, episodes
 
     picks = [0, 4, 13, 15]  # paper (house), random (room), paper+rate, paper+joint
-    pinned = GOLDEN.read_text().splitlines()
     for k, rec in zip(picks, episodes(cases=[CASES[k] for k in picks])):
         odd = {type(v).__name__ for v in _leaves(rec)} - {"int", "float", "bool", "str", "NoneType"}
         assert not odd, (CASES[k], odd)
-        assert json.dumps(rec, sort_keys=True) == pinned[k]
+        text = json.dumps(rec, sort_keys=True, allow_nan=False)
+        assert json.loads(text) == rec
     from objsearch.priors import load_priors
     from objsearch.profile import load_profile
     from objsearch.simulation import load_placements

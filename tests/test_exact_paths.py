@@ -1,5 +1,7 @@
-"""The quick start's paths without scipy (issue #18) against scipy, bit for bit: the compiled grid
-Dijkstra (objsearch/native/gridpath.c) against scipy.sparse.csgraph's."""
+"""Exact paths: the compiled grid Dijkstra (objsearch/native/gridpath.c) against
+scipy.sparse.csgraph's, bit for bit (each distance is a minimum over single IEEE additions, which
+no order of the heap changes: an arithmetic fact, not an imitation); the eq.-(2) Gaussian and the
+clearance masks (scipy.ndimage) against the formulas worked by hand or by brute force."""
 
 from __future__ import annotations
 
@@ -139,74 +141,67 @@ def test_kernel_refuses_bad_buffers():
         kernel.components(grid, 5, 5, np.empty((5, 5), np.int32))
 
 
-@pytest.mark.parametrize("seed", range(60))
-def test_gaussian_filter_equals_scipy(seed):
-    """probmap.gaussian_filter against scipy.ndimage.gaussian_filter(mode="constant"): the same bits."""
-    from scipy.ndimage import gaussian_filter as scipy_gaussian
+def test_gaussian_spread_by_hand():
+    """One unit impulse, σ = 1 cell (scipy truncates at 4 σ): the outer product of the 9 normalised
+    weights exp(-x²/2) / Σ, zero beyond 4 cells; next to a wall the mass it moves off the support
+    comes back by renormalising (the sum stays 1)."""
+    from objsearch.probmap import gaussian_spread
 
-    from objsearch.probmap import gaussian_filter
-
-    rng = np.random.default_rng(seed)
-    shape = tuple(int(v) for v in rng.integers(1, 70, 2))
-    image = rng.random(shape) ** 3 * (rng.random(shape) < rng.uniform(0.05, 1.0))
-    image *= float(rng.choice([1.0, 1e-7, 3e5]))
-    sigma = float(rng.choice([0.2, 0.5, 1.0, 2.5, 3.7, 6.0, 12.0, rng.uniform(0.01, 20.0)]))
-    truncate = 4.0 if seed % 3 else float(rng.choice([1.0, 2.5, 4.0]))
-    want = scipy_gaussian(image, sigma, mode="constant", truncate=truncate)
-    got = gaussian_filter(image, sigma, truncate)
-    assert got.dtype == np.float64 and got.shape == want.shape
-    np.testing.assert_array_equal(got, want)
-    if sigma > 0.5 and image.any():  # not the identity: the test can fail
-        assert not np.array_equal(got, image)
-
-
-def test_gaussian_filter_by_hand():
-    """One unit impulse, sigma 1, truncate 2: the outer product of scipy's 5 normalised weights
-    exp(-x²/2) / Σ, zero beyond 2 cells."""
-    from objsearch.probmap import gaussian_filter
-
-    image = np.zeros((7, 7))
-    image[3, 3] = 1.0
-    w = np.exp(-0.5 * np.arange(-2, 3) ** 2)
+    image = np.zeros((11, 11))
+    image[5, 5] = 1.0
+    support = np.ones(image.shape, bool)
+    w = np.exp(-0.5 * np.arange(-4, 5) ** 2)
     w /= w.sum()
-    got = gaussian_filter(image, 1.0, truncate=2.0)
-    np.testing.assert_allclose(got[1:6, 1:6], np.outer(w, w), rtol=1e-15)
-    assert got[[0, 6], :].sum() == 0 and got[:, [0, 6]].sum() == 0
-    np.testing.assert_array_equal(gaussian_filter(image, 1e-16), image)  # scipy filters no axis there
+    got = gaussian_spread(image, support, 1.0)
+    # to round-off: 9 terms per axis, whatever order scipy adds them in
+    np.testing.assert_allclose(got[1:10, 1:10], np.outer(w, w), rtol=1e-13)
+    assert got[[0, 10], :].sum() == 0 and got[:, [0, 10]].sum() == 0
+    np.testing.assert_array_equal(gaussian_spread(image, support, 0.0), image)  # σ = 0: no blur
+    support[:, 7:] = False  # a wall two cells east of the impulse
+    got = gaussian_spread(image, support, 1.0)
+    assert not got[:, 7:].any() and got.sum() == pytest.approx(1.0, rel=1e-14)
+    inside = np.outer(w, w)[:, :6]  # columns 1..6 of the blur, rescaled by the mass kept
+    np.testing.assert_allclose(got[1:10, 1:7], inside / inside.sum(), rtol=1e-13)
 
 
-def edt_within(mask, resolution, limit):
-    from scipy.ndimage import distance_transform_edt
+def brute_within(mask, resolution, limit):
+    """Cells within ``limit`` metres of a True cell: every pair of cells, centre to centre."""
+    H, W = mask.shape
+    rr, cc = np.nonzero(mask)
+    out = np.zeros((H, W), bool)
+    for r in range(H):
+        for c in range(W):
+            out[r, c] = bool(rr.size) and any(
+                math.sqrt((r - a) ** 2 + (c - b) ** 2) * resolution <= limit for a, b in zip(rr, cc))
+    return out
 
-    return distance_transform_edt(~mask) * resolution <= limit
 
-
-@pytest.mark.parametrize("seed", range(60))
-def test_within_distance_equals_the_distance_transform(seed):
+@pytest.mark.parametrize("seed", range(12))
+def test_within_distance_by_brute_force(seed):
     from objsearch.world import within_distance
 
     rng = np.random.default_rng(seed)
-    shape = tuple(int(v) for v in rng.integers(1, 60, 2))
-    mask = rng.random(shape) < float(rng.choice([0.002, 0.02, 0.1, 0.4, 0.95]))
+    shape = tuple(int(v) for v in rng.integers(1, 16, 2))
+    mask = rng.random(shape) < float(rng.choice([0.02, 0.1, 0.4]))
     if not mask.any():
         mask[tuple(int(rng.integers(n)) for n in shape)] = True
-    resolution = float(rng.choice([0.01, 0.025, 0.05, 0.07, 0.1, 0.3]))
-    limit = float(rng.choice([0.0, 0.05, 0.15 + 1e-9, 0.18, 0.2, 0.35, 0.5, rng.uniform(0.0, 1.5)]))
-    want = edt_within(mask, resolution, limit)
-    np.testing.assert_array_equal(within_distance(mask, resolution, limit), want)
+    resolution = float(rng.choice([0.025, 0.05, 0.1, 0.3]))
+    limit = float(rng.choice([0.0, 0.05, 0.15 + 1e-9, 0.18, 0.35, rng.uniform(0.0, 1.0)]))
+    np.testing.assert_array_equal(within_distance(mask, resolution, limit), brute_within(mask, resolution, limit))
 
 
 def test_within_distance_on_the_rim():
-    """Limits exactly on a cell's distance: sqrt(5) * 0.1 is in, one ulp less is not, as for the transform."""
+    """Limits exactly on a cell's distance: sqrt(5) * 0.1 is in, one ulp less is not (the square
+    root of an integer, correctly rounded, times the resolution: the same float everywhere)."""
     from objsearch.world import within_distance
 
     mask = np.zeros((9, 9), bool)
     mask[4, 4] = True
     for limit in (math.sqrt(5) * 0.1, np.nextafter(math.sqrt(5) * 0.1, 0), 0.3, 0.3 - 1e-12, 0.1, 0.0):
-        want = edt_within(mask, 0.1, limit)
-        np.testing.assert_array_equal(within_distance(mask, 0.1, limit), want)
+        np.testing.assert_array_equal(within_distance(mask, 0.1, limit), brute_within(mask, 0.1, limit))
     assert within_distance(mask, 0.1, math.sqrt(5) * 0.1)[4 + 1, 4 + 2]
     assert not within_distance(mask, 0.1, np.nextafter(math.sqrt(5) * 0.1, 0))[4 + 1, 4 + 2]
+    assert within_distance(mask, 0.1, 0.1).sum() == 5  # the cell and its 4 neighbours
     assert not within_distance(np.zeros((5, 5), bool), 0.1, 1.0).any()  # nothing to be near
 
 

@@ -36,6 +36,11 @@ def test_packed_line_of_sight_equals_the_ring_by_ring_mask(count):
     np.testing.assert_array_equal(got, want)
 
 
+#: relative tolerance between sums of the same ~1,000 positive terms added in different orders
+#: (the kernel's plain sums, numpy's pairwise sum, BLAS products): round-off is ~1e-14 there
+LOOK_RTOL = 1e-12
+
+
 def plain_look(scene, st, origins, occlusion, chunk=64):
     """look() as it was before its codes, packed words and float32 counts: float weights from
     the searchable cells times the ring-by-ring mask, the same chunks (so the same BLAS shapes)."""
@@ -76,9 +81,13 @@ def test_look_equals_its_plain_form(occlusion, count, look_path):
     got = look(sp.scene, sp.stencil, o, occlusion)
     if occlusion:  # walls hide cells the annulus holds: the visibility is exercised
         assert (want[1] < plain_look(sp.scene, sp.stencil, o, False)[1]).any()
-    for g, w in zip(got, want):  # the same bits: same values summed in the same order
+    for g, w in zip(got, want):
         assert g.dtype == np.float64 and g.shape == w.shape
-        np.testing.assert_array_equal(g, w)
+    # counts are integers: exact; sums of the same values in another order: to round-off
+    np.testing.assert_array_equal(got[1], want[1])
+    np.testing.assert_array_equal(got[3], want[3])
+    np.testing.assert_allclose(got[0], want[0], rtol=LOOK_RTOL, atol=0)
+    np.testing.assert_allclose(got[2], want[2], rtol=LOOK_RTOL, atol=0)
 
 
 def test_bit_packing_puts_row_j_in_bit_j():
@@ -121,12 +130,11 @@ def test_look_is_the_same_whatever_the_chunk(occlusion, look_path):
     ref = look(sp.scene, sp.stencil, o, occlusion, chunk=len(o))
     for chunk in (1, 7, 64, 256):
         p_sum, n, seg_p, seg_n = look(sp.scene, sp.stencil, o, occlusion, chunk=chunk)
-        # row sums and counts do not depend on the chunk; the segment sums are a BLAS product,
-        # whose order of additions OpenBLAS picks by matrix size (small-matrix kernels): equal to
-        # round-off only (on the example house's stencil chunks 64 and 256 give the same bits)
-        np.testing.assert_array_equal(p_sum, ref[0])
+        # counts do not depend on the chunk; the sums are equal to round-off (the segment sums
+        # are a BLAS product, whose order of additions OpenBLAS picks by matrix size)
+        np.testing.assert_allclose(p_sum, ref[0], rtol=LOOK_RTOL, atol=0)
         np.testing.assert_array_equal(n, ref[1])
-        np.testing.assert_allclose(seg_p, ref[2], rtol=1e-13, atol=0)
+        np.testing.assert_allclose(seg_p, ref[2], rtol=LOOK_RTOL, atol=0)
         np.testing.assert_array_equal(seg_n, ref[3])
 
 
@@ -215,21 +223,40 @@ def test_help_loads_click_only_and_blas_is_single_threaded():
     assert out.split() == ["[]", "1"]
 
 
-#: sha256 (first 16 hex digits) of build_probmap(...).values on the example house, computed before
-#: issue #18's room-bounded probmap (1e787b6): the cached priors and the room's window give these bits
-PINNED_ROOM_MAPS = {
-    ("cup", "kitchen", "none"): "264fa2c0750d8c4c",
-    ("cup", "dining_room", "none"): "43a20fbc5d19415a",
-    ("book", "bedroom", "none"): "cf4ec22f39771a55",
-    ("laptop", "playroom", "support"): "f100f07bed5020aa",
-    ("remote", "living_room", "none"): "37159793932e316b",
-    ("book", "exercise_room", "support"): "59d5f99b636d198c",
-}
+#: relative tolerance of a probability map against the same formula computed another way: the
+#: blur is one Gaussian filter (~50 weighted terms per axis) and one renormalisation, so two
+#: orders of additions differ by ~1e-15 relative; 1e-12 leaves room and still catches any real change
+PROBMAP_RTOL = 1e-12
 
 
-def test_a_room_probmap_is_the_whole_map_computation_bit_for_bit():
-    import hashlib
+def plain_room_map(world, priors, target, room, sigma_m=0.3):
+    """Eq. (2) straight from METHOD.md over the whole map, apart from objsearch.probmap: f(o_s, P) =
+    g(o_s, P) p(o_s); p = Σ_s f p(o_τ | o_s) where Σ_s f > 0, p(o_τ | r*) elsewhere in the room;
+    normalised over the room; the objects' part blurred (scipy, the whole map, zeros outside the
+    room), cut to the room and renormalised to its share; the background left flat."""
+    from scipy.ndimage import gaussian_filter
 
+    support = world.searchable(room)
+    room_prior = priors.object_room(target, world.room(room).type).probability
+    f_sum, weighted = np.zeros(support.shape), np.zeros(support.shape)
+    for obj, fp in zip(world.objects, world.object_footprints):
+        e = priors.object_object(target, obj.cls)
+        if e is None or not fp.mask.any():
+            continue
+        f = np.zeros(support.shape)
+        f[fp.window] = fp.mask * obj.confidence
+        f_sum += f
+        weighted += f * e.probability
+    raw = np.where(f_sum > 0, weighted, room_prior) * support
+    raw /= raw.sum()
+    on = f_sum > 0
+    blurred = gaussian_filter(np.where(on, raw, 0.0), sigma_m / world.map.info.resolution, mode="constant") * support
+    return np.where(on, 0.0, raw) + blurred * (np.where(on, raw, 0.0).sum() / blurred.sum())
+
+
+def test_a_room_probmap_is_the_whole_map_computation():
+    """build_probmap's room-bounded map (issue #18) against eq. (2) over every cell of the map:
+    the same values to round-off, 0 outside the room, summing to 1."""
     from objsearch.priors import load_priors
     from objsearch.probmap import build_probmap, room_probability
     from objsearch.world import load_world
@@ -237,17 +264,22 @@ def test_a_room_probmap_is_the_whole_map_computation_bit_for_bit():
 
     world, priors = load_world(EXAMPLE), load_priors(PRIORS)
     whole = (slice(0, world.map.data.shape[0]), slice(0, world.map.data.shape[1]))
-    cases = dict(PINNED_ROOM_MAPS)
-    cases.update({("cup", r.id, cal): None for r in world.rooms for cal in ("none", "support")})
-    for (target, room, cal), digest in cases.items():
+    for target, room in [("cup", "kitchen"), ("cup", "dining_room"), ("book", "bedroom"),
+                         ("remote", "living_room")] + [("cup", r.id) for r in world.rooms]:
+        pm, _ = build_probmap(world, priors, target, room_id=room)
+        want = plain_room_map(world, load_priors(PRIORS), target, room)
+        assert want.any() and pm.values.sum() == pytest.approx(1.0, rel=1e-12)
+        np.testing.assert_allclose(pm.values, want, rtol=PROBMAP_RTOL, atol=PROBMAP_RTOL * want.max())
+        assert not pm.values[~world.searchable(room)].any()
+    # calibration "support" has no second formula here: the room's window against the whole map
+    for target, room, cal in [("laptop", "playroom", "support"), ("book", "exercise_room", "support")] + \
+                             [("cup", r.id, cal) for r in world.rooms for cal in ("none", "support")]:
         pm, _ = build_probmap(world, priors, target, room_id=room, calibration=cal)
-        # the straightforward computation: eq. (2) over every cell of the map, priors asked afresh
         plain, _ = room_probability(world, load_priors(PRIORS), target, room, window=whole, calibration=cal)
         assert plain.any()
-        np.testing.assert_array_equal(pm.values, plain)
-        np.testing.assert_array_equal(room_probability(world, priors, target, room, calibration=cal)[0], plain)
-        if digest is not None:
-            assert hashlib.sha256(pm.values.tobytes()).hexdigest()[:16] == digest, (target, room, cal)
+        np.testing.assert_allclose(pm.values, plain, rtol=PROBMAP_RTOL, atol=PROBMAP_RTOL * plain.max())
+        np.testing.assert_allclose(room_probability(world, priors, target, room, calibration=cal)[0], plain,
+                                   rtol=PROBMAP_RTOL, atol=PROBMAP_RTOL * plain.max())
 
 
 def test_a_room_probmap_on_a_tiled_house_costs_the_room(tmp_path, monkeypatch):

@@ -2,11 +2,10 @@
 plain-Python reference and sums worked out by hand, and its refusal of malformed calls.
 
 What "equal" means here: counts are integers and must be exact; a masked value is p · m either
-way and the annulus sum follows numpy's pairwise order, so ``p_sum`` has the same bits; the
-kernel's own segment sums (heat maps, ``same_bits=False``) add in another order than numpy's BLAS
-product (whose order depends on the CPU), so they are compared to 1e-12 relative: a few hundred
-additions of positive terms, ~1e-14 of round-off. ``look()`` as searches call it must give the
-numpy path's bits (tests/test_fast_paths.py runs its checks on both paths).
+way, but the kernel sums plainly (a group's cells, then the groups) where numpy sums pairwise and
+through a BLAS product (whose order depends on the CPU), so the sums are compared within
+:data:`SUM_RTOL` relative: a few hundred to a few thousand additions of positive terms give
+~1e-14 of round-off. tests/test_fast_paths.py runs its checks on both paths.
 """
 
 from __future__ import annotations
@@ -20,20 +19,24 @@ from objsearch.viewpoints import SearchSpace, score_dense
 from objsearch.visibility import SensorModel, _kernel_tables, look, look_numpy, reference_look, stencil
 from tests.test_fast_paths import random_space
 
+#: relative tolerance between the kernel's sums and numpy's (the same positive terms, added in
+#: another order): round-off is ~1e-14 here, a wrong cell would be >= 1e-4 of a sum
+SUM_RTOL = 1e-12
+
 KERNEL = native.load("look")
 pytestmark = pytest.mark.skipif(KERNEL is None, reason="objsearch.native.look is not built (no C compiler)")
 
 
 def kernel_sums(space, origins, occlusion):
-    return look(space.scene, space.stencil, origins, occlusion, same_bits=False)
+    return look(space.scene, space.stencil, origins, occlusion)
 
 
 def assert_kernel_matches(got, want):
     p_sum, n, sp, sn = got
     np.testing.assert_array_equal(n, want[1])
     np.testing.assert_array_equal(sn, want[3])
-    np.testing.assert_array_equal(p_sum, want[0])  # numpy's pairwise order, reproduced
-    np.testing.assert_allclose(sp, want[2], rtol=1e-12, atol=0)
+    np.testing.assert_allclose(p_sum, want[0], rtol=SUM_RTOL, atol=0)
+    np.testing.assert_allclose(sp, want[2], rtol=SUM_RTOL, atol=0)
 
 
 def hand_space(n_rows=7, n_cols=7, opaque=None, prob=None, occlusion=True):
@@ -111,8 +114,6 @@ def test_kernel_sums_for_other_sensors(occlusion, sensor):
     space = random_space(77, occlusion=occlusion, sensor=SensorModel(*sensor, occlusion))
     o = space.scene.flat(*np.nonzero(space.standable))[::7]
     assert_kernel_matches(kernel_sums(space, o, occlusion), look_numpy(space.scene, space.stencil, o, occlusion))
-    for g, w in zip(look(space.scene, space.stencil, o, occlusion), look_numpy(space.scene, space.stencil, o, occlusion)):
-        np.testing.assert_array_equal(g, w)
 
 
 def test_an_empty_annulus_takes_the_numpy_path():
@@ -122,12 +123,10 @@ def test_an_empty_annulus_takes_the_numpy_path():
     assert p_sum.tolist() == n.tolist() == [0.0] and sp.shape == sn.shape == (1, 8) and not sp.any()
 
 
-def test_search_path_gives_the_numpy_bits_on_the_example_house(house_space):
+def test_kernel_sums_equal_the_numpy_path_on_the_example_house(house_space):
     rows, cols = np.nonzero(house_space.standable)
     o = house_space.scene.flat(rows[::97] + house_space.origin[0], cols[::97] + house_space.origin[1])
     want = look_numpy(house_space.scene, house_space.stencil, o, True)
-    for g, w in zip(look(house_space.scene, house_space.stencil, o, True), want):
-        np.testing.assert_array_equal(g, w)
     assert_kernel_matches(kernel_sums(house_space, o, True), want)
     r, c = rows[0], cols[0]
     p, n, sp, sn = reference_look(house_space.prob, house_space.searchable, house_space.opaque,
@@ -154,8 +153,8 @@ def test_dense_scores_with_occlusion_equal_the_numpy_path(monkeypatch):
     monkeypatch.setenv("OBJSEARCH_NATIVE", "0")
     rc_n, pv_n, ps_n = score_dense(space)
     np.testing.assert_array_equal(rc, rc_n)
-    np.testing.assert_array_equal(pv, pv_n)
-    np.testing.assert_allclose(ps, ps_n, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(pv, pv_n, rtol=SUM_RTOL, atol=0)
+    np.testing.assert_allclose(ps, ps_n, rtol=SUM_RTOL, atol=0)
 
 
 def test_the_numpy_path_runs_where_the_kernel_is_off(monkeypatch):
@@ -185,7 +184,7 @@ def good_call(space, B=3):
     o = np.ascontiguousarray(space.scene.flat(*np.nonzero(space.standable))[:B], dtype=np.int64)
     Q = space.stencil.sectors.shape[1]
     args = [space.scene.codes(), space.scene.prob, *_kernel_tables(space.scene, space.stencil), o, True,
-            np.empty(B), np.empty((B, Q)), np.empty(B), np.empty((B, Q)), None]
+            np.empty(B), np.empty((B, Q)), np.empty(B), np.empty((B, Q))]
     return args
 
 
@@ -224,8 +223,8 @@ def test_bad_calls_raise(k, bad, error):
 
 def test_outputs_must_be_given():
     args = good_call(random_space(9))
-    args[12] = args[13] = None  # no sums and no values
-    with pytest.raises(ValueError):
+    args[12] = args[13] = None  # no sums
+    with pytest.raises(TypeError):
         KERNEL.look(*args)
     with pytest.raises(TypeError):
         KERNEL.look(*args[:5])

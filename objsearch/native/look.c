@@ -9,14 +9,12 @@
  * sectors (16 for the Xtion's 8 overlapping segments), so a segment's sum is its groups' sums.
  *
  * Results against numpy's: counts are exact integers either way. A masked value is p * m with m
- * the 0/1 of "searchable and visible", the same multiply numpy makes. The annulus sum is numpy's
- * pairwise summation (numpy/_core/src/umath/loops_utils.h.src: 8 accumulators up to 128 items,
- * halves at a multiple of 8 above) over all |A| values in annulus order, masked ones as 0, so it
- * equals numpy's `p.sum(axis=1)` bit for bit. A group is summed with four interleaved
- * accumulators, the groups then in order: numpy's segment sums come from a BLAS product whose
- * order of additions depends on the CPU, so they agree to round-off only. With `values` given,
- * the masked values are written out and the caller sums them with numpy: the same bits as
- * numpy's path, which is what searches use (their episodes are pinned).
+ * the 0/1 of "searchable and visible", the same multiply numpy makes. The sums are plain ones: a
+ * group's cells with four interleaved accumulators, the groups then in order, into each segment
+ * and into the annulus total. numpy adds in other orders (pairwise sums, a BLAS product whose
+ * order depends on the CPU), so the sums agree to round-off only: tests/test_native_look.py
+ * compares them within 1e-12 relative, and the search's choices do not depend on the last bits
+ * (objsearch.utility.tie_key).
  *
  * Buffers only (no numpy headers), C-contiguous: codes uint8 (bit 0 searchable, bit 1 opaque,
  * Scene.codes), prob float64, offsets and indices int64, sectors uint8 (|A| x Q, 0/1). Every
@@ -80,31 +78,9 @@ static void release(Py_buffer *bufs, int n) {
         if (bufs[i].obj) PyBuffer_Release(&bufs[i]);
 }
 
-/* numpy's pairwise summation of a[0..n), in its order */
-static double pairwise(const double *a, Py_ssize_t n) {
-    if (n < 8) {
-        double res = 0.;
-        for (Py_ssize_t i = 0; i < n; i++) res += a[i];
-        return res;
-    }
-    if (n <= 128) {
-        double r[8];
-        Py_ssize_t i;
-        for (int k = 0; k < 8; k++) r[k] = a[k];
-        for (i = 8; i < n - (n % 8); i += 8)
-            for (int k = 0; k < 8; k++) r[k] += a[i + k];
-        double res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
-        for (; i < n; i++) res += a[i];
-        return res;
-    }
-    Py_ssize_t n2 = n / 2;
-    n2 -= n2 % 8;
-    return pairwise(a, n2) + pairwise(a + n2, n - n2);
-}
-
 PyDoc_STRVAR(look_doc,
 "look(codes, prob, los_off, los_parent, los_ann, sectors, order, group_starts, origins, occlusion,\n"
-"     n, seg_n, p_sum, seg_p, values)\n\n"
+"     n, seg_n, p_sum, seg_p)\n\n"
 "For each of the B origins (flat indices into codes and prob, both of length L), over the |A|\n"
 "annulus cells that are searchable (codes bit 0) and, with occlusion, in line of sight: n (B)\n"
 "their count, seg_n (B x Q) the count in each segment (sectors, |A| x Q 0/1), p_sum (B) and\n"
@@ -112,18 +88,17 @@ PyDoc_STRVAR(look_doc,
 "order, cell 0 the origin; los_parent[i] < i is each one's parent; los_ann (|A|, strictly\n"
 "increasing) places the annulus cells in it. order (a permutation of the |A| cells) lists them\n"
 "by group, group_starts (G + 1) bounds each group: cells with the same row of sectors, so that a\n"
-"segment's sum is the sum of its groups' sums. values (B x |A| float64), where given, receives\n"
-"the masked prob, and p_sum, seg_p may be None. Outputs are written, never read; an origin whose\n"
+"segment's sum is the sum of its groups' sums. Outputs are written, never read; an origin whose\n"
 "stencil leaves [0, L) raises IndexError, malformed tables ValueError.");
 
 /* The stencil as the loops read it: the line-of-sight tree (offset and parent of each cell, ring
- * order) and the annulus by group (offset, place in the tree, place in annulus order). */
+ * order) and the annulus by group (offset, place in the tree). */
 typedef struct {
     int32_t off, parent;
 } Cell;
 
 typedef struct {
-    int32_t off, los, j;
+    int32_t off, los;
 } Ann;
 
 typedef struct {
@@ -150,15 +125,16 @@ NOINLINE static void walk(const Tables *t, const unsigned char *restrict cd, uns
     }
 }
 
-/* One viewpoint's sums: values v (annulus order, numpy's p * w), each group's sum and count
- * (four accumulators: independent chains), then the segments' and the total. m is the walk's
- * (occlusion) or NULL (every cell visible: the mask is the searchable bit). */
+/* One viewpoint's sums: each group's sum of p * w and count (four accumulators: independent
+ * chains), then the segments' and the total. m is the walk's (occlusion) or NULL (every cell
+ * visible: the mask is the searchable bit). */
 NOINLINE static void sums(const Tables *t, const unsigned char *restrict cd, const double *restrict pr,
-                 const unsigned char *restrict m, double *restrict v, double *restrict n,
+                 const unsigned char *restrict m, double *restrict p, double *restrict n,
                  double *restrict sn, double *restrict sp) {
     const Ann *restrict ann = t->ann;
     const Py_ssize_t Q = t->Q;
     int64_t total = 0;
+    double p_total = 0.;
     for (Py_ssize_t q = 0; q < Q; q++) sn[q] = sp[q] = 0.;
     for (Py_ssize_t g = 0; g < t->G; g++) {
         double a0 = 0., a1 = 0., a2 = 0., a3 = 0.;
@@ -167,9 +143,7 @@ NOINLINE static void sums(const Tables *t, const unsigned char *restrict cd, con
 #define CELL(e, acc)                                                  \
     do {                                                              \
         const unsigned w_ = m ? m[(e).los] : cd[(e).off] & 1u;        \
-        const double y_ = pr[(e).off] * (double)w_;                   \
-        v[(e).j] = y_;                                                \
-        acc += y_;                                                    \
+        acc += pr[(e).off] * (double)w_;                              \
         count += w_;                                                  \
     } while (0)
         for (; x + 4 <= end; x += 4) {
@@ -182,6 +156,7 @@ NOINLINE static void sums(const Tables *t, const unsigned char *restrict cd, con
 #undef CELL
         const double sum = (a0 + a1) + (a2 + a3);
         total += count;
+        p_total += sum;
         for (Py_ssize_t q = 0; q < Q; q++)
             if (t->members[g * Q + q]) {
                 sn[q] += (double)count;
@@ -189,16 +164,17 @@ NOINLINE static void sums(const Tables *t, const unsigned char *restrict cd, con
             }
     }
     *n = (double)total;
+    *p = p_total;
 }
 
 static PyObject *look(PyObject *self, PyObject *args) {
     enum { CODES, PROB, LOS_OFF, LOS_PARENT, LOS_ANN, SECTORS, ORDER, STARTS, ORIGINS, N, SEG_N, P_SUM, SEG_P,
-           VALUES, NBUF };
+           NBUF };
     PyObject *o[NBUF];
     int occlusion;
-    if (!PyArg_ParseTuple(args, "OOOOOOOOOpOOOOO", &o[CODES], &o[PROB], &o[LOS_OFF], &o[LOS_PARENT], &o[LOS_ANN],
+    if (!PyArg_ParseTuple(args, "OOOOOOOOOpOOOO", &o[CODES], &o[PROB], &o[LOS_OFF], &o[LOS_PARENT], &o[LOS_ANN],
                           &o[SECTORS], &o[ORDER], &o[STARTS], &o[ORIGINS], &occlusion, &o[N], &o[SEG_N], &o[P_SUM],
-                          &o[SEG_P], &o[VALUES]))
+                          &o[SEG_P]))
         return NULL;
     Py_buffer b[NBUF];
     memset(b, 0, sizeof b);
@@ -207,7 +183,6 @@ static PyObject *look(PyObject *self, PyObject *args) {
     Ann *ann = NULL;
     int32_t *pos = NULL;
     unsigned char *clear = NULL, *mask = NULL, *members = NULL, *seen = NULL;
-    double *vals = NULL, *sp_tmp = NULL;
 #define GET(i, k, n, w, opt, name) \
     if (!get(o[i], &b[i], k, n, w, opt, name)) goto done
     GET(CODES, BYTES, -1, 0, 0, "codes");
@@ -232,20 +207,14 @@ static PyObject *look(PyObject *self, PyObject *args) {
     const Py_ssize_t B = b[ORIGINS].len / 8;
     GET(N, F64, B, 1, 0, "n");
     GET(SEG_N, F64, B * Q, 1, 0, "seg_n");
-    GET(P_SUM, F64, B, 1, 1, "p_sum");
-    GET(SEG_P, F64, B * Q, 1, 1, "seg_p");
-    GET(VALUES, F64, B * A, 1, 1, "values");
+    GET(P_SUM, F64, B, 1, 0, "p_sum");
+    GET(SEG_P, F64, B * Q, 1, 0, "seg_p");
 #undef GET
-    if (!b[VALUES].obj && (!b[P_SUM].obj || !b[SEG_P].obj)) {
-        PyErr_SetString(PyExc_ValueError, "look: give values, or both p_sum and seg_p");
-        goto done;
-    }
     const unsigned char *codes = b[CODES].buf, *sectors = b[SECTORS].buf;
     const double *prob = b[PROB].buf;
     const int64_t *los_off = b[LOS_OFF].buf, *los_parent = b[LOS_PARENT].buf, *los_ann = b[LOS_ANN].buf;
     const int64_t *order = b[ORDER].buf, *starts = b[STARTS].buf, *origins = b[ORIGINS].buf;
     double *out_n = b[N].buf, *out_sn = b[SEG_N].buf, *out_p = b[P_SUM].buf, *out_sp = b[SEG_P].buf;
-    double *out_v = b[VALUES].buf;
 
     tree = malloc((size_t)(S ? S : 1) * sizeof *tree);
     ann = malloc((size_t)A * sizeof *ann);
@@ -254,9 +223,7 @@ static PyObject *look(PyObject *self, PyObject *args) {
     mask = malloc((size_t)(S ? S : 1));
     seen = calloc((size_t)A, 1);
     members = malloc((size_t)(G > 0 ? G * Q : 1));
-    vals = malloc((size_t)A * sizeof *vals);
-    sp_tmp = malloc((size_t)Q * sizeof *sp_tmp);
-    if (!tree || !ann || !pos || !clear || !mask || !seen || !members || !vals || !sp_tmp) {
+    if (!tree || !ann || !pos || !clear || !mask || !seen || !members) {
         PyErr_NoMemory();
         goto done;
     }
@@ -307,7 +274,6 @@ static PyObject *look(PyObject *self, PyObject *args) {
             seen[j] = 1;
             ann[x].off = tree[pos[j]].off;
             ann[x].los = pos[j];
-            ann[x].j = (int32_t)j;
         }
         memcpy(members + g * Q, sectors + order[starts[g]] * Q, (size_t)Q);
     }
@@ -322,11 +288,9 @@ static PyObject *look(PyObject *self, PyObject *args) {
     Py_BEGIN_ALLOW_THREADS
     for (Py_ssize_t k = 0; k < B; k++) {
         const unsigned char *cd = codes + origins[k];
-        double *v = out_v ? out_v + k * A : vals;
         if (occlusion) walk(&t, cd, clear, mask);
-        sums(&t, cd, prob + origins[k], occlusion ? mask : NULL, v, out_n + k, out_sn + k * Q,
-             out_sp ? out_sp + k * Q : sp_tmp);
-        if (out_p) out_p[k] = pairwise(v, A);
+        sums(&t, cd, prob + origins[k], occlusion ? mask : NULL, out_p + k, out_n + k, out_sn + k * Q,
+             out_sp + k * Q);
     }
     Py_END_ALLOW_THREADS
     result = Py_None;
@@ -337,10 +301,8 @@ done:
     free(pos);
     free(clear);
     free(mask);
-    free(sp_tmp);
     free(seen);
     free(members);
-    free(vals);
     release(b, NBUF);
     return result;
 }
