@@ -1,6 +1,6 @@
 """The quick start's costs (issue #18) without changing its results: worlds are rasterised without
-matplotlib, exactly as matplotlib's ``Path.contains_points`` did; the figures are drawn without
-matplotlib and stay legible (colour bar, title, legend, start marker)."""
+matplotlib, exactly as matplotlib's ``Path.contains_points`` did; the figures (drawn by matplotlib,
+tests/test_plotting.py) stay legible (colour bar, title, legend, start marker)."""
 
 from __future__ import annotations
 
@@ -72,36 +72,12 @@ def test_loading_a_world_imports_no_matplotlib():
 
 
 # ---------------------------------------------------------------------------------------------
-# Figures without matplotlib
-
-
-def test_colours_are_matplotlibs_inferno_through_normalize_and_lognorm():
-    from matplotlib import colormaps
-    from matplotlib.colors import LogNorm, Normalize
-
-    from objsearch.plotting import _INFERNO, colour_index
-
-    v = np.concatenate([np.linspace(1e-5, 3e-4, 997), [1e-5, 3e-4, 2e-6, 1e-3]])
-    cmap = colormaps["inferno"]
-    want = cmap(Normalize(1e-5, 3e-4, clip=True)(v), bytes=True)[:, :3]
-    assert (_INFERNO[colour_index(v, 1e-5, 3e-4)] == want).all()
-    want = cmap(LogNorm(1e-5, 3e-4, clip=True)(v), bytes=True)[:, :3]
-    assert (_INFERNO[colour_index(v, 1e-5, 3e-4, log=True)] == want).all()
-
-
-def test_axis_ticks_are_matplotlibs_steps_with_one_number_of_decimals():
-    from objsearch.plotting import nice_ticks, tick_labels
-
-    # the example house's frame, -9.4..9.7 m over at most 9 bins: steps of 2.5 m (hand-checked)
-    t = nice_ticks(-9.4, 9.7, 9)
-    assert tick_labels(t) == ["\u22127.5", "\u22125.0", "\u22122.5", "0.0", "2.5", "5.0", "7.5"]
-    assert tick_labels(nice_ticks(-6.2, 6.2, 9)) == ["\u22126", "\u22124", "\u22122", "0", "2", "4", "6"]
-    assert tick_labels(nice_ticks(0.1, 1.1, 5)) == ["0.2", "0.4", "0.6", "0.8", "1.0"]
+# The quick start's figures
 
 
 def _colour_present(img, hexcolour, tol=8):
     c = np.array([int(hexcolour[i:i + 2], 16) for i in (1, 3, 5)])
-    return int((np.abs(np.asarray(img, dtype=int) - c).max(axis=2) <= tol).sum())
+    return int((np.abs(np.asarray(img, dtype=int)[:, :, :3] - c).max(axis=2) <= tol).sum())
 
 
 def test_episode_figure_marks_the_start_and_the_colour_bar_uses_an_offset(tmp_path):
@@ -125,16 +101,17 @@ def test_episode_figure_marks_the_start_and_the_colour_bar_uses_an_offset(tmp_pa
     assert info["colorbar"]["offset"] == "1e\u22124" and "2.0" in info["colorbar"]["ticks"]
     assert "p(cup | cell)" in info["colorbar"]["label"] and "m)" in info["colorbar"]["label"]
     img = Image.open(tmp_path / "e.png")
-    assert img.format == "PNG" and img.size == info["size"] and 900 <= img.size[0] <= 1400 and img.mode == "RGB"
+    assert img.format == "PNG" and img.size == info["size"] and 900 <= img.size[0] <= 1400 and img.mode == "RGBA"
     rgb = np.asarray(img)
     assert _colour_present(rgb, "#76ff03") > 30  # the start marker
     assert _colour_present(rgb, "#ff1744") > 30  # the target's truth
     assert _colour_present(rgb, "#00e5ff") > 10  # the path
 
 
-def test_quick_start_draws_its_figures_without_matplotlib_and_writes_valid_pngs(tmp_path):
-    """... and imports no scipy (#18: its import was a third of the quick start's CPU), where the
-    compiled path kernel is built (scipy.sparse.csgraph is the fallback's)."""
+def test_quick_start_writes_valid_pngs_and_imports_no_scipy(tmp_path):
+    """The quick start imports no scipy (#18: its import was a third of the quick start's CPU),
+    where the compiled path kernel is built (scipy.sparse.csgraph is the fallback's); matplotlib
+    draws its figures."""
     from PIL import Image
 
     from objsearch.native import load
@@ -147,13 +124,14 @@ def test_quick_start_draws_its_figures_without_matplotlib_and_writes_valid_pngs(
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     mods = set(probe.read_text().split())
-    heavy = ("matplotlib", "cv2", "pandas", "torch") + (("scipy",) if load("gridpath") is not None else ())
+    heavy = ("cv2", "pandas", "torch") + (("scipy",) if load("gridpath") is not None else ())
     assert not {m for m in mods if m.split(".")[0] in heavy}, mods
     assert "objsearch.native.gridpath" in mods or load("gridpath") is None
+    assert "matplotlib.backends.backend_agg" in mods
     for name in ("heatmap.png", "episode.png"):
         img = Image.open(tmp_path / "out" / name)
         img.load()  # decodes the whole file: a truncated PNG fails here
-        assert img.format == "PNG" and img.mode == "RGB" and 900 <= img.size[0] <= 1400 and 500 <= img.size[1] <= 900
+        assert img.format == "PNG" and img.mode == "RGBA" and 900 <= img.size[0] <= 1400 and 500 <= img.size[1] <= 900
         rgb = np.asarray(img)
         assert _colour_present(rgb, "#fcffa4", tol=40) > 20  # the colour bar's top (inferno's brightest)
         assert _colour_present(rgb, "#1f5fa8") > 200  # room outlines
@@ -199,26 +177,3 @@ def test_a_probability_map_without_its_world_is_drawn_over_the_whole_map(tmp_pat
     assert img.size == info["size"] and info["title"] == "p(cup | cell), all rooms" and len(info["colorbar"]["ticks"]) >= 2
     # the hottest cell's colour, as the colour bar's top shows it
     assert _colour_present(np.asarray(img), "#fcffa4", tol=40) > 100
-
-
-def test_png_bytes_decode_to_the_same_pixels_in_pillow_and_opencv():
-    """plotting.png_bytes (the figures' own PNG writer) read back by two independent decoders."""
-    import io
-
-    import cv2
-    from PIL import Image
-
-    from objsearch.plotting import png_bytes
-
-    rng = np.random.default_rng(0)
-    for shape in ((1, 1, 3), (7, 13, 3), (64, 200, 3)):
-        rgb = rng.integers(0, 256, shape, dtype=np.uint8)
-        data = png_bytes(rgb)
-        Image.open(io.BytesIO(data)).verify()  # chunk CRCs and structure
-        img = Image.open(io.BytesIO(data))
-        assert img.format == "PNG" and img.mode == "RGB" and img.size == (shape[1], shape[0])
-        np.testing.assert_array_equal(np.asarray(img), rgb)
-        bgr = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
-        np.testing.assert_array_equal(bgr[:, :, ::-1], rgb)
-    with pytest.raises(ValueError, match="uint8"):
-        png_bytes(np.zeros((4, 4, 4), np.uint8))
