@@ -148,9 +148,10 @@ def test_episode_records_hold_plain_python_numbers():
     from tests.golden import ROOT
 
     trace = []
-    config, robot, _ = load_profile(None)
+    prof = load_profile(None)
     run_episode(load_world(ROOT / "examples/small_house/world.yaml"), load_priors(None),
-                load_placements(ROOT / "examples/small_house/targets.yaml")[3], config, seed=1, robot=robot, trace=trace)
+                load_placements(ROOT / "examples/small_house/targets.yaml")[3], prof.config, prof.make_planner(),
+                seed=1, robot=prof.robot, trace=trace)
     assert trace and {type(v).__name__ for t in trace for v in _leaves(t)} <= {"int", "float", "bool", "str", "NoneType"}
 
 
