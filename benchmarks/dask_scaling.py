@@ -1,6 +1,6 @@
 """Episodes per second per worker on the corpus, 1 -> 2 Dask workers (docs/performance.md).
 
-Runs `objsearch benchmark --corpus corpora/default.yaml --houses N` (test split, strategy paper,
+Runs `objsearch benchmark --corpus corpora/default.yaml --houses N` (test split, planner utility,
 one seed, start home) with --jobs 1 (in-process, the reference) and --jobs 2 (a local cluster of two
 worker processes), alternating, in fresh output folders; prints wall time, episodes/s, episodes/s
 per worker and the ratio of the two runs' rates, with the load average (the machine is shared).
@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def run(jobs: int, houses: int, out: Path) -> float:
     cmd = [sys.executable, "-m", "objsearch_cli.main", "-q", "benchmark", "--corpus", str(ROOT / "corpora/default.yaml"),
-           "--houses", str(houses), "--strategy", "paper", "--seeds", "1", "--starts", "home", "--jobs", str(jobs),
+           "--houses", str(houses), "--planner", "utility", "--seeds", "1", "--starts", "home", "--jobs", str(jobs),
            "-o", str(out), "--overwrite"]
     t = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, cwd=ROOT)

@@ -27,7 +27,9 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-STRATEGIES = ("paper", "paper+rate", "paper+ahead", "paper+joint", "paper+ahead+joint")
+#: label → (planner, --set settings) over the example house's profile
+STRATEGIES = {"paper": ("utility", ()), "paper+rate": ("rate", ()), "paper+ahead": ("lookahead", ()),
+              "paper+joint": ("rate", ("planner.rooms=joint",)), "paper+ahead+joint": ("lookahead", ("planner.rooms=joint",))}
 
 
 def main():
@@ -35,7 +37,6 @@ def main():
     ap.add_argument("--seeds", type=int, default=1)
     args = ap.parse_args()
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
-    from objsearch.benchmark import parse_strategy
     from objsearch.priors import load_priors
     from objsearch.profile import load_profile
     from objsearch.search import SearchLoop
@@ -44,21 +45,20 @@ def main():
 
     world = load_world(ROOT / "examples/small_house/world.yaml")
     priors = load_priors(ROOT / "priors/default.json")
-    config, robot, _ = load_profile(ROOT / "examples/small_house/profile.yaml")
     placements = load_placements(ROOT / "examples/small_house/targets.yaml")
     plan, init = SearchLoop.plan, SearchLoop.__init__
     spent, cpu, setup, nodes = [], [], [], []
 
     def timed(self, *a, **k):
-        self.last_plan = None
+        self.planner.last_plan = None
         t, c = time.perf_counter(), time.process_time()
         try:
             return plan(self, *a, **k)
         finally:
             spent.append(time.perf_counter() - t)
             cpu.append(time.process_time() - c)
-            if self.last_plan is not None:
-                nodes.append(self.last_plan.nodes)
+            if getattr(self.planner, "last_plan", None) is not None:
+                nodes.append(self.planner.last_plan.nodes)
 
     def timed_init(self, *a, **k):
         t = time.perf_counter()
@@ -70,8 +70,8 @@ def main():
     SearchLoop.plan, SearchLoop.__init__ = timed, timed_init
     rows = {}
     try:
-        for strategy in STRATEGIES:
-            base, cfg = parse_strategy(strategy, config)
+        for strategy, (planner, sets) in STRATEGIES.items():
+            prof = load_profile(ROOT / "examples/small_house/profile.yaml", sets, planner)
             spent.clear()
             cpu.clear()
             setup.clear()
@@ -80,7 +80,7 @@ def main():
             t0 = time.perf_counter()
             for pl in placements:
                 for seed in range(args.seeds):
-                    rec = run_episode(world, priors, pl, cfg, strategy=base, seed=seed, robot=robot)
+                    rec = run_episode(world, priors, pl, prof.config, prof.make_planner(), seed=seed, robot=prof.robot)
                     cuts += rec.get("plan_cuts", 0)
             wall = (time.perf_counter() - t0) / (len(placements) * args.seeds)
             rows[strategy] = (np.mean(spent), np.percentile(spent, 95), max(spent), len(spent), np.mean(setup),

@@ -58,7 +58,8 @@ def measure(world_yaml, repeat, seeds, episodes=True):
 
     house = ROOT / "examples/small_house"
     priors = load_priors(ROOT / "priors/default.json")
-    config, robot, _ = load_profile(house / "profile.yaml")
+    prof = load_profile(house / "profile.yaml")
+    config, robot = prof.config, prof.robot
     placements = load_placements(house / "targets.yaml")[:6]
 
     def load():
@@ -92,7 +93,7 @@ def measure(world_yaml, repeat, seeds, episodes=True):
     geodesic_distance(passable, tuple(int(v) for v in np.argwhere(passable)[0]), world.map.info.resolution)  # graph once
 
     def episodes():
-        return [run_episode(world, priors, pl, config, strategy="paper", seed=s, robot=robot, in_room=True)
+        return [run_episode(world, priors, pl, config, "utility", seed=s, robot=robot, in_room=True)
                 for pl in placements for s in range(2)]
 
     t, recs = cpu(episodes, repeat)

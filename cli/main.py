@@ -62,6 +62,7 @@ from .search_cmd import benchmark_cmd, search, simulate  # noqa: E402
 from .tune_cmd import tune_beta  # noqa: E402
 from .robot_cmd import serve_robot, sim_robot  # noqa: E402
 from .detect_cmd import detect  # noqa: E402
+from .profile_cmd import profile_group  # noqa: E402
 
 
 cli.add_command(map_group)
@@ -78,6 +79,7 @@ cli.add_command(tune_beta)
 cli.add_command(sim_robot)
 cli.add_command(serve_robot)
 cli.add_command(detect)
+cli.add_command(profile_group)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -221,11 +221,14 @@ def sensor_options(f):
 
 def sensor_from(kwargs):
     """SensorModel and robot radius: the sensor options over the paper profile's values."""
-    from objsearch.profile import load_profile, override
+    from objsearch.profile import load_profile
 
-    keys = ("d_min_m", "d_max_m", "fov_deg", "segments", "occlusion", "robot_radius_m")
-    config, _ = override(*load_profile()[:2], **{k: kwargs.get(k) for k in keys})
-    return config.sensor, config.robot_radius_m
+    names = {"d_min_m": "sensor.d_min_m", "d_max_m": "sensor.d_max_m", "fov_deg": "sensor.fov_deg",
+             "segments": "sensor.segments", "occlusion": "sensor.occlusion", "robot_radius_m": "robot.radius_m"}
+    sets = [f"{key}={str(kwargs[k]).lower() if isinstance(kwargs[k], bool) else kwargs[k]!r}"
+            for k, key in names.items() if kwargs.get(k) is not None]
+    prof = load_profile("paper", sets)
+    return prof.config.sensor, prof.config.robot_radius_m
 
 
 def parse_xy(ctx, param, value):

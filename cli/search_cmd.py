@@ -198,7 +198,8 @@ def search(world_yaml, priors, target, placements, index, output, start, seed, o
                                                 f"{record['distance_m']:.1f} m, {record['segments']} segment{'' if record['segments'] == 1 else 's'}")
         with atomic_text(out / "episode.json", overwrite=overwrite) as fh:
             json.dump(record, fh, indent=1)
-    plot_probmap(pm, world, out / "heatmap.png", overlays=[sel] if sel is not None else [], sensor=config.sensor, overwrite=overwrite)
+    overlays = ([sel] if sel is not None else []) + [{"start_xy": [x, y], "start_yaw": yaw}]
+    plot_probmap(pm, world, out / "heatmap.png", overlays=overlays, sensor=config.sensor, overwrite=overwrite)
     note(f"wrote {out}/: {stem}.yaml, heatmap.png, goals.yaml" + (", episode.png, episode.json" if record else ""))
     if record:
         sys.stdout.write(dumps_record({k: v for k, v in record.items() if k != "path"}) + "\n")

@@ -164,13 +164,18 @@ def select_cmd(scored, start, profile, selection, beta, sigma, sigma_mode, dista
     from objsearch.viewpoints import viewpoint_from_record
     from objsearch.world import load_world
 
-    from objsearch.profile import load_profile, override
+    from objsearch.planners import check_params
+    from objsearch.profile import check_value, load_profile
 
-    config, robot = override(*load_profile(profile)[:2], beta=beta, sigma=sigma, sigma_mode=sigma_mode,
-                             distance=distance, robot_radius_m=robot_radius_m, selection=selection)
-    beta, sigma, sigma_mode, distance, robot_radius_m = (config.beta, config.sigma, config.sigma_mode, config.distance,
-                                                         config.robot_radius_m)
-    # beta's range is checked by override (profile.RANGES) and again by select: no third copy here
+    prof = load_profile(profile)
+    given = {k: v for k, v in (("beta", beta), ("sigma", sigma), ("sigma_mode", sigma_mode), ("distance", distance))
+             if v is not None}
+    params = check_params("utility", {**prof.with_planner("utility").params, **given}, "options")
+    beta, sigma, sigma_mode, distance = (params[k] for k in ("beta", "sigma", "sigma_mode", "distance"))
+    robot_radius_m = (prof.config.robot_radius_m if robot_radius_m is None
+                      else check_value("robot.radius_m", robot_radius_m, "--robot-radius-m"))
+    robot = prof.robot
+    selection = selection or ("rate" if prof.planner in ("rate", "lookahead") else "utility")
     from objsearch.errors import InputError
 
     recs = read_jsonl(scored, "scored viewpoints")
@@ -186,7 +191,7 @@ def select_cmd(scored, start, profile, selection, beta, sigma, sigma_mode, dista
         raise InputError(f"{pm_path}: objsearch.world: names no world")
     world = load_world(pm.world_path)
     d = distances_from(world, vps, start[0], start[1], distance, robot_radius_m)
-    if config.selection == "rate":
+    if selection == "rate":
         return _emit([_select_rate(vps, d, start, robot, pm, distance)])
     sel = select(vps, d, beta=beta, sigma=sigma, sigma_mode=sigma_mode, d_floor_m=world.map.info.resolution)
     if sel.best is None:

@@ -3,4 +3,4 @@
 # per-image COCO priors p(cup | dining table) = 0.40, and eq. (2) would make empty floor hotter than
 # the furniture targets stand on. lambda = 0.02 restores the contrast (measured: 86 % of episodes found
 # with lambda = 1, 97 % with 0.1, 100 % with 0.02). tune-beta starts from this profile.
-search: {background_scale: 0.02}
+belief: {background_scale: 0.02}

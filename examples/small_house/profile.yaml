@@ -12,19 +12,24 @@ robot:
   detect_s: 20.0
   p_detect: 0.9
   p_false: 0.0
-search:
+belief:
   rho: 0.85
-  beta: 2.2188
-  sigma: 0.9
-  sigma_mode: relative
-  distance: euclidean
-  update: halve
-  miss_rate: 0.2
   sigma_m: 0.3
   background_scale: 0.02
-  look_from_here: false
-  selection: utility
-  rooms: in_order
+  calibration: none
+  update: halve
+  miss_rate: 0.2
+planner:
+  name: utility
+  params:
+    beta: 2.2188
+    sigma: 0.9
+    sigma_mode: relative
+    distance: euclidean
+    look_from_here: false
+stop:
+  rule: covered
+  max_time_s: null
   max_looks: 200
 meta:
   tuned_by: objsearch tune-beta
