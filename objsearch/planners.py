@@ -215,7 +215,9 @@ class NearestPlanner(RankingPlanner):
     name = "nearest"
 
     def order(self, belief, scored, d, ok):
-        return sorted(ok, key=lambda k: (d[k], scored[k].id))
+        from .utility import tie_key
+
+        return sorted(ok, key=lambda k: (tie_key(d[k]), scored[k].id))
 
 
 class RandomPlanner(RankingPlanner):
@@ -344,7 +346,9 @@ class RatePlanner:
         flat = [(-c.rate[k, q], i, k, q) for i, c in enumerate(candidates)
                 for k, q in zip(*np.nonzero(np.isfinite(c.rate)))]
         out = []
-        for _, i, k, q in sorted(flat):
+        from .utility import tie_key
+
+        for _, i, k, q in sorted(flat, key=lambda t: (tie_key(t[0]), t[1:])):
             c = candidates[i]
             cells = belief.segment_cells(c.space, c.scored[k], q)
             if (~c.explored[cells]).any():
