@@ -1,4 +1,4 @@
-"""oracle-prior and uniform-prior (the planner's two reference points), the report's position
+"""The oracle and uniform reference planners (the planner's two reference points), the report's position
 between them, and ``probmap evaluate`` on a room whose numbers can be counted by hand."""
 
 from __future__ import annotations
@@ -9,6 +9,7 @@ from click.testing import CliRunner
 
 from objsearch import benchmark
 from objsearch.errors import InputError
+from objsearch.planners import make_planner
 from objsearch.priors import load_priors
 from objsearch.search import SearchConfig, SearchLoop
 from objsearch.simulation import load_placements, run_episode
@@ -25,18 +26,18 @@ def house():
 def test_oracle_prior_puts_all_mass_on_the_target_and_searches_its_room_first(house):
     world, priors, pls = house
     for pl in pls[::5]:
-        loop = SearchLoop(world, priors, pl.target, SearchConfig(), strategy="oracle-prior", oracle=(pl.x, pl.y))
+        loop = SearchLoop(world, priors, pl.target, SearchConfig(), "oracle", oracle=(pl.x, pl.y))
         room = world.room_at(pl.x, pl.y).id
         assert loop.s.room_order[0] == room
         sp = loop.space(room)
         assert sp.prob.sum() == pytest.approx(1.0) and sp.prob.max() == 1.0
-    with pytest.raises(InputError, match="oracle-prior needs the target's true position"):
-        SearchLoop(world, priors, "cup", SearchConfig(), strategy="oracle-prior")
+    with pytest.raises(InputError, match="planner oracle: needs the target's true position"):
+        SearchLoop(world, priors, "cup", SearchConfig(), "oracle")
 
 
 def test_uniform_prior_map_is_flat_over_the_searchable_cells(house):
     world, priors, _ = house
-    loop = SearchLoop(world, priors, "cup", SearchConfig(), strategy="uniform-prior", rng=0)
+    loop = SearchLoop(world, priors, "cup", SearchConfig(), make_planner("uniform", {"base": "utility"}), rng=0)
     sp = loop.space(loop.room)
     vals = sp.prob[sp.prob > 0]
     assert np.allclose(vals, vals[0]) and vals.sum() == pytest.approx(1.0)
@@ -47,21 +48,21 @@ def test_oracle_with_a_perfect_detector_looks_once(house):
 
     world, priors, pls = house
     for pl in pls[:3]:
-        rec = run_episode(world, priors, pl, SearchConfig(), strategy="oracle-prior", seed=0, start="home",
-                          robot=RobotModel(p_detect=1.0))
+        rec = run_episode(world, priors, pl, SearchConfig(), make_planner("oracle", {"base": "utility"}), seed=0,
+                          start="home", robot=RobotModel(p_detect=1.0))
         assert rec["found"] and rec["segments"] == 1
 
 
 def test_between_table_by_hand():
-    def rec(world, strategy, d):
-        return {"world": world, "target": "cup", "x": 0.0, "y": 0.0, "seed": 0, "start": "home", "strategy": strategy,
+    def rec(world, planner, d):
+        return {"world": world, "target": "cup", "x": 0.0, "y": 0.0, "seed": 0, "start": "home", "planner": planner,
                 "distance_m": d, "time_s": d}
 
-    records = [rec("h1", "uniform-prior", 10), rec("h1", "oracle-prior", 2), rec("h1", "paper", 6),
-               rec("h2", "uniform-prior", 20), rec("h2", "oracle-prior", 4), rec("h2", "paper", 4)]
+    records = [rec("h1", "uniform", 10), rec("h1", "oracle", 2), rec("h1", "utility", 6),
+               rec("h2", "uniform", 20), rec("h2", "oracle", 4), rec("h2", "utility", 4)]
     t = benchmark.between_table(records, "home", keys=("distance_m",))
     # (30 - 10) / (30 - 6) = 0.83; resamples h1 h1: 4/8 = 0.5, h2 h2: 16/16 = 1.0, mixed: 0.83
-    assert "| paper | 2 | 2 | 0.83 [0.50, 1.00] |" in t
+    assert "| utility | 2 | 2 | 0.83 [0.50, 1.00] |" in t
 
 
 def test_probmap_evaluate_counts_by_hand(tmp_path):
