@@ -22,9 +22,12 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
+
+# numpy is imported where it is used: the command line's --help reads this registry
 
 from .errors import InputError
 
@@ -157,6 +160,8 @@ class RankingPlanner:
         raise NotImplementedError
 
     def choose(self, belief, rooms, x, y, yaw, here):
+        import numpy as np
+
         from .search import Step, distances_from
         from .viewpoints import generate, score
 
@@ -307,6 +312,8 @@ class RatePlanner:
 
     def candidates(self, belief, room, x, y, yaw, here, weight=1.0, field_m=None) -> RateCandidates:
         """Rates of one fresh draw of ``room`` (M times ``weight``; d(V) from ``field_m`` when given)."""
+        import numpy as np
+
         from .search import distances_from
         from .utility import path_distances, segment_rates
         from .viewpoints import Viewpoint, generate, score
@@ -343,6 +350,8 @@ class RatePlanner:
     def ranked(self, belief, candidates, limit: int):
         """Up to ``limit`` (i, k, q, cells) by rate, highest first, whose segment shows unexplored
         cells; ties go to the earlier room, then the lower viewpoint id, then the lower segment."""
+        import numpy as np
+
         flat = [(-c.rate[k, q], i, k, q) for i, c in enumerate(candidates)
                 for k, q in zip(*np.nonzero(np.isfinite(c.rate)))]
         out = []
@@ -389,6 +398,8 @@ class LookaheadPlanner(RatePlanner):
                 "plan_deadline_s": self.plan_deadline_s}
 
     def best(self, belief, candidates, yaw):
+        import numpy as np
+
         from . import lookahead
         from .search import Step
 

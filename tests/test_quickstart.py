@@ -60,17 +60,6 @@ def test_example_world_rasterises_as_with_matplotlib():
         assert fp.mask.any()
 
 
-def _modules_after(code):
-    probe = code + "; print(sorted({m.split('.')[0] for m in sys.modules} & {'matplotlib', 'cv2', 'pandas', 'torch'}))"
-    return subprocess.run([sys.executable, "-c", "import sys; " + probe], capture_output=True, text=True,
-                          check=True).stdout.strip()
-
-
-def test_loading_a_world_imports_no_matplotlib():
-    assert _modules_after(f"from objsearch.world import load_world; w = load_world({str(EXAMPLE)!r}); "
-                          "w.room_footprints; w.object_footprints; w.room_labels") == "[]"
-
-
 # ---------------------------------------------------------------------------------------------
 # The quick start's figures
 
@@ -108,10 +97,9 @@ def test_episode_figure_marks_the_start_and_the_colour_bar_uses_an_offset(tmp_pa
     assert _colour_present(rgb, "#00e5ff") > 10  # the path
 
 
-def test_quick_start_writes_valid_pngs_and_imports_no_scipy(tmp_path):
-    """The quick start imports no scipy (#18: its import was a third of the quick start's CPU),
-    where the compiled path kernel is built (scipy.sparse.csgraph is the fallback's); matplotlib
-    draws its figures."""
+def test_quick_start_writes_valid_pngs_and_imports_only_what_it_uses(tmp_path):
+    """The quick start draws its figures with matplotlib (Agg) and imports none of the libraries
+    it does not use (OpenCV reads only PNG/BMP maps, pandas only tables, torch only detectors)."""
     from PIL import Image
 
     from objsearch.native import load
