@@ -42,7 +42,12 @@ def show(digest_only, **kwargs):
 @profile_group.command("planners")
 @handle_errors
 def planners():
-    """List the planners with their parameters and defaults."""
+    """List the planners with their parameters and defaults.
+
+    \b
+    Example:
+      objsearch profile planners
+    """
     from objsearch.planners import PLANNERS, REFERENCES, accepted
 
     for name in list(PLANNERS) + list(REFERENCES):

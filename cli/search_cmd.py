@@ -32,7 +32,7 @@ class _PlannerChoice(click.ParamType):
 
     name = "planner"
 
-    def get_metavar(self, param, *args):
+    def get_metavar(self, param, *args, **kwargs):  # click 8.2+ passes ctx by keyword
         return "NAME"
 
     def convert(self, value, param, ctx):
