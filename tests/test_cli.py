@@ -36,33 +36,36 @@ def test_version_and_help_for_every_command(run):
     walk(cli, [])
 
 
-# option -> (profile section, key): the search options whose help states the shipped profiles' values
-PROFILE_KEYS = {"beta": ("search", "beta"), "rho": ("search", "rho"), "distance": ("search", "distance"),
-                "update": ("search", "update"), "selection": ("search", "selection"), "rooms": ("search", "rooms"),
-                "horizon": ("search", "horizon"), "stop": ("search", "stop"), "max_time_s": ("search", "max_time_s"),
-                "calibration": ("search", "calibration"), "sigma_mode": ("search", "sigma_mode"),
-                "detect_s": ("robot", "detect_s")}
-
-
-@pytest.mark.parametrize("command", ["search", "simulate", "benchmark", "serve-robot"])
-def test_option_help_states_the_shipped_profiles_values(command):
-    # the help is static text (--help loads click only): this keeps it true to profiles/*.yaml
+@pytest.mark.parametrize("command", ["search", "simulate", "benchmark", "tune-beta", "serve-robot"])
+def test_settings_help_and_profile_show_state_the_shipped_profiles_values(command, run):
+    # the settings are no longer options of their own: --profile/--planner/--set on each command,
+    # and `objsearch profile show` prints every value of the shipped profiles/*.yaml
     from pathlib import Path
 
     import objsearch
 
+    params = {p.name: p for p in cli.commands[command].params}
+    helps = {k: " ".join(p.help.split()) for k, p in params.items() if getattr(p, "help", None)}
+    assert "profile" in params and "sets" in params and ("planner" in params or "planners" in params), command
+    default = "paper" if command == "tune-beta" else "default"  # beta belongs to eq. (7): tune-beta tunes the paper's
+    assert f"[default: {default}]" in helps["profile"] and "profile show" in helps["profile"], helps["profile"]
+    assert "--set planner.beta=2" in helps["sets"], helps["sets"]
+    for gone in ("beta", "sigma", "distance", "update", "selection", "rooms", "horizon", "stop", "max_time_s",
+                 "calibration", "sigma_mode", "detect_s", "p_detect", "strategy", "d_min_m"):
+        assert gone not in params, (command, gone)
     shipped = Path(objsearch.__file__).parent / "profiles"
-    default = yaml.safe_load((shipped / "default.yaml").read_text())
-    paper = yaml.safe_load((shipped / "paper.yaml").read_text())
-
-    def show(v):
-        return "none" if v is None else f"{v:g}" if isinstance(v, float) else str(v)
-
-    helps = {p.name: " ".join(p.help.split()) for p in cli.commands[command].params if getattr(p, "help", None)}
-    for name, (sec, key) in PROFILE_KEYS.items():
-        d, pp = show(default[sec][key]), show(paper[sec][key])
-        want = f"[both profiles: {d}" if d == pp else f"[default: {d}; --profile paper: {pp}]"
-        assert want in helps[name], (command, name, want, helps[name])
+    for name in ("default", "paper"):
+        doc = yaml.safe_load((shipped / f"{name}.yaml").read_text())
+        r = run("profile", "show", "--profile", name)
+        assert r.exit_code == 0, r.output
+        shown = yaml.safe_load(r.stdout)
+        for sec, part in doc.items():
+            for key, value in part.items():
+                got = shown[sec][key]
+                if key == "params":  # every parameter the file gives, the planner's defaults besides
+                    assert {k: got[k] for k in value} == value, (name, got, value)
+                else:
+                    assert got == value, (name, sec, key, got, value)
 
 
 def test_map_show_json_and_grid(run, tmp_path):
