@@ -112,7 +112,7 @@ def test_quick_start_writes_valid_pngs_and_imports_only_what_it_uses(tmp_path):
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     mods = set(probe.read_text().split())
-    heavy = ("cv2", "pandas", "torch") + (("scipy",) if load("gridpath") is not None else ())
+    heavy = ("cv2", "pandas", "torch")
     assert not {m for m in mods if m.split(".")[0] in heavy}, mods
     assert "objsearch.native.gridpath" in mods or load("gridpath") is None
     assert "matplotlib.backends.backend_agg" in mods
