@@ -166,14 +166,19 @@ class Profile:
         return doc
 
 
+_LEGACY_KEYS = {"rho", "update", "miss_rate", "sigma_m", "background_scale", "calibration", "max_time_s",
+                "max_looks", "stop", "selection"}
+
+
 def _legacy(doc: dict) -> dict:
     """A profile of one ``search`` section (objsearch before 0.9) in today's sections."""
     from .planners import accepted
 
     doc = dict(doc)
-    q = dict(doc.pop("search") or {})
+    q = doc.pop("search") or {}
     if not isinstance(q, dict):
         raise InputError(f"search: expected a mapping, got {q!r}")
+    q = dict(q)
     belief = {k: q.pop(k) for k in ("rho", "update", "miss_rate", "sigma_m", "background_scale", "calibration") if k in q}
     stop = {k: q.pop(k) for k in ("max_time_s", "max_looks") if k in q}
     if "stop" in q:
@@ -181,6 +186,12 @@ def _legacy(doc: dict) -> dict:
     name = {"utility": "utility", "rate": "rate", "ahead": "lookahead"}.get(q.pop("selection", "utility"))
     if name is None:
         raise InputError("search.selection: expected utility, rate or ahead")
+    from .planners import PLANNERS
+
+    known = {k for e in PLANNERS.values() for k in e.params}
+    for k in q:  # a key no planner takes was an error before 0.9 too (a typo must not pass silently)
+        if k not in known:
+            raise InputError(f"search.{k}: unknown key (known: {', '.join(sorted(known | _LEGACY_KEYS))})")
     table = accepted(name)
     doc.update(belief=belief, stop=stop, planner={"name": name, "params": {k: v for k, v in q.items() if k in table}})
     return doc
