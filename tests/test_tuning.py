@@ -107,18 +107,29 @@ def test_parse_grid():
 
 
 def test_profiles_round_trip_and_reject_unknown_keys(tmp_path):
-    from objsearch.profile import load_profile, override, save_profile
+    from dataclasses import replace
 
-    config, robot, _ = load_profile()
-    assert (config.beta, config.rho, config.sensor.fov_deg, robot.speed_mps) == (1.0, 0.85, 58.0, 0.2)
-    config2, robot2 = override(config, robot, beta=2.5, d_max_m=4.0, p_detect=0.5)
-    save_profile(config2, robot2, tmp_path / "p.yaml", meta={"note": "test"})
-    back, rb, meta = load_profile(tmp_path / "p.yaml")
-    assert back == config2 and rb == robot2 and meta == {"note": "test"}
-    (tmp_path / "bad.yaml").write_text("search: {beta: 1, gamma: 2}\n")
+    from objsearch.profile import load_profile, save_profile
+
+    prof = load_profile()
+    config, robot = prof.config, prof.robot
+    assert (prof.planner, prof.params["beta"], config.rho, config.sensor.fov_deg, robot.speed_mps) == \
+        ("utility", 1.0, 0.85, 58.0, 0.2)
+    changed = load_profile(None, ["planner.beta=2.5", "sensor.d_max_m=4.0", "robot.p_detect=0.5"])
+    assert (changed.params["beta"], changed.config.sensor.d_max_m, changed.robot.p_detect) == (2.5, 4.0, 0.5)
+    assert changed.digest() != prof.digest()
+    changed = replace(changed, meta={"note": "test"})
+    save_profile(changed, tmp_path / "p.yaml")
+    back = load_profile(tmp_path / "p.yaml")
+    assert back.config == changed.config and back.robot == changed.robot and back.meta == {"note": "test"}
+    assert (back.planner, back.params) == (changed.planner, changed.params) and back.digest() == changed.digest()
+    (tmp_path / "bad.yaml").write_text("search: {beta: 1, gamma: 2}\n")  # a profile of objsearch before 0.9
     with pytest.raises(InputError, match="search.gamma: unknown key"):
         load_profile(tmp_path / "bad.yaml")
-    (tmp_path / "bad2.yaml").write_text("planner: {}\n")
+    (tmp_path / "bad1.yaml").write_text("planner: {params: {beta: 1, gamma: 2}}\n")
+    with pytest.raises(InputError, match="planner.params.gamma: planner utility takes no 'gamma'"):
+        load_profile(tmp_path / "bad1.yaml")
+    (tmp_path / "bad2.yaml").write_text("planer: {}\n")
     with pytest.raises(InputError, match="unknown section"):
         load_profile(tmp_path / "bad2.yaml")
 
