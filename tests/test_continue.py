@@ -40,7 +40,8 @@ def test_budget_finds_what_a_missed_look_hid_and_changes_nothing_before_coverage
     found = {"covered": 0, "budget": 0}
     for seed in range(12):
         a = run_episode(world, pri, pl, cfg, seed=seed, start=(1.0, 1.5, 0.0), robot=weak)
-        b = run_episode(world, pri, pl, replace(cfg, stop="budget", max_time_s=5000.0), seed=seed, start=(1.0, 1.5, 0.0),
+        # 10 000 s: seed 2 misses 15 looks that see the target (0.7^15, about 0.5 %) before 5000 s and finds it at 5105 s
+        b = run_episode(world, pri, pl, replace(cfg, stop="budget", max_time_s=10000.0), seed=seed, start=(1.0, 1.5, 0.0),
                         robot=weak)
         found["covered"] += a["found"]
         found["budget"] += b["found"]
@@ -65,13 +66,12 @@ def test_budget_reached_returns_no_step(hall):
     assert loop.plan(1.0, 1.5, 0.0, elapsed_s=50.0) is None
 
 
-@pytest.mark.parametrize("selection", ["utility", "rate"])
-def test_every_cell_a_look_claims_lies_between_d_min_and_d_max(hall, selection):
+@pytest.mark.parametrize("planner", ["utility", "rate"])
+def test_every_cell_a_look_claims_lies_between_d_min_and_d_max(hall, planner):
     """The cells a look marks explored (and halves) are the ones its camera sees: none nearer than d_min.
     Distances by hand from the cell indices (0.5 m cells), for every look of a whole never-firing search."""
     world, pri, cfg = hall
-    cfg = replace(cfg, selection=selection)
-    loop = SearchLoop(world, pri, "cup", cfg, rng=3)
+    loop = SearchLoop(world, pri, "cup", cfg, planner, rng=3)
     x, y, yaw, looks = 1.0, 1.5, 0.0, 0
     while (step := loop.plan(x, y, yaw)) is not None:
         sp = loop.space(step.room)

@@ -7,10 +7,9 @@ at (6.25, 1.25), cell (3, 12); the robot starts at (1.25, 1.25), cell (3, 2).
 from __future__ import annotations
 
 import math
-from dataclasses import replace
-
 import pytest
 
+from objsearch.planners import make_planner
 from objsearch.priors import load_priors
 from objsearch.search import RobotModel, SearchConfig, passable_grid
 from objsearch.simulation import Placement, run_episode, shortest_success_path, target_visible
@@ -100,8 +99,8 @@ def test_spl_is_the_shortest_path_over_the_path_driven(tmp_path):
     assert rec["distance_m"] > 3.0
     assert rec["spl"] == pytest.approx(3.0 / rec["distance_m"], abs=1e-4)
     # seen from the start pose itself, and looked at from there (paper+here): nothing driven, SPL 1
-    near = run_episode(world, pri, Placement("cup", *TARGET), replace(cfg, look_from_here=True), seed=0,
-                       start=(4.25, 1.25, 0.0), robot=RobotModel(p_detect=1.0))
+    near = run_episode(world, pri, Placement("cup", *TARGET), cfg, make_planner("utility", {"look_from_here": True}),
+                       seed=0, start=(4.25, 1.25, 0.0), robot=RobotModel(p_detect=1.0))
     assert near["success"] and near["shortest_m"] == 0.0 and near["distance_m"] == 0.0 and near["spl"] == 1.0
 
 
