@@ -10,25 +10,31 @@ HOUSES_HOUSE=${HOUSES_HOUSE:-8}
 SEEDS_EXAMPLE=${SEEDS_EXAMPLE:-2}
 JOBS=${JOBS:-2}
 W=examples/small_house/world.yaml
-# The new default is objsearch/profiles/default.yaml = the paper profile + these switches (chosen on the
-# tune split, docs/results.md "How the defaults were chosen"); the references run with the same planner.
-DEF=${DEF:-paper+rate+support+budget}
-PLANNER=${DEF#paper}
-STRATS="--strategy paper --strategy paper+rate --strategy $DEF --strategy oracle-prior$PLANNER \
-  --strategy uniform-prior$PLANNER --strategy random"
-RUN="nice -n 10 objsearch -q benchmark --profile paper $STRATS --jobs $JOBS --overwrite"
+# Each report runs one profile (issue #23: a benchmark's planners share its settings): the paper's
+# method exactly (--profile paper: utility and random), and the command line's default (the rate
+# planner, calibrated eq. (2), a time budget; docs/results.md "How the defaults were chosen") with
+# the two references on the same planner and random beside it.
+PAPER_RUN="nice -n 10 objsearch -q benchmark --profile paper --planner utility --planner random --jobs $JOBS --overwrite"
+RUN="nice -n 10 objsearch -q benchmark --profile default --planner rate --planner oracle --planner uniform --planner random --jobs $JOBS --overwrite"
 mkdir -p docs/figures
 # 1. the corpus's test split, the paper's protocol (in the target's room, from its entrance)
-$RUN --corpus corpora/default.yaml --split test --houses "$HOUSES_ROOM" --protocol room --seeds 1 \
-  -o docs/figures/corpus_room --title "corpus test split ($HOUSES_ROOM generated houses): the paper's protocol"
+for R in "$PAPER_RUN -o docs/figures/corpus_room_paper" "$RUN -o docs/figures/corpus_room"; do
+  $R --corpus corpora/default.yaml --split test --houses "$HOUSES_ROOM" --protocol room --seeds 1 \
+    --title "corpus test split ($HOUSES_ROOM generated houses): the paper's protocol"
+done
 # 2. the corpus's test split, whole-house searches from home
-$RUN --corpus corpora/default.yaml --split test --houses "$HOUSES_HOUSE" --protocol house --starts home --seeds 1 \
-  -o docs/figures/corpus_house --title "corpus test split ($HOUSES_HOUSE generated houses): whole-house searches from home"
+for R in "$PAPER_RUN -o docs/figures/corpus_house_paper" "$RUN -o docs/figures/corpus_house"; do
+  $R --corpus corpora/default.yaml --split test --houses "$HOUSES_HOUSE" --protocol house --starts home --seeds 1 \
+    --title "corpus test split ($HOUSES_HOUSE generated houses): whole-house searches from home"
+done
 # 3. the example house (a real SLAM map), its own 18 hand-placed targets, both protocols
-$RUN $W --protocol room --seeds "$SEEDS_EXAMPLE" -o docs/figures/benchmark_room \
-  --title "the example house, its own placements: the paper's protocol"
-$RUN $W --protocol house --starts home --seeds "$SEEDS_EXAMPLE" -o docs/figures/benchmark \
-  --title "the example house, its own placements: whole-house searches from home"
+for S in "$PAPER_RUN -o docs/figures/benchmark_room_paper" "$RUN -o docs/figures/benchmark_room"; do
+  $S $W --protocol room --seeds "$SEEDS_EXAMPLE" --title "the example house, its own placements: the paper's protocol"
+done
+for S in "$PAPER_RUN -o docs/figures/benchmark_paper" "$RUN -o docs/figures/benchmark"; do
+  $S $W --protocol house --starts home --seeds "$SEEDS_EXAMPLE" \
+    --title "the example house, its own placements: whole-house searches from home"
+done
 # 4. heat-map quality without driving: eq. (2) as written (before) and calibrated by the support model (after)
 for cal in none support; do
   nice -n 10 objsearch -q probmap evaluate --corpus corpora/default.yaml --split test --houses "$HOUSES_ROOM" \
@@ -40,7 +46,8 @@ done
 objsearch -q search $W --target cup -o docs/figures/quickstart --overwrite > /dev/null
 # docs/results.md: the header, then each run (headings one level down) and the quality tables
 cp benchmarks/results_header.md docs/results.md
-for run in corpus_room corpus_house benchmark_room benchmark; do
+for run in corpus_room_paper corpus_room corpus_house_paper corpus_house benchmark_room_paper benchmark_room \
+           benchmark_paper benchmark; do
   { echo; sed -e 's/^#/##/' -e "s|](\([a-z_]*\.png\))|](figures/$run/\1)|g" docs/figures/$run/summary.md; } >> docs/results.md
 done
 {
