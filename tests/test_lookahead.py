@@ -1,14 +1,13 @@
-"""The lookahead planner (selection: ahead): E[T] by hand, and the rate selection as its one-step case."""
+"""The lookahead planner: E[T] by hand, and the rate planner as its one-step case."""
 
 from __future__ import annotations
-
-from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from objsearch.lookahead import Look, expected_time, plan
 from objsearch.errors import InputError
+from objsearch.planners import LookaheadPlanner, make_planner
 from objsearch.search import RobotModel, SearchLoop
 
 from .test_search import hall  # noqa: F401  (fixture)
@@ -97,19 +96,20 @@ def test_search_loop_counts_deadline_cuts(hall):
     never = RobotModel(p_detect=0.0)
     # a deadline no decision can meet: every lookahead falls back to depth 1 (the rate selection's
     # look) and is counted; a generous one cuts nothing
-    tight = SearchLoop(world, pri, "cup", replace(cfg, selection="ahead", plan_deadline_s=1e-9), rng=5, robot=never)
-    rate = SearchLoop(world, pri, "cup", replace(cfg, selection="rate"), rng=5, robot=never)
+    tight = SearchLoop(world, pri, "cup", cfg, make_planner("lookahead", {"plan_deadline_s": 1e-9}), rng=5, robot=never)
+    rate = SearchLoop(world, pri, "cup", cfg, "rate", rng=5, robot=never)
     step, want = tight.plan(1.0, 1.5, 0.0), rate.plan(1.0, 1.5, 0.0)
-    assert tight.plan_cuts == 1 and tight.last_plan.cut == "deadline"
+    assert tight.plan_cuts == 1 and tight.planner.last_plan.cut == "deadline"
     assert (step.viewpoint.row, step.viewpoint.col, step.segments[0].q) == (want.viewpoint.row, want.viewpoint.col,
                                                                           want.segments[0].q)
-    free = SearchLoop(world, pri, "cup", replace(cfg, selection="ahead", plan_deadline_s=60.0), rng=5, robot=never)
+    free = SearchLoop(world, pri, "cup", cfg, make_planner("lookahead", {"plan_deadline_s": 60.0}), rng=5, robot=never)
     free.plan(1.0, 1.5, 0.0)
-    assert free.plan_cuts == 0 and free.last_plan.cut is None and free.last_plan.nodes <= cfg.plan_nodes
+    assert isinstance(free.planner, LookaheadPlanner) and free.planner.plan_nodes == 200
+    assert free.plan_cuts == 0 and free.planner.last_plan.cut is None and free.planner.last_plan.nodes <= 200
     with pytest.raises(InputError, match="plan_nodes"):
-        replace(cfg, plan_nodes=0)
+        make_planner("lookahead", {"plan_nodes": 0})
     with pytest.raises(InputError, match="plan_deadline_s"):
-        replace(cfg, plan_deadline_s=0.0)
+        make_planner("lookahead", {"plan_deadline_s": 0.0})
 
 
 @pytest.mark.parametrize("rooms", ["in_order", "joint"])
@@ -117,9 +117,9 @@ def test_one_step_horizon_is_the_rate_selection(hall, rooms):
     world, pri, cfg = hall
     never = RobotModel(p_detect=0.0)
 
-    def looks(selection, horizon):
-        c = replace(cfg, selection=selection, horizon=horizon, rooms=rooms)
-        loop = SearchLoop(world, pri, "cup", c, rng=5, robot=never)
+    def looks(name, horizon=None):
+        params = {"rooms": rooms, **({"horizon": horizon} if horizon is not None else {})}
+        loop = SearchLoop(world, pri, "cup", cfg, make_planner(name, params), rng=5, robot=never)
         x, y, yaw, out = 1.0, 1.5, 0.0, []
         while (step := loop.plan(x, y, yaw)) is not None:
             seg = step.segments[0]
@@ -128,7 +128,7 @@ def test_one_step_horizon_is_the_rate_selection(hall, rooms):
             x, y, yaw = step.viewpoint.x, step.viewpoint.y, seg.yaw
         return out
 
-    rate = looks("rate", 1)
+    rate = looks("rate")
     assert len(rate) > 3
-    assert looks("ahead", 1) == rate
-    assert looks("ahead", 3) != rate  # a longer horizon does plan differently here
+    assert looks("lookahead", 1) == rate
+    assert looks("lookahead", 3) != rate  # a longer horizon does plan differently here
