@@ -150,14 +150,15 @@ def test_simulator_uses_a_real_detector_on_given_images(models, tmp_path):
         cv2.imwrite(str(tmp_path / d / "view.png"), np.zeros((480, 640, 3), np.uint8))
     det = load_detector(models["v8"][1], threshold=0.05)
     world, priors = load_world(EXAMPLE), load_priors(PRIORS)
-    config, robot, _ = load_profile()
+    profile = load_profile()
+    config, robot = profile.config, profile.robot
     # the model reports a cup in every image: the first look "finds" it; it never reports a bowl
-    cup = run_episode(world, priors, Placement("cup", 6.9, 0.85), config, seed=0, robot=robot, in_room=True,
-                      camera=ImageCamera.from_folder(det, tmp_path, "cup"))
+    cup = run_episode(world, priors, Placement("cup", 6.9, 0.85), config, profile.make_planner(), seed=0, robot=robot,
+                      in_room=True, camera=ImageCamera.from_folder(det, tmp_path, "cup"))
     assert cup["found"] and cup["segments"] == 1
     config = __import__("dataclasses").replace(config, max_looks=6)
-    bowl = run_episode(world, priors, Placement("bowl", 6.6, 1.2), config, seed=0, robot=robot, in_room=True,
-                       camera=ImageCamera.from_folder(det, tmp_path, "bowl"))
+    bowl = run_episode(world, priors, Placement("bowl", 6.6, 1.2), config, profile.make_planner(), seed=0, robot=robot,
+                       in_room=True, camera=ImageCamera.from_folder(det, tmp_path, "bowl"))
     assert not bowl["found"] and bowl["segments"] == 6
 
 
