@@ -31,7 +31,7 @@ def corpus(tmp_path_factory):
 
 
 def _bench(corpus, out, *extra):
-    args = ["benchmark", "--corpus", str(corpus), "--strategy", "paper", "--strategy", "random", "--seeds", "2",
+    args = ["benchmark", "--corpus", str(corpus), "--planner", "utility", "--planner", "random", "--seeds", "2",
             "--starts", "home", "-o", str(out), *extra]
     r = CliRunner().invoke(cli, args)
     assert r.exit_code == 0, r.output
@@ -52,9 +52,14 @@ def test_episodes_stream_with_ids_and_cover_every_combination(here):
 
     opts = HouseOptions(rooms=(1, 1), size=0.6, density=0.5, targets=("cup", "book"), per_target=1)
     n_pl = sum(len(generate_house(8, i, opts).placements) for i in range(2))
-    assert len(recs) == n_pl * 2 * 2  # placements x strategies x seeds
+    assert len(recs) == n_pl * 2 * 2  # placements x planners x seeds
     assert len({r["episode"] for r in recs}) == len(recs)
     assert {r["world"] for r in recs} == {"s8/house_000", "s8/house_001"}
+    assert {r["planner"] for r in recs} == {"utility", "random"}
+    for r in recs:  # world|placement|target|planner|seed|start: what --resume matches on
+        world, _, target, planner, seed, start = r["episode"].split("|")
+        assert (world, target, planner, int(seed), start) == (r["world"], r["target"], r["planner"], r["seed"], r["start"])
+        assert r["profile"] == "default" and len(r["settings"]) == 12, r
     md = (here / "summary.md").read_text()
     assert "clustered bootstrap" in md and "SPL (ℓ > 0)" in md and (here / "per_house.png").is_file()
 
@@ -79,7 +84,7 @@ def test_resume_refuses_a_log_damaged_before_its_last_line(corpus, here, tmp_pat
     lines = (here / "episodes.jsonl").read_text().splitlines(keepends=True)
     damaged = "".join(lines[:2]) + lines[2][:30] + "\n" + "".join(lines[3:5])  # a cut line that is not the last
     (tmp_path / "episodes.jsonl").write_text(damaged)
-    r = CliRunner().invoke(cli, ["benchmark", "--corpus", str(corpus), "--strategy", "paper", "--strategy", "random",
+    r = CliRunner().invoke(cli, ["benchmark", "--corpus", str(corpus), "--planner", "utility", "--planner", "random",
                                  "--seeds", "2", "--starts", "home", "-o", str(tmp_path), "--jobs", "1", "--resume"])
     assert r.exit_code == 1 and "Traceback" not in r.output, r.output
     errors = [x for x in r.output.splitlines() if "error" in x]
@@ -211,38 +216,38 @@ def test_cluster_bootstrap_by_hand():
     assert set(benchmark.cluster_bootstrap([3.0], [2.0], 50, 0)) == {1.5}
 
 
-def test_first_room_subset_averages_the_same_episodes_for_every_strategy():
-    def rec(strategy, x, seed, first, d):
-        return {"world": "h", "target": "cup", "x": x, "y": 0.0, "seed": seed, "start": "entrance", "strategy": strategy,
+def test_first_room_subset_averages_the_same_episodes_for_every_planner():
+    def rec(planner, x, seed, first, d):
+        return {"world": "h", "target": "cup", "x": x, "y": 0.0, "seed": seed, "start": "entrance", "planner": planner,
                 "target_room": "kitchen", "first_room": first, "found": True, "time_s": d, "distance_m": d,
                 "coverage": 0.5, "viewpoints": 1, "segments": 1, "spl": 0.5}
 
-    records = [rec("paper", 1.0, 0, "kitchen", 2.0), rec("random", 1.0, 0, "kitchen", 4.0),  # both start in the room
-               rec("paper", 1.0, 1, "kitchen", 6.0), rec("random", 1.0, 1, "hall", 30.0),  # random's shuffle: hall first
-               rec("paper", 3.0, 0, "hall", 50.0), rec("random", 3.0, 0, "kitchen", 8.0),
-               rec("paper", 5.0, 0, "kitchen", 1.0),  # random has no record of this episode
+    records = [rec("utility", 1.0, 0, "kitchen", 2.0), rec("random", 1.0, 0, "kitchen", 4.0),  # both start in the room
+               rec("utility", 1.0, 1, "kitchen", 6.0), rec("random", 1.0, 1, "hall", 30.0),  # random's shuffle: hall first
+               rec("utility", 3.0, 0, "hall", 50.0), rec("random", 3.0, 0, "kitchen", 8.0),
+               rec("utility", 5.0, 0, "kitchen", 1.0),  # random has no record of this episode
                {**rec("random", 1.0, 0, "kitchen", 99.0), "start": "home"}]  # another start
-    fr = benchmark.first_room_subset(records).set_index("strategy")
-    # each strategy's own subset gave paper (2 + 6 + 1) / 3 and random (4 + 8) / 2: other episodes, other n
-    assert list(fr.index) == ["paper", "random"] and list(fr["n"]) == [1, 1]
-    assert fr.loc["paper", "distance_m"] == 2.0 and fr.loc["random", "distance_m"] == 4.0
-    assert len(benchmark.first_room_subset(records, "home")) == 1  # one strategy there: its own hits
+    fr = benchmark.first_room_subset(records).set_index("planner")
+    # each planner's own subset gave utility (2 + 6 + 1) / 3 and random (4 + 8) / 2: other episodes, other n
+    assert list(fr.index) == ["utility", "random"] and list(fr["n"]) == [1, 1]
+    assert fr.loc["utility", "distance_m"] == 2.0 and fr.loc["random", "distance_m"] == 4.0
+    assert len(benchmark.first_room_subset(records, "home")) == 1  # one planner there: its own hits
 
 
 def test_paired_house_sums_and_the_ratio_table_by_hand():
-    def rec(world, strategy, seed, d):
-        return {"world": world, "target": "cup", "x": 1.0, "y": 2.0, "seed": seed, "start": "home", "strategy": strategy,
+    def rec(world, planner, seed, d):
+        return {"world": world, "target": "cup", "x": 1.0, "y": 2.0, "seed": seed, "start": "home", "planner": planner,
                 "distance_m": d, "time_s": d, "segments": 1}
 
-    records = [rec("h1", "paper", 0, 1.0), rec("h1", "random", 0, 2.0), rec("h1", "paper", 1, 3.0),
-               rec("h1", "random", 1, 2.0), rec("h2", "paper", 0, 4.0), rec("h2", "random", 0, 8.0),
-               rec("h2", "random", 1, 100.0)]  # no paper episode pairs with this one: left out
-    houses, sums, n = benchmark.paired_house_sums(records, "paper", start="home")
+    records = [rec("h1", "utility", 0, 1.0), rec("h1", "random", 0, 2.0), rec("h1", "utility", 1, 3.0),
+               rec("h1", "random", 1, 2.0), rec("h2", "utility", 0, 4.0), rec("h2", "random", 0, 8.0),
+               rec("h2", "random", 1, 100.0)]  # no utility episode pairs with this one: left out
+    houses, sums, n = benchmark.paired_house_sums(records, "utility", start="home")
     assert houses == ["h1", "h2"] and n == 3
     assert list(sums["distance_m"][0]) == [4.0, 4.0] and list(sums["distance_m"][1]) == [4.0, 8.0]
     table = benchmark.cluster_ratio_table(records, "home", keys=("distance_m",))
     # point estimate 8 / 12; resamples give 4/4, 8/8 ... : {1.0, 0.5, 8/12} -> interval [0.5, 1.0]
-    assert "| paper / random | 2 | 3 | 0.67 [0.50, 1.00] |" in table
+    assert "| utility / random | 2 | 3 | 0.67 [0.50, 1.00] |" in table
 
 
 @pytest.mark.slow
@@ -251,7 +256,7 @@ def test_interrupt_leaves_one_line_no_worker_tracebacks_and_resume_finishes(corp
     import signal
 
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "objsearch_cli.main", "benchmark", "--corpus", str(corpus), "--strategy", "random",
+    cmd = [sys.executable, "-m", "objsearch_cli.main", "benchmark", "--corpus", str(corpus), "--planner", "random",
            "--seeds", "15", "--starts", "home", "--jobs", "2", "-o", str(out)]
     # SIGINT as a terminal delivers it: a shell starts a background job (`pytest &`) with SIGINT
     # ignored, which the command would inherit and then run to the end
