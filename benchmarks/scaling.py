@@ -52,7 +52,7 @@ def measure(world_yaml, repeat, seeds, episodes=True):
     from objsearch.probmap import build_probmap
     from objsearch.profile import load_profile
     from objsearch.simulation import load_placements, run_episode
-    from objsearch.utility import geodesic_distance
+    from objsearch.paths import geodesic_distance
     from objsearch.viewpoints import generate, search_space
     from objsearch.world import load_world
 

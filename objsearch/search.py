@@ -11,7 +11,8 @@ import numpy as np
 from .errors import InputError
 from .mapio import in_bounds, world_to_cell
 from .planners import DISTANCES
-from .utility import DEFAULT_BETA, DEFAULT_SIGMA, Selection, euclidean_distances, geodesic_distance, path_distances, select
+from .paths import geodesic_distance
+from .utility import DEFAULT_BETA, DEFAULT_SIGMA, Selection, euclidean_distances, path_distances, select
 from .viewpoints import DEFAULT_COVERAGE, Generation, SearchSpace, generate, score
 
 

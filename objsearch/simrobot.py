@@ -26,7 +26,7 @@ from . import rosmsg
 from .mapio import world_to_cell
 from .search import passable_grid
 from .simulation import Placement, RobotModel, descend, target_visible
-from .utility import geodesic_distance
+from .paths import geodesic_distance
 from .visibility import SensorModel, wrap_angle
 
 

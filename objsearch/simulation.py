@@ -12,7 +12,7 @@ from .errors import InputError
 from .fileio import read_yaml_mapping
 from .mapio import world_to_cell
 from .search import RobotModel, SearchConfig, SearchLoop, passable_grid, start_cell_of  # RobotModel: re-exported
-from .utility import geodesic_distance
+from .paths import geodesic_distance
 from .visibility import reference_line_of_sight, wrap_angle
 
 

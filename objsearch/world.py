@@ -216,7 +216,7 @@ class World:
         """Cells the robot's centre can occupy: free, off objects, farther than its radius from both.
 
         Kept per radius and read-only: a search asks for it at every look, and the shortest-path
-        graph built on it is recognised by identity (:func:`objsearch.utility.geodesic_distance`).
+        graph built on it is recognised by identity (:func:`objsearch.paths.geodesic_distance`).
         """
         cache = self.__dict__.setdefault("_passable", {})
         key = float(robot_radius_m)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from objsearch.native import load
-from objsearch.utility import _GRAPH_CACHE, geodesic_distance
+from objsearch.paths import _GRAPH_CACHE, geodesic_distance
 
 from .conftest import EXAMPLE
 

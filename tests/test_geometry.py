@@ -8,7 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from objsearch.utility import best_segments, geodesic_distance, select
+from objsearch.paths import geodesic_distance
+from objsearch.utility import best_segments, select
 from objsearch.viewpoints import SearchSpace, Segment, Viewpoint, coverage_fraction, generate, score
 from objsearch.visibility import SensorModel, reference_line_of_sight, stencil, visible_mask
 

@@ -1,5 +1,5 @@
 """``objsearch world generate``: the generator's invariants, checked on the files it writes with the
-project's own readers (world.py's rasteriser, utility.geodesic_distance), not the generator's code."""
+project's own readers (world.py's rasteriser, paths.geodesic_distance), not the generator's code."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import pytest
 from objsearch import housegen
 from objsearch.housegen import HouseOptions, Rect, generate, generate_house
 from objsearch.simulation import load_placements
-from objsearch.utility import geodesic_distance
+from objsearch.paths import geodesic_distance
 from objsearch.world import check_world, load_world
 
 from .conftest import ROOT
