@@ -57,7 +57,7 @@ def test_tune_reads_tune_and_benchmark_refuses_tuned_worlds_unless_the_header_sa
     assert r.exit_code == 0, r.output
     meta = yaml.safe_load(prof.read_text())["meta"]
     assert meta["tuned_on"] == {"corpus": str(m), "split": "tune", "worlds": ["s1/house_000"]}
-    bench = ["benchmark", "--corpus", str(m), "--profile", str(prof), "--strategy", "paper", "--seeds", "1",
+    bench = ["benchmark", "--corpus", str(m), "--profile", str(prof), "--planner", "utility", "--seeds", "1",
              "--starts", "home", "--jobs", "1", "--overwrite"]
     r = run(cli, bench + ["--split", "tune", "-o", str(tmp_path / "b1")])
     assert r.exit_code == 1 and "meta.tuned_on: the profile was tuned on 1 of the worlds" in r.output
