@@ -1,7 +1,7 @@
 """The method and the baseline as docs/method.md states them, from hand-computed values.
 
 Eq. (10) once per visit per cell, the absolute σ of eq. (9) refused when no segment can pass,
-every strategy of an episode starting from the same pose, and the facts docs/method.md states
+every planner of an episode starting from the same pose, and the facts docs/method.md states
 about the shipped priors.
 """
 
@@ -15,9 +15,11 @@ import pytest
 from click.testing import CliRunner
 
 from objsearch.errors import InputError
+from objsearch.planners import PLANNERS, make_planner
 from objsearch.priors import load_priors
 from objsearch.search import SearchLoop, Step, update_bayes
 from objsearch.simulation import Placement, run_episode
+from objsearch.utility import tie_key
 from objsearch.viewpoints import Segment, Viewpoint
 from objsearch_cli.main import cli
 
@@ -121,55 +123,67 @@ def test_bayes_update_with_a_miss_rate_other_than_a_half():
 
 def test_absolute_sigma_that_no_segment_can_pass_is_refused(hall):
     world, pri, cfg = hall
-    from dataclasses import replace
+    absolute = lambda sigma: make_planner("utility", {"sigma": sigma, "sigma_mode": "absolute"})
 
     # the west room's cells hold 1/24 = 0.0417 each: no mean of them can exceed 0.9 or 1/24
     top = float(SearchLoop(world, pri, "cup", cfg).space("west").prob.max())
     assert top == pytest.approx(1 / 24, rel=1e-12)
     for sigma in (0.9, top):
-        loop = SearchLoop(world, pri, "cup", replace(cfg, sigma=sigma, sigma_mode="absolute"), rng=0)
+        loop = SearchLoop(world, pri, "cup", cfg, absolute(sigma), rng=0)
         with pytest.raises(InputError, match=r"sigma: .* \(absolute\) is not below the highest cell probability of "
                                              r"room 'west' \(0.0417\)"):
             loop.plan(1.0, 1.5)
     # just below it, every segment that covers cells passes
-    loop = SearchLoop(world, pri, "cup", replace(cfg, sigma=0.04, sigma_mode="absolute"), rng=0)
+    loop = SearchLoop(world, pri, "cup", cfg, absolute(0.04), rng=0)
     step = loop.plan(1.0, 1.5)
     assert step is not None and len(step.segments) == sum(s.cells > 0 for s in step.viewpoint.segments)
-    # random ignores eq. (9) when nothing passes, and the rate selection has no sigma
-    assert SearchLoop(world, pri, "cup", replace(cfg, sigma=0.9, sigma_mode="absolute"), "random", rng=0).plan(1.0, 1.5)
-    assert SearchLoop(world, pri, "cup", replace(cfg, sigma=0.9, sigma_mode="absolute", selection="rate"),
-                      rng=0).plan(1.0, 1.5, 0.0)
+    # random and rate take no sigma (random ignores eq. (9) when nothing passes, rate has none): an
+    # absolute sigma cannot be handed to them, and they plan on the same room
+    for name in ("random", "rate"):
+        for key, value in (("sigma", 0.9), ("sigma_mode", "absolute")):
+            with pytest.raises(InputError, match=f"planner {name} takes no '{key}'"):
+                make_planner(name, {key: value})
+        assert SearchLoop(world, pri, "cup", cfg, name, rng=0).plan(1.0, 1.5, 0.0)
     with pytest.raises(InputError, match="sigma_mode: expected one of relative, absolute"):
-        replace(cfg, sigma_mode="loose")
-    with pytest.raises(InputError, match=r"sigma: in relative mode it must lie in \(0, 1\], got 1.5"):
-        replace(cfg, sigma=1.5)
+        make_planner("utility", {"sigma_mode": "loose"})
+    with pytest.raises(InputError, match=r"sigma: expected a number in \[0, 1\], got 1.5"):
+        make_planner("utility", {"sigma": 1.5})
+    with pytest.raises(InputError, match=r"sigma: in relative mode it must lie in \(0, 1\], got 0.0"):
+        make_planner("utility", {"sigma": 0.0})
+    assert make_planner("utility", {"sigma": 0.0, "sigma_mode": "absolute"}).sigma == 0.0
 
 
 @pytest.mark.parametrize("command", ["search", "simulate", "benchmark", "tune-beta", "serve-robot"])
 def test_sigma_mode_is_offered_wherever_sigma_is(command):
+    # sigma and sigma_mode are planner parameters, set with --set planner.KEY=VALUE wherever a planner runs
     r = CliRunner().invoke(cli, [command, "--help"])
-    assert r.exit_code == 0 and "--sigma-mode [relative|absolute]" in r.output and "--sigma FLOAT" in r.output
+    assert r.exit_code == 0 and "--set SECTION.KEY=VALUE" in r.output and "--planner NAME" in r.output
+    takes = {name: set(e.params) for name, e in PLANNERS.items()}
+    assert {n for n, t in takes.items() if "sigma" in t} == {n for n, t in takes.items() if "sigma_mode" in t} \
+        == {"utility", "greedy", "shubina", "nearest"}
 
 
 def test_simulate_refuses_an_absolute_sigma_in_one_line(tmp_path):
     pl = tmp_path / "pl.yaml"
     pl.write_text("placements:\n- {target: cup, x: 6.9, y: 0.85}\n")
-    r = CliRunner().invoke(cli, ["simulate", str(EXAMPLE), "--placements", str(pl), "--profile", "paper", "--sigma-mode", "absolute"])
+    r = CliRunner().invoke(cli, ["simulate", str(EXAMPLE), "--placements", str(pl), "--profile", "paper",
+                                 "--set", "planner.sigma_mode=absolute"])
     assert r.exit_code == 1 and r.stdout == ""
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "sigma: 0.9 (absolute) is not below the highest cell probability" in lines[0]
 
 
-def test_every_strategy_of_an_episode_starts_from_the_same_pose(hall):
+def test_every_planner_of_an_episode_starts_from_the_same_pose(hall):
     world, pri, cfg = hall
     # seed 3 shuffles random's rooms to east first, so its own first room's entrance would be (6.0, 1.5)
     assert SearchLoop(world, pri, "cup", cfg, "random", rng=3).s.room_order == ["east", "west"]
     starts = set()
-    for strategy in ("paper", "random", "nearest", "greedy"):
-        rec = run_episode(world, pri, Placement("cup", 2.0, 1.5), cfg, strategy=strategy, seed=3, start="entrance")
+    for planner in ("utility", "random", "nearest", "greedy"):
+        rec = run_episode(world, pri, Placement("cup", 2.0, 1.5), cfg, planner, seed=3, start="entrance")
+        assert rec["planner"] == planner
         starts.add(tuple(rec["path"][0]))
     assert starts == {(1.0, 1.5)}  # the entrance of eq. (1)'s first room, west (p = 10/12)
-    rec = run_episode(world, pri, Placement("cup", 2.0, 1.5), cfg, strategy="random", seed=3, start="entrance")
+    rec = run_episode(world, pri, Placement("cup", 2.0, 1.5), cfg, "random", seed=3, start="entrance")
     assert rec["first_room"] == "east"  # random still searches its own order, from the same pose
 
 
@@ -198,21 +212,21 @@ def _draw(loop, room, seed):
     return score(sp, generate(sp, rho=loop.config.rho, rng=np.random.default_rng(seed)).viewpoints)
 
 
-@pytest.mark.parametrize("strategy", ["nearest", "greedy", "paper"])
-def test_each_chooser_picks_from_the_draw_by_its_own_rule(hall, strategy):
-    """From (1.0, 1.5): nearest takes the closest viewpoint, greedy (beta 0) the highest p(V), paper
-    (beta 1) the highest p(V) (1 + 1 / d), d straight-line [m] (ties: lower id)."""
+@pytest.mark.parametrize("planner", ["nearest", "greedy", "utility"])
+def test_each_chooser_picks_from_the_draw_by_its_own_rule(hall, planner):
+    """From (1.0, 1.5): nearest takes the closest viewpoint, greedy (beta 0) the highest p(V), utility
+    (beta 1) the highest p(V) (1 + 1 / d), d straight-line [m] (ties within round-off, utility.tie_key: lower id)."""
     world, pri, cfg = hall
     seed, x, y = 5, 1.0, 1.5
-    loop = SearchLoop(world, pri, "cup", cfg, strategy, rng=seed)
+    loop = SearchLoop(world, pri, "cup", cfg, planner, rng=seed)
     step = loop.plan(x, y)
-    draw = _draw(SearchLoop(world, pri, "cup", cfg, strategy, rng=seed), "west", seed)
+    draw = _draw(SearchLoop(world, pri, "cup", cfg, planner, rng=seed), "west", seed)
     d = {v.id: max(math.hypot(v.x - x, v.y - y), 0.5) for v in draw}  # clamped at one 0.5 m cell
-    rules = {"nearest": lambda v: (d[v.id], v.id), "greedy": lambda v: (-v.p, v.id),
-             "paper": lambda v: (-v.p * (1 + 1 / d[v.id]), v.id)}
-    assert len(draw) > 1 and step.viewpoint.id == min(draw, key=rules[strategy]).id
-    # the draw tells the rules apart: greedy's choice is not paper's, the nearest is not the farthest
-    assert min(draw, key=rules["greedy"]).id != min(draw, key=rules["paper"]).id
+    rules = {"nearest": lambda v: (tie_key(d[v.id]), v.id), "greedy": lambda v: (-tie_key(v.p), v.id),
+             "utility": lambda v: (-tie_key(v.p * (1 + 1 / d[v.id])), v.id)}
+    assert len(draw) > 1 and step.viewpoint.id == min(draw, key=rules[planner]).id
+    # the draw tells the rules apart: greedy's choice is not utility's, the nearest is not the farthest
+    assert min(draw, key=rules["greedy"]).id != min(draw, key=rules["utility"]).id
     assert min(draw, key=rules["nearest"]).id != max(draw, key=lambda v: (d[v.id], -v.id)).id
 
 
