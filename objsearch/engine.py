@@ -129,8 +129,13 @@ def run_job(job: Job, settings: Settings, loaded=None, priors=None) -> dict:
     rec = run_episode(world, priors if priors is not None else _priors(settings.priors), pl, profile.config,
                       profile.make_planner(), seed=job.seed, start=_start_spec(job.start), robot=profile.robot,
                       in_room=settings.in_room, camera=cameras.get(pl.target))
-    rec["profile"] = profile.label()
-    rec["settings"] = profile.digest()
+    # after planner, as search's records have them (simulate's help lists them there)
+    out = {}
+    for k, v in rec.items():
+        out[k] = v
+        if k == "planner":
+            out["profile"], out["settings"] = profile.label(), profile.digest()
+    rec = out
     rec["world"] = job.source.key
     rec["start"] = job.start
     if not settings.keep_path:
