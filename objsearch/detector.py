@@ -105,11 +105,13 @@ class DetectorUnavailable(ObjsearchError, ImportError):
 
 @dataclass(frozen=True)
 class Detection:
-    """One detection: class name (objsearch vocabulary), score in [0, 1], box (x1, y1, x2, y2) in pixels."""
+    """One detection, from an in-process model or a detection topic: class name (objsearch
+    vocabulary, or as the topic spelled it), score in [0, 1], box (x1, y1, x2, y2) in pixels (empty
+    when a topic gives none), the model's class id (-1 when unknown)."""
 
     cls: str
     score: float
-    box: tuple[float, float, float, float]
+    box: tuple = ()
     class_id: int = -1
 
     def record(self) -> dict:

@@ -736,24 +736,24 @@ def load_state(path, identity: dict | None = None) -> dict:
 
 
 class RobotBody:
-    """A rosbridge robot (:class:`RosbridgeRobot`, or a test double offering ``pose()``, ``go_to()``,
-    ``detections()``, ``cancel()``) as the episode driver's :class:`~objsearch.episode.Body`: looks
+    """A rosbridge connection to a robot (:class:`RosbridgeRobot`, or a test double offering
+    ``pose()``, ``go_to()``, ``detections()``, ``cancel()``) as the episode driver's :class:`~objsearch.episode.Body`: looks
     are the detections of the target above ``threshold`` within ``look_s`` seconds (or ``detect_fn``,
     the in-process detector), the clock is wall-clock time since the body was made."""
 
-    def __init__(self, robot, target, look_s=1.0, threshold=0.5, detect_fn=None, clock=time.monotonic):
-        self.robot, self.target, self.look_s, self.threshold, self.detect_fn = robot, target, look_s, threshold, detect_fn
+    def __init__(self, bridge, target, look_s=1.0, threshold=0.5, detect_fn=None, clock=time.monotonic):
+        self.bridge, self.target, self.look_s, self.threshold, self.detect_fn = bridge, target, look_s, threshold, detect_fn
         self._clock = clock
         self._t0 = clock()
         self.path = []  # (x, y) where the robot planned from and where it looked
 
     def pose(self):
-        x, y, yaw = self.robot.pose()
+        x, y, yaw = self.bridge.pose()
         self.path.append((x, y))
         return x, y, yaw
 
     def go_to(self, x, y, yaw):
-        result = self.robot.go_to(x, y, yaw)
+        result = self.bridge.go_to(x, y, yaw)
         if result is NavResult.SUCCEEDED:
             self.path.append((x, y))
         return result
@@ -761,24 +761,24 @@ class RobotBody:
     def look(self) -> Sighting:
         from .vocabulary import normalise
 
-        dets = self.detect_fn(self.robot) if self.detect_fn is not None else self.robot.detections(self.look_s)
+        dets = self.detect_fn(self.bridge) if self.detect_fn is not None else self.bridge.detections(self.look_s)
         hits = [d for d in dets if normalise(d.cls) == self.target and d.score >= self.threshold]
         best = max(hits, key=lambda d: d.score) if hits else None
         return Sighting(bool(hits), len(dets), (best.cls, best.score) if best else None)
 
     def cancel(self):
-        self.robot.cancel()
+        self.bridge.cancel()
 
     def clock(self) -> float:
         return self._clock() - self._t0
 
 
-def serve(world, priors, target, config, robot, emit, state_path=None, look_s=1.0, threshold=0.5,
+def serve(world, priors, target, config, bridge, emit, state_path=None, look_s=1.0, threshold=0.5,
           detect_fn=None, seed=0, on_update=None, timing=None, planner=None) -> Exit:
     """Run a whole search on a robot; returns the outcome. ``emit(kind, **fields)`` gets every event.
 
-    ``robot`` offers ``pose()``, ``go_to()``, ``detections()``, ``cancel()``, ``publish_map()`` and
-    ``publish_markers()`` (:class:`RosbridgeRobot`, or a test double). ``detect_fn(robot)``, when
+    ``bridge`` offers ``pose()``, ``go_to()``, ``detections()``, ``cancel()``, ``publish_map()`` and
+    ``publish_markers()`` (:class:`RosbridgeRobot`, or a test double). ``detect_fn(bridge)``, when
     given, replaces topic detections (the in-process detector on camera images). ``on_update(loop,
     path, viewpoint, segment, detected)`` is called after every look (live plots). ``timing``: the
     robot's :class:`~objsearch.search.RobotModel` (speeds, time per look) for the rate planners.
@@ -813,10 +813,10 @@ def serve(world, priors, target, config, robot, emit, state_path=None, look_s=1.
     def handler(signum, frame):
         raise Interrupted(signum)
 
-    body = RobotBody(robot, target, look_s, threshold, detect_fn)
+    body = RobotBody(bridge, target, look_s, threshold, detect_fn)
 
     def on_plan(step):  # the viewpoint and its segments for RViz
-        robot.publish_markers(rosmsg.marker_array([step.viewpoint], step.viewpoint.id, step.segments,
+        bridge.publish_markers(rosmsg.marker_array([step.viewpoint], step.viewpoint.id, step.segments,
                                                   config.sensor.d_max_m))
 
     def on_look(loop_, step, seg, detected, pose):
@@ -828,19 +828,19 @@ def serve(world, priors, target, config, robot, emit, state_path=None, look_s=1.
         try:
             house, _ = build_probmap(world, priors, target, all_rooms=True, sigma_m=config.sigma_m,
                                      background_scale=config.background_scale, calibration=config.calibration)
-            robot.publish_map(rosmsg.occupancy_grid(house.values, world.map.info))
+            bridge.publish_map(rosmsg.occupancy_grid(house.values, world.map.info))
         except Exception:  # visualisation must never stop a search
             pass
         outcome = episode.run(loop, body, emit, checkpoint, on_look, on_plan)
         return Exit.FOUND if outcome.found else Exit.NOT_FOUND
     except Interrupted as exc:
-        robot.cancel()
+        bridge.cancel()
         checkpoint()
         emit("interrupted", signal=signal.Signals(exc.signum).name, state=state_path)
         return Exit.INTERRUPTED
     except RobotError:
         try:
-            robot.cancel()
+            bridge.cancel()
         finally:
             checkpoint()
         raise

@@ -13,6 +13,8 @@ import math
 import time
 from dataclasses import dataclass
 
+from .detector import Detection  # the one detection type; rosmsg.Detection: re-exported
+
 # actionlib_msgs/GoalStatus
 PENDING, ACTIVE, PREEMPTED, SUCCEEDED, ABORTED, REJECTED, PREEMPTING, RECALLING, RECALLED, LOST = range(10)
 TERMINAL = {PREEMPTED, SUCCEEDED, ABORTED, REJECTED, RECALLED, LOST}
@@ -82,13 +84,6 @@ def cancel_goal(goal_id: str) -> dict:
 
 def goal_status(goal_id: str, status: int, text="") -> dict:
     return {"goal_id": {"stamp": stamp(), "id": goal_id}, "status": status, "text": text}
-
-
-@dataclass
-class Detection:
-    cls: str
-    score: float
-    box: tuple = ()
 
 
 def _score(v) -> float:
