@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from objsearch.planners import make_planner
 from objsearch.priors import load_priors
 from objsearch.search import SearchConfig, SearchLoop, update_bayes, update_halve
 from objsearch.simulation import Placement, run_episode
@@ -41,11 +42,12 @@ def hall(tmp_path):
     return world, pri, cfg
 
 
-def never_firing(world, pri, cfg, start, rng, split_after=None):
-    """A whole search with a detector that never fires, from pose ``start`` (x, y, yaw); with
-    ``split_after`` the state is saved after that many looks and restored into a fresh loop (seeded
-    differently, so only the saved state can carry on). Returns the looks (room, row, col, q) and the loop."""
-    loop = SearchLoop(world, pri, "cup", cfg, rng=rng)
+def never_firing(world, pri, cfg, start, rng, split_after=None, planner="utility", params=None):
+    """A whole search with a detector that never fires, from pose ``start`` (x, y, yaw), planned by
+    ``planner`` with ``params``; with ``split_after`` the state is saved after that many looks and
+    restored into a fresh loop with a fresh planner (seeded differently, so only the saved state can
+    carry on). Returns the looks (room, row, col, q) and the loop."""
+    loop = SearchLoop(world, pri, "cup", cfg, make_planner(planner, params), rng=rng)
     (x, y, yaw), looks = start, []
     while (step := loop.plan(x, y, yaw)) is not None:
         for seg in step.segments:
@@ -55,7 +57,7 @@ def never_firing(world, pri, cfg, start, rng, split_after=None):
         x, y = step.viewpoint.x, step.viewpoint.y
         if split_after is not None and len(looks) >= split_after:
             saved = json.loads(json.dumps(loop.state()))
-            loop = SearchLoop(world, pri, "cup", cfg, rng=rng + 1000)
+            loop = SearchLoop(world, pri, "cup", cfg, make_planner(planner, params), rng=rng + 1000)
             loop.restore(saved)
             split_after = None
     return looks, loop
@@ -120,26 +122,30 @@ def _simulate(tmp_path, placement: str, *args) -> list[dict]:
 def test_records_name_the_profile_that_produced_them(tmp_path):
     place = "{target: cup, x: 6.9, y: 0.85, support: KitchenTable_01_001}"
     default, = _simulate(tmp_path, place, "--seeds", "1")
+    utility, = _simulate(tmp_path, place, "--seeds", "1", "--planner", "utility")
     paper, = _simulate(tmp_path, place, "--seeds", "1", "--profile", "paper")
-    assert list(default)[3:5] == ["strategy", "profile"]
-    assert (default["strategy"], default["profile"]) == ("paper", "default")
-    assert (paper["strategy"], paper["profile"]) == ("paper", "paper")
-    # the same strategy under two profiles: different settings, different searches
-    assert (default["segments"], default["time_s"]) != (paper["segments"], paper["time_s"])
+    # the profile's name and its settings' digest follow the planner (cli/search_cmd.py simulate's help)
+    assert list(default)[3:6] == ["planner", "profile", "settings"]
+    assert (default["planner"], default["profile"]) == ("rate", "default")  # the default profile's planner
+    assert (utility["planner"], utility["profile"]) == ("utility", "default")
+    assert (paper["planner"], paper["profile"]) == ("utility", "paper")
+    # the same planner under two profiles: different settings, different searches
+    assert len({default["settings"], utility["settings"], paper["settings"]}) == 3
+    assert (utility["segments"], utility["time_s"]) != (paper["segments"], paper["time_s"])
     out = tmp_path / "out"
     r = CliRunner().invoke(cli, ["search", str(EXAMPLE), "--target", "cup", "-o", str(out)], catch_exceptions=False)
     assert r.exit_code == 0, r.stderr
     line = json.loads(r.stdout.splitlines()[-1])
-    assert (line["strategy"], line["profile"]) == ("paper", "default")
+    assert (line["planner"], line["profile"]) == ("rate", "default")
     assert json.loads((out / "episode.json").read_text())["profile"] == "default"
 
 
 def test_simulate_command_records(tmp_path):
-    recs = _simulate(tmp_path, "{target: cup, x: 6.9, y: 0.85, support: KitchenTable_01_001}", "--strategy", "paper",
-                     "--strategy", "random", "--seeds", "1")
-    assert [x["strategy"] for x in recs] == ["paper", "random"]
+    recs = _simulate(tmp_path, "{target: cup, x: 6.9, y: 0.85, support: KitchenTable_01_001}", "--planner", "utility",
+                     "--planner", "random", "--seeds", "1")
+    assert [x["planner"] for x in recs] == ["utility", "random"]
     for rec in recs:
-        assert {"target", "x", "y", "strategy", "seed", "found", "distance_m", "time_s", "coverage", "viewpoints",
+        assert {"target", "x", "y", "planner", "profile", "settings", "seed", "found", "distance_m", "time_s", "coverage", "viewpoints",
                 "segments", "rooms_searched", "spl"} <= set(rec)
         # the paper profile's clock: 0.2 m/s, 20 s per look, and a turn of at most pi at 0.5 rad/s per look
         fixed = rec["distance_m"] / 0.2 + 20.0 * rec["segments"]
@@ -179,7 +185,7 @@ def test_benchmark_command_writes_tables(tmp_path):
     pl.write_text("placements:\n- {target: cup, x: 6.9, y: 0.85, support: KitchenTable_01_001}\n"
                   "- {target: remote, x: -0.6, y: -1.2, support: SofaC_01_001}\n")
     out = tmp_path / "bench"
-    r = CliRunner().invoke(cli, ["benchmark", str(EXAMPLE), "--placements", str(pl), "--strategy", "paper", "--strategy",
+    r = CliRunner().invoke(cli, ["benchmark", str(EXAMPLE), "--placements", str(pl), "--planner", "utility", "--planner",
                                  "random", "--seeds", "1", "--jobs", "1", "--protocol", "room", "-o", str(out),
                                  "--report", str(tmp_path / "results.md")], catch_exceptions=False)
     assert r.exit_code == 0, r.stderr
@@ -187,13 +193,13 @@ def test_benchmark_command_writes_tables(tmp_path):
     assert len(recs) == 4 and all(x["first_room"] == x["target_room"] for x in recs)
     md = (tmp_path / "results.md").read_text()
     assert "Table I" in md and "paper (paper, Table I) | 157.87 | 1.44" in md
-    # the ratio row, recomputed from the episodes: mean over paper's / mean over random's
-    row = next(line for line in md.splitlines() if line.startswith("| paper / random (objsearch) |"))
+    # the ratio row, recomputed from the episodes: mean over utility's / mean over random's
+    row = next(line for line in md.splitlines() if line.startswith("| utility / random (objsearch) |"))
     got = [float(x) for x in row.strip("|").split("|")[1:]]
     for value, key in zip(got, ("time_s", "distance_m", "coverage", "viewpoints", "segments")):
-        mean = lambda s: np.mean([x[key] for x in recs if x["strategy"] == s])
-        assert value == pytest.approx(mean("paper") / mean("random"), abs=0.006), key
-    assert (out / "summary.csv").read_text().startswith("start,strategy,n,found")
+        mean = lambda s: np.mean([x[key] for x in recs if x["planner"] == s])
+        assert value == pytest.approx(mean("utility") / mean("random"), abs=0.006), key
+    assert (out / "summary.csv").read_text().startswith("start,planner,n,found")
     assert (out / "distributions.png").exists()
 
 
@@ -211,7 +217,8 @@ def test_tune_beta_on_measurements(tmp_path):
     import yaml
 
     prof = yaml.safe_load((tmp_path / "prof.yaml").read_text())
-    assert abs(prof["search"]["beta"] - 1.2) < 0.1 and prof["meta"]["fit"]["groups"] == 6
+    assert prof["planner"]["name"] == "utility" and abs(prof["planner"]["params"]["beta"] - 1.2) < 0.1
+    assert prof["meta"]["fit"]["groups"] == 6
     (tmp_path / "flat.csv").write_text("beta,target,distance_m\n0,cup,3\n1,cup,3\n2,cup,3\n3,cup,3\n")
     r = CliRunner().invoke(cli, ["tune-beta", "--measurements", str(tmp_path / "flat.csv"), "-o", str(tmp_path / "p2.yaml")])
     assert r.exit_code == 1 and "no measurable effect" in r.stderr and not (tmp_path / "p2.yaml").exists()
@@ -234,12 +241,16 @@ def test_trace_writes_a_png_per_look_and_a_gif(tmp_path):
 
 
 def test_look_from_here_switch_looks_before_moving(hall):
-    from objsearch.benchmark import parse_strategy
+    from objsearch.profile import load_profile
 
     world, pri, cfg = hall
-    base, here = parse_strategy("paper+here", cfg)
-    assert base == "paper" and here.look_from_here and not cfg.look_from_here
-    loop = SearchLoop(world, pri, "cup", here, rng=0)
+    # the utility planner's look_from_here, set on a profile that does not set it
+    paper = load_profile("paper")
+    here = load_profile("paper", sets=["planner.look_from_here=true"])
+    assert (here.planner, here.params["look_from_here"]) == ("utility", True)
+    assert not paper.make_planner().look_from_here and here.make_planner().wants_here
+    assert here.digest() != paper.digest()
+    loop = SearchLoop(world, pri, "cup", cfg, here.make_planner(), rng=0)
     step = loop.plan(1.25, 1.25)
     assert (step.viewpoint.x, step.viewpoint.y) == (1.25, 1.25)  # the robot's own cell centre
 
@@ -249,14 +260,11 @@ def test_look_from_here_switch_looks_before_moving(hall):
 
 def _rate_loop(hall, masses, robot, yaw=0.0):
     """A loop confined to the hall's west room whose map holds ``masses`` {(x, y): p} and nothing else."""
-    from dataclasses import replace
-
     from objsearch.mapio import world_to_cell
     from objsearch.search import RobotModel
 
     world, pri, cfg = hall
-    loop = SearchLoop(world, pri, "cup", replace(cfg, selection="rate"), rng=3, room="west",
-                      robot=RobotModel(**robot))
+    loop = SearchLoop(world, pri, "cup", cfg, "rate", rng=3, room="west", robot=RobotModel(**robot))
     sp = loop.space("west")
     prob = np.zeros(sp.prob.shape)
     for (x, y), p in masses.items():
@@ -332,92 +340,93 @@ def world_to_cell_int(world, x, y):
 
 
 def test_rate_counts_a_viewpoint_once_per_stop_and_resumes(hall):
-    from dataclasses import replace
-
     world, pri, cfg = hall
-    rate = replace(cfg, selection="rate")
-    looks, loop = never_firing(world, pri, rate, (1.0, 1.5, 0.0), 4)
+    looks, loop = never_firing(world, pri, cfg, (1.0, 1.5, 0.0), 4, planner="rate")
     stops = [k for k in range(len(looks)) if k == 0 or looks[k][:3] != looks[k - 1][:3]]
     assert not loop.found and loop.coverage("west") > 0.85 and loop.coverage("east") > 0.85
     assert loop.s.viewpoints == len(stops) < len(looks)  # several looks from one stop count once
-    assert never_firing(world, pri, rate, (1.0, 1.5, 0.0), 4, split_after=4)[0] == looks
+    assert never_firing(world, pri, cfg, (1.0, 1.5, 0.0), 4, split_after=4, planner="rate")[0] == looks
 
 
 def test_selection_is_validated(tmp_path):
     from objsearch.errors import InputError
     from objsearch.profile import load_profile
 
-    (tmp_path / "p.yaml").write_text("search: {selection: fastest}\n")
-    with pytest.raises(InputError, match="search.selection: expected one of utility, rate"):
+    (tmp_path / "p.yaml").write_text("planner: {name: fastest}\n")
+    with pytest.raises(InputError, match=r"planner: unknown 'fastest' \(known: utility, greedy, shubina, nearest, random, "
+                                         r"rate, lookahead, oracle, uniform\)"):
         load_profile(tmp_path / "p.yaml")
-    (tmp_path / "q.yaml").write_text("search: {rooms: all}\n")
-    with pytest.raises(InputError, match="search.rooms: expected one of in_order, joint"):
-        load_profile(tmp_path / "q.yaml")
+    # a profile of objsearch before 0.9 (one search section) is read, and checked, too
+    (tmp_path / "o.yaml").write_text("search: {selection: fastest}\n")
+    with pytest.raises(InputError, match="o.yaml: search.selection: expected utility, rate or ahead"):
+        load_profile(tmp_path / "o.yaml")
+    for name, doc in (("q.yaml", "planner: {name: rate, params: {rooms: all}}\n"),
+                      ("s.yaml", "search: {selection: rate, rooms: all}\n")):
+        (tmp_path / name).write_text(doc)
+        with pytest.raises(InputError, match=f"{name}: planner.params: rooms: expected one of in_order, joint, got 'all'"):
+            load_profile(tmp_path / name)
     (tmp_path / "r.yaml").write_text("robot: {speed_mps: 0}\n")
     with pytest.raises(InputError, match=r"r.yaml: robot.speed_mps: expected a number in \(0, 10\], got 0"):
         load_profile(tmp_path / "r.yaml")
     r = CliRunner().invoke(cli, ["simulate", str(EXAMPLE), "--placements", str(EXAMPLE.parent / "targets.yaml"),
-                                 "--detect-s", "-1"])
-    assert r.exit_code == 2 and "--detect-s" in r.stderr and "expected a number in [0, 3600], got -1.0" in r.stderr
+                                 "--set", "robot.detect_s=-1"])
+    assert r.exit_code == 1 and r.stdout == ""
+    assert "robot.detect_s: expected a number in [0, 3600], got -1" in r.stderr
 
 
 def test_simulate_paper_protocol_with_rate(tmp_path):
     recs = _simulate(tmp_path, "{target: remote, x: 1.7, y: -1.5, support: CoffeeTable_01_001}", "--protocol", "room",
-                     "--strategy", "paper+rate", "--seeds", "2")
-    assert [x["strategy"] for x in recs] == ["paper+rate"] * 2
+                     "--planner", "rate", "--seeds", "2")
+    assert [x["planner"] for x in recs] == ["rate"] * 2
     assert all(x["first_room"] == x["target_room"] == "living_room" and x["rooms_searched"] == 1 for x in recs)
 
 
 def test_paper_comparison_ratios_by_hand():
     from objsearch.benchmark import paper_comparison
 
-    def rec(strategy, d, segs):
-        return {"start": "entrance", "strategy": strategy, "time_s": 10.0 * segs, "distance_m": d, "coverage": 0.5,
+    def rec(planner, d, segs):
+        return {"start": "entrance", "planner": planner, "time_s": 10.0 * segs, "distance_m": d, "coverage": 0.5,
                 "viewpoints": 2.0, "segments": segs}
 
-    records = [rec("paper+rate", 1.0, 2), rec("paper+rate", 3.0, 4), rec("random", 8.0, 9), rec("random", 8.0, 9)]
+    records = [rec("rate", 1.0, 2), rec("rate", 3.0, 4), rec("random", 8.0, 9), rec("random", 8.0, 9)]
     rows = {line.split(" | ")[0].strip("| "): line for line in paper_comparison(records).splitlines()}
-    # paper+rate: distance (1 + 3) / 2 = 2 m, segments 3; random: 8 m, 9 segments
-    assert rows["paper+rate / random (objsearch)"] == "| paper+rate / random (objsearch) | 0.33 | 0.25 | 1.00 | 1.00 | 0.33 |"
+    # rate: distance (1 + 3) / 2 = 2 m, segments 3; random: 8 m, 9 segments
+    assert rows["rate / random (objsearch)"] == "| rate / random (objsearch) | 0.33 | 0.25 | 1.00 | 1.00 | 0.33 |"
     # the paper's ratios: 157.87 / 395.31, 1.44 / 4.41, 0.19 / 0.28, 1.42 / 2.16, 1.75 / 9.09
     assert rows["paper / random (paper, Tables I / III)"].endswith("| 0.40 | 0.33 | 0.68 | 0.66 | 0.19 |")
-    assert "paper+rate (objsearch, this house)" in rows and "random (paper, Table III)" in rows
+    assert "rate (objsearch, this house)" in rows and "random (paper, Table III)" in rows
 
 
 def test_joint_rooms_start_where_the_robot_is_when_driving_is_dear(hall):
     # p(cup | kitchen) = 10/12, p(cup | bedroom) = 2/12 (alpha = 1): room shares 0.83 (west) and 0.17 (east).
     # The robot stands in the east room, >= 2.5 m from any west viewpoint.
-    from dataclasses import replace
-
     from objsearch.search import RobotModel
 
     world, pri, cfg = hall
-    joint = replace(cfg, selection="rate", rooms="joint")
+    joint = make_planner("rate", {"rooms": "joint"})
     # 0.02 m/s and 2 s a look: an east look from here earns 0.17 f / 2 s; a west one at most
     # 0.83 f' / (2.5 / 0.02 + 2) s, for segments showing fractions f, f' of similar rooms
-    slow = SearchLoop(world, pri, "cup", joint, rng=0, robot=RobotModel(speed_mps=0.02, detect_s=2.0))
+    slow = SearchLoop(world, pri, "cup", cfg, joint, rng=0, robot=RobotModel(speed_mps=0.02, detect_s=2.0))
     assert slow.room == "west"  # eq. (1)'s first room, until the first plan
     assert slow.plan(6.25, 1.25, 0.0).room == "east"
     # the paper's robot: 0.17 f / 20 s here against 0.83 f' / (17.5 + 20) s across the wall: go west
-    dear = SearchLoop(world, pri, "cup", joint, rng=0, robot=RobotModel())
+    dear = SearchLoop(world, pri, "cup", cfg, make_planner("rate", {"rooms": "joint"}), rng=0, robot=RobotModel())
     assert dear.plan(6.25, 1.25, 0.0).room == "west"
-    in_order = SearchLoop(world, pri, "cup", replace(cfg, selection="rate"), rng=0,
-                          robot=RobotModel(speed_mps=0.02, detect_s=2.0))
+    in_order = SearchLoop(world, pri, "cup", cfg, "rate", rng=0, robot=RobotModel(speed_mps=0.02, detect_s=2.0))
     assert in_order.plan(6.25, 1.25, 0.0).room == "west"  # eq. (1) first, wherever the robot is
 
 
 def test_joint_rooms_never_firing_covers_every_room_and_resumes(hall):
-    from dataclasses import replace
-
     world, pri, cfg = hall
-    joint = replace(cfg, selection="rate", rooms="joint")
-    looks, loop = never_firing(world, pri, joint, (1.25, 1.25, 0.0), 2)
+    joint = {"planner": "rate", "params": {"rooms": "joint"}}
+    looks, loop = never_firing(world, pri, cfg, (1.25, 1.25, 0.0), 2, **joint)
+    assert loop.joint
     assert not loop.found and loop.room is None
     assert loop.coverage("west") > 0.85 and loop.coverage("east") > 0.85
     assert sorted(loop.s.rooms_searched) == ["east", "west"] and sorted(loop.rooms_done()) == ["east", "west"]
-    assert never_firing(world, pri, joint, (1.25, 1.25, 0.0), 2, split_after=5)[0] == looks
+    assert never_firing(world, pri, cfg, (1.25, 1.25, 0.0), 2, split_after=5, **joint)[0] == looks
     # mid-search, a room the robot merely left is not done: after the first look neither room is
-    early = SearchLoop(world, pri, "cup", joint, rng=2)
+    early = SearchLoop(world, pri, "cup", cfg, make_planner("rate", {"rooms": "joint"}), rng=2)
     step = early.plan(1.25, 1.25, 0.0)
     early.looked(step, step.segments[0], False)
     assert early.plan(step.viewpoint.x, step.viewpoint.y, 0.0) is not None and early.rooms_done() == []
@@ -426,16 +435,16 @@ def test_joint_rooms_never_firing_covers_every_room_and_resumes(hall):
 def test_ratio_intervals_by_hand():
     from objsearch.benchmark import ratio_intervals
 
-    def rec(strategy, target, seed, d, segs):
-        return {"start": "entrance", "strategy": strategy, "target": target, "x": 0.0, "y": 0.0, "seed": seed,
+    def rec(planner, target, seed, d, segs):
+        return {"start": "entrance", "planner": planner, "target": target, "x": 0.0, "y": 0.0, "seed": seed,
                 "time_s": 10.0 * segs, "distance_m": d, "segments": segs}
 
     # every pair has half random's distance and a quarter of its segments: the interval is a point
     records = [rec("random", t, k, 2.0 + k, 4.0 * (1 + k)) for t in ("cup", "bowl") for k in range(3)]
-    records += [rec("paper+rate", t, k, (2.0 + k) / 2, 1.0 + k) for t in ("cup", "bowl") for k in range(3)]
+    records += [rec("rate", t, k, (2.0 + k) / 2, 1.0 + k) for t in ("cup", "bowl") for k in range(3)]
     rows = ratio_intervals(records).splitlines()
-    assert rows[2] == "| paper+rate / random | 6 | 0.25 [0.25, 0.25] | 0.50 [0.50, 0.50] | 0.25 [0.25, 0.25] |"
-    # one pair far off: paper+rate's distances sum to 1 + 1.5 + 2 + 1 + 1.5 + 40 = 47 against random's 18,
+    assert rows[2] == "| rate / random | 6 | 0.25 [0.25, 0.25] | 0.50 [0.50, 0.50] | 0.25 [0.25, 0.25] |"
+    # one pair far off: rate's distances sum to 1 + 1.5 + 2 + 1 + 1.5 + 40 = 47 against random's 18,
     # ratio 2.61; a third of the resamples (5/6)^6 leave that pair out and give exactly 0.5
     records[-1]["distance_m"] = 40.0
     cell = ratio_intervals(records).splitlines()[2].split(" | ")[3]
@@ -444,7 +453,7 @@ def test_ratio_intervals_by_hand():
 
 
 def test_tune_beta_refuses_the_rate_selection(tmp_path):
-    r = CliRunner().invoke(cli, ["tune-beta", str(EXAMPLE), "--selection", "rate", "-o", str(tmp_path / "p.yaml")])
+    r = CliRunner().invoke(cli, ["tune-beta", str(EXAMPLE), "--planner", "rate", "-o", str(tmp_path / "p.yaml")])
     assert r.exit_code == 1 and "has no beta to tune" in r.stderr and not (tmp_path / "p.yaml").exists()
 
 
@@ -466,12 +475,12 @@ def test_a_state_whose_maps_do_not_fit_the_rooms_windows_is_refused(hall):
 def test_distribution_groups_plot_found_episodes_and_count_misses(tmp_path):
     from objsearch.benchmark import distribution_groups, plot_distributions
 
-    recs = [{"start": "entrance", "strategy": "paper", "found": True, "distance_m": 1.0, "time_s": 30.0},
-            {"start": "entrance", "strategy": "paper", "found": False, "distance_m": 40.0, "time_s": 900.0},
-            {"start": "entrance", "strategy": "random", "found": False, "distance_m": 9.0, "time_s": 99.0},
-            {"start": "entrance", "strategy": "paper", "found": True, "distance_m": 3.0, "time_s": 50.0}]
+    recs = [{"start": "entrance", "planner": "utility", "found": True, "distance_m": 1.0, "time_s": 30.0},
+            {"start": "entrance", "planner": "utility", "found": False, "distance_m": 40.0, "time_s": 900.0},
+            {"start": "entrance", "planner": "random", "found": False, "distance_m": 9.0, "time_s": 99.0},
+            {"start": "entrance", "planner": "utility", "found": True, "distance_m": 3.0, "time_s": 50.0}]
     groups = distribution_groups(recs)
     assert [(n, [r["distance_m"] for r in f], m) for n, f, m in groups] == [
-        ("paper\nentrance", [1.0, 3.0], 1), ("random\nentrance", [], 1)]
-    plot_distributions(recs, tmp_path / "d.png")  # a strategy that never found draws an empty box
+        ("utility\nentrance", [1.0, 3.0], 1), ("random\nentrance", [], 1)]
+    plot_distributions(recs, tmp_path / "d.png")  # a planner that never found draws an empty box
     assert (tmp_path / "d.png").stat().st_size > 0
