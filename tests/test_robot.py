@@ -87,7 +87,7 @@ def test_found_end_to_end(sim, tmp_path):
 
 def test_rate_selection_on_the_robot(sim, tmp_path):
     s = sim()
-    code, ev, err = serve(s.url, "--selection", "rate", "--state", str(tmp_path / "state.json"))
+    code, ev, err = serve(s.url, "--planner", "rate", "--state", str(tmp_path / "state.json"))
     assert code == 0, err
     planned = [e for e in ev if e["event"] == "planned"]
     assert planned and all(len(e["segments"]) == 1 for e in planned)  # one look per plan
@@ -169,7 +169,7 @@ def test_wrong_auth_secret_is_refused(sim, tmp_path):
 
 def test_detector_that_never_fires_gives_up(sim, tmp_path):
     s = sim("--p-detect", "0", "--time-scale", "200")
-    code, ev, err = serve(s.url, "--look-s", "0.05", "--coverage", "0.5", timeout=240)
+    code, ev, err = serve(s.url, "--look-s", "0.05", "--set", "belief.rho=0.5", timeout=240)
     assert code == 3, err
     k = kinds(ev)
     assert k[-1] == "gave_up" and "found" not in k and k.count("room_covered") >= 1
