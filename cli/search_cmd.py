@@ -246,7 +246,7 @@ def placements_for(world, path, targets, samples, seed):
 @click.option("--keep-path", is_flag=True, help="Keep the driven path in each record.")
 @click.option("--trace", "trace_dir", type=click.Path(file_okay=False), default=None, help="Folder for a PNG per look of each episode and an animated episode.gif.")
 @click.option("--detector-model", type=click.Path(dir_okay=False), default=None,
-              help="Run this detector (ONNX/TorchScript) on given images at each look instead of drawing with --p-detect.")
+              help="Run this detector (ONNX/TorchScript) on given images at each look instead of drawing with robot.p_detect.")
 @click.option("--images", "images_dir", type=click.Path(file_okay=False), default=None,
               help="With --detector-model: IMAGES/TARGET/* show the target, IMAGES/background/* do not.")
 @protocol_opt

@@ -156,7 +156,7 @@ def check_sigma_can_pass(sigma: float, mode: str, p_max: float, where: str) -> N
     would end at once with nothing looked at. Pixel probabilities scale with 1 / |R(r)|."""
     if mode == "absolute" and not sigma < p_max:
         raise InputError(f"sigma: {sigma:g} (absolute) is not below the highest cell probability of {where} "
-                         f"({p_max:.3g}), so no segment can pass eq. (9); use --sigma-mode relative or a "
+                         f"({p_max:.3g}), so no segment can pass eq. (9); use --set planner.sigma_mode=relative or a "
                          f"sigma below {p_max:.3g}")
 
 
