@@ -360,10 +360,11 @@ def test_selection_is_validated(tmp_path):
     (tmp_path / "o.yaml").write_text("search: {selection: fastest}\n")
     with pytest.raises(InputError, match="o.yaml: search.selection: expected utility, rate or ahead"):
         load_profile(tmp_path / "o.yaml")
-    for name, doc in (("q.yaml", "planner: {name: rate, params: {rooms: all}}\n"),
-                      ("s.yaml", "search: {selection: rate, rooms: all}\n")):
+    for name, doc, key in (("q.yaml", "planner: {name: rate, params: {rooms: all}}\n", "planner.params"),
+                           ("s.yaml", "search: {selection: rate, rooms: all}\n", "search"),
+                           ("u.yaml", "search: {selection: utility, rooms: all}\n", "search")):
         (tmp_path / name).write_text(doc)
-        with pytest.raises(InputError, match=f"{name}: planner.params: rooms: expected one of in_order, joint, got 'all'"):
+        with pytest.raises(InputError, match=f"{name}: {key}: rooms: expected one of in_order, joint, got 'all'"):
             load_profile(tmp_path / name)
     (tmp_path / "r.yaml").write_text("robot: {speed_mps: 0}\n")
     with pytest.raises(InputError, match=r"r.yaml: robot.speed_mps: expected a number in \(0, 10\], got 0"):
