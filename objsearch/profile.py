@@ -188,17 +188,13 @@ def _legacy(doc: dict) -> dict:
         raise InputError("search.selection: expected utility, rate or ahead")
     from .planners import PLANNERS
 
-    known = {k for e in PLANNERS.values() for k in e.params}
-    for k in q:  # a key no planner takes was an error before 0.9 too (a typo must not pass silently)
-        if k not in known:
-            raise InputError(f"search.{k}: unknown key (known: {', '.join(sorted(known | _LEGACY_KEYS))})")
-    from .planners import PLANNERS
-
     known = {k: p for e in PLANNERS.values() for k, p in e.params.items()}
     for k, v in q.items():
+        # a key no planner takes was an error before 0.9 too (a typo must not pass silently), and a
+        # key this planner does not take was ignored but checked
         if k not in known:
-            raise InputError(f"search.{k}: unknown key (known: {', '.join(sorted(known))})")
-        known[k].check(k, v, "search")  # a key the planner does not take was ignored before, but checked
+            raise InputError(f"search.{k}: unknown key (known: {', '.join(sorted(set(known) | _LEGACY_KEYS))})")
+        known[k].check(k, v, "search")
     table = accepted(name)
     doc.update(belief=belief, stop=stop, planner={"name": name, "params": {k: v for k, v in q.items() if k in table}})
     return doc
