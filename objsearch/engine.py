@@ -189,6 +189,7 @@ def run(jobs: list[Job], settings: Settings, workers: int = 1, scheduler: str | 
         client = Client(scheduler, timeout=30)
     on_start(f"dask: {len(client.scheduler_info().get('workers', {}))} workers at {client.scheduler.address}")
     futures = []
+    term = _exit_on_sigterm()
     try:
         futures = client.map(run_job, jobs, settings=settings, pure=False, key=[f"episode-{k}" for k in range(len(jobs))])
         index = {fut.key: k for k, fut in enumerate(futures)}
@@ -209,6 +210,26 @@ def run(jobs: list[Job], settings: Settings, workers: int = 1, scheduler: str | 
         client.close()
         if cluster is not None:
             cluster.close()
+        term()
+
+
+def _exit_on_sigterm():
+    """SIGTERM as SystemExit(143) while a cluster runs, so that ``run``'s cleanup stops the workers
+    and the command exits 143 (docs/cli.md), unless the caller handles SIGTERM itself (benchmark);
+    returns the function that puts the old handler back."""
+    import signal
+
+    def terminated(signum, frame):
+        raise SystemExit(128 + signum)
+
+    try:
+        previous = signal.getsignal(signal.SIGTERM)
+        if previous not in (signal.SIG_DFL, None):
+            return lambda: None
+        signal.signal(signal.SIGTERM, terminated)
+    except ValueError:  # not the main thread
+        return lambda: None
+    return lambda: signal.signal(signal.SIGTERM, previous)
 
 
 @contextmanager
