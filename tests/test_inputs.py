@@ -393,12 +393,17 @@ def test_empty_stream_is_an_error_not_silence(run, scored_pipeline):
 
 
 @pytest.mark.parametrize("text, field", [
-    ("search: {rho: ''}", "search.rho"), ("search: {rho: null}", "search.rho"), ("search: {sigma: x}", "search.sigma"),
-    ("search: {beta: [1, 2]}", "search.beta"), ("search: {sigma_m: 1e308}", "search.sigma_m"),
-    ("search: {max_looks: 0}", "search.max_looks"), ("robot: {radius_m: -1}", "robot.radius_m"),
-    ("robot: {speed_mps: 1e30}", "robot.speed_mps"), ("sensor: {segments: 2.5}", "sensor.segments"),
-    ("sensor: {occlusion: 1}", "sensor.occlusion"), ("search: {distance: 3}", "search.distance"),
-    ("search: {sigma_mode: both}", "search.sigma_mode"), ("sensor: [1]", "sensor"), ("meta: 5", "meta"),
+    ("belief: {rho: ''}", "belief.rho"), ("belief: {rho: null}", "belief.rho"),
+    ("planner: {params: {sigma: x}}", "planner.params: sigma"), ("planner: {params: {beta: [1, 2]}}", "planner.params: beta"),
+    ("belief: {sigma_m: 1e308}", "belief.sigma_m"), ("stop: {max_looks: 0}", "stop.max_looks"),
+    ("robot: {radius_m: -1}", "robot.radius_m"), ("robot: {speed_mps: 1e30}", "robot.speed_mps"),
+    ("sensor: {segments: 2.5}", "sensor.segments"), ("sensor: {occlusion: 1}", "sensor.occlusion"),
+    ("planner: {params: {distance: 3}}", "planner.params: distance"),
+    ("planner: {params: {sigma_mode: both}}", "planner.params: sigma_mode"), ("sensor: [1]", "sensor"), ("meta: 5", "meta"),
+    ("planner: {name: rate, params: {horizon: 0}}", "planner.params.horizon"), ("planner: [rate]", "planner"),
+    # a profile of objsearch before 0.9 (one search section) is checked the same
+    ("search: {rho: 2}", "belief.rho"), ("search: {beta: -1}", "planner.params: beta"),
+    ("search: {selection: ahead, horizon: 0}", "planner.params: horizon"), ("search: [1]", "search"),
 ])
 def test_profile_ranges(tmp_path, text, field):
     from objsearch.profile import load_profile
@@ -413,17 +418,26 @@ def test_profile_ranges_are_documented():
     from objsearch.profile import RANGES, range_text
 
     doc = (EXAMPLE.parent.parent.parent / "docs" / "formats.md").read_text()
+    rows = {}  # a table row may document several keys of one range: | `robot.p_detect`, `robot.p_false` | [0, 1] |
+    for line in doc.splitlines():
+        cells = [c.strip() for c in line.split("|")[1:-1]]
+        if len(cells) >= 2 and cells[0].startswith("`"):
+            for k in cells[0].split(","):
+                rows[k.strip().strip("`")] = cells[1]
     for key in RANGES:
-        assert f"| `{key}` | {range_text(key).split(' in ')[1]}" in doc, key
+        assert (rows.get(key) or "").startswith(range_text(key).split(" in ")[1]), (key, rows.get(key))
 
 
-@pytest.mark.parametrize("args", [
-    ["--robot-radius-m", "nan"], ["--robot-radius-m", "-1"], ["--d-max-m", "1e9"], ["--segments", "100000000"],
-    ["--beta", "-1"], ["--coverage", "0"], ["--p-detect", "2"],
+@pytest.mark.parametrize("args, key", [
+    (["--set", "robot.radius_m=nan"], "robot.radius_m"), (["--set", "robot.radius_m=-1"], "robot.radius_m"),
+    (["--set", "sensor.d_max_m=1e9"], "sensor.d_max_m"), (["--set", "sensor.segments=100000000"], "sensor.segments"),
+    (["--planner", "utility", "--set", "planner.beta=-1"], "planner.params: beta"),
+    (["--set", "belief.rho=0"], "belief.rho"), (["--set", "robot.p_detect=2"], "robot.p_detect"),
 ])
-def test_search_option_ranges(run, tmp_path, args):
+def test_search_setting_ranges(run, tmp_path, args, key):
+    # a setting out of its range is a data error now (--set's value is read as the profile's): one line naming the key
     r = run("search", EXAMPLE, "--target", "cup", "-o", tmp_path / "o", *args)
-    assert r.exit_code == 2 and args[0] in r.stderr and "Traceback" not in r.output
+    one_line_error(r, key, "expected")
     assert not (tmp_path / "o").exists()
 
 
@@ -559,7 +573,8 @@ def test_tune_beta_streams_episodes_and_resume_equals_uninterrupted(run, tmp_pat
     assert r.exit_code == 0, r.stderr and "resuming" in r.stderr
     a = yaml.safe_load((tmp_path / "a.yaml").read_text())
     b = yaml.safe_load((tmp_path / "b.yaml").read_text())
-    assert a["search"] == b["search"] and a["meta"]["fit"] == b["meta"]["fit"]
+    assert {k: v for k, v in a.items() if k != "meta"} == {k: v for k, v in b.items() if k != "meta"}
+    assert a["planner"]["params"]["beta"] == b["planner"]["params"]["beta"] and a["meta"]["fit"] == b["meta"]["fit"]
     assert sorted(cut.read_text().splitlines()) == sorted(full)
 
 
@@ -673,7 +688,7 @@ def test_simulate_progress_names_the_placement(run, tmp_path):
     pl.write_text("placements:\n- {target: cup, x: 6.9, y: 0.85}\n")
     r = run("simulate", EXAMPLE, "--placements", pl, "-v", "--protocol", "room")
     assert r.exit_code == 0, r.stderr
-    assert "[1/1] paper cup at (6.9, 0.85) seed 0" in r.stderr
+    assert "[1/1] rate cup at (6.9, 0.85) seed 0" in r.stderr  # the default profile's planner
     r = run("simulate", EXAMPLE, "--placements", pl, "--protocol", "room")
     assert "[1/1]" not in r.stderr and json.loads(r.stdout)["target"] == "cup"
 
