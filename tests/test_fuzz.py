@@ -227,10 +227,10 @@ def test_fuzz_probability_map_files(tiny, tmp_path_factory, data):
 @budget(60)
 @given(data=st.data())
 def test_fuzz_profiles(tiny, tmp_path_factory, data):
-    from objsearch.profile import load_profile, profile_to_dict
+    from objsearch.profile import load_profile
 
     d = _work(tmp_path_factory, "prof")
-    doc = data.draw(mutated(profile_to_dict(*load_profile()[:2]), 2))
+    doc = data.draw(mutated(load_profile().to_dict(), 2))
     (d / "p.yaml").write_text(yaml.safe_dump(doc))
     r = invoke(["viewpoints", "select", "-", "--from", "1.25,1.25", "--profile", d / "p.yaml"], input=tiny["scored"])
     check(r)
@@ -371,6 +371,23 @@ def test_fuzz_select_option_ranges(tiny, opts):
     args = [a for o in opts for a in o]
     r = invoke(["viewpoints", "select", "-", "--from", "1.25,1.25", *args], input=tiny["scored"])
     check(r)
+
+
+SET_KEYS = ["sensor.d_min_m", "sensor.d_max_m", "sensor.fov_deg", "sensor.segments", "robot.radius_m", "robot.speed_mps",
+            "robot.p_detect", "belief.rho", "belief.sigma_m", "belief.background_scale", "stop.max_looks",
+            "stop.max_time_s", "planner.beta", "planner.sigma", "planner.horizon", "planner.bogus", "nowhere.key"]
+
+
+@budget(50)
+@given(sets=st.lists(st.tuples(st.sampled_from(SET_KEYS), st.one_of(NUMBERS, HOSTILE.map(str))), min_size=1, max_size=3),
+       planner=st.sampled_from([None, "utility", "rate", "lookahead", "oracle"]))
+def test_fuzz_set_values(sets, planner):
+    # --set is the one way to change a setting on search, simulate, benchmark, tune-beta and
+    # serve-robot: profile show reads it by the same code (cli/search_cmd.py's profile_from)
+    args = [a for k, v in sets for a in ("--set", f"{k}={v}")] + (["--planner", planner] if planner else [])
+    r = invoke(["profile", "show", *args])
+    check(r)
+    assert r.exit_code != 0 or r.stdout.startswith("# profile default: settings ")
 
 
 @budget(40)
