@@ -17,9 +17,9 @@ from .options import handle_errors, note, overwrite_opt, priors_opt, profile_ran
                    "source know: eq. (1) and (2) both need it).")
 @click.option("--room", default=None, help="Room id to search [default: r* of eq. (1)].")
 @click.option("--all-rooms", is_flag=True, help="One map over the whole house, rooms weighted by p(target | room).")
-@click.option("--sigma-m", type=float, default=0.3, show_default=True, callback=profile_range("search.sigma_m"),
+@click.option("--sigma-m", type=float, default=0.3, show_default=True, callback=profile_range("belief.sigma_m"),
               help="Gaussian spread around objects [m], in [0, 5].")
-@click.option("--background-scale", type=float, default=1.0, show_default=True, callback=profile_range("search.background_scale"),
+@click.option("--background-scale", type=float, default=1.0, show_default=True, callback=profile_range("belief.background_scale"),
               help="lambda: eq. (2)'s room prior off objects times lambda (1 = the paper; the example profile uses 0.02).")
 @click.option("--calibration", type=click.Choice(["none", "support"]), default="none", show_default=True,
               help="none: eq. (2) as written; support: its two lines on one scale by the support model (docs/method.md).")
@@ -105,10 +105,10 @@ probmap_group = _MapsOrEvaluate("probmap", help=probmap.help, invoke_without_com
               help="Evaluate a corpus manifest's --split instead of WORLDS.")
 @click.option("--split", type=click.Choice(["test", "tune"]), default="test", show_default=True)
 @click.option("--houses", type=click.IntRange(min=1), default=None, help="Only the first N generated houses of each group.")
-@click.option("--sigma-m", type=float, default=0.3, show_default=True, callback=profile_range("search.sigma_m"),
+@click.option("--sigma-m", type=float, default=0.3, show_default=True, callback=profile_range("belief.sigma_m"),
               help="Gaussian spread around objects [m].")
 @click.option("--background-scale", type=float, default=1.0, show_default=True,
-              callback=profile_range("search.background_scale"), help="lambda of eq. (2).")
+              callback=profile_range("belief.background_scale"), help="lambda of eq. (2).")
 @click.option("--calibration", type=click.Choice(["none", "support"]), default="none", show_default=True)
 @click.option("-o", "--output", default="-", show_default=True, type=click.Path(dir_okay=False),
               help="CSV of one row per placement and priors file ('-': stdout).")

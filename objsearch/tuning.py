@@ -155,7 +155,7 @@ MIN_R2 = 0.2
 
 def parse_grid(spec: str) -> list[float]:
     """``0:4:0.25`` → [0, 0.25, ..., 4]; ``0,0.5,1`` → a list."""
-    from .profile import check_value
+    from .planners import PLANNERS
 
     try:
         if ":" in spec:
@@ -172,7 +172,8 @@ def parse_grid(spec: str) -> list[float]:
         raise InputError(f"--betas: {spec!r} has {n:.3g} values; at most {MAX_GRID} (raise STEP)")
     if not values or len(values) > MAX_GRID:
         raise InputError(f"--betas: expected 1 to {MAX_GRID} values, got {len(values)}")
-    return [check_value("search.beta", v, "--betas") for v in values]
+    beta = PLANNERS["utility"].params["beta"]  # beta's range is the utility planner's (eq. (7))
+    return [beta.check("beta", v, "--betas") for v in values]
 
 
 #: each grid value costs a whole set of simulated searches
