@@ -34,11 +34,25 @@ ROOT = Path(__file__).resolve().parent.parent
 #: module -> the test files that speak about it
 TESTS = {
     "probmap": ["tests/test_probmap.py", "tests/test_method.py"],
+    "planners": ["tests/test_planners.py", "tests/test_lookahead.py", "tests/test_references.py", "tests/test_search.py"],
+    "lookahead": ["tests/test_lookahead.py"],
+    "episode": ["tests/test_episode.py"],
+    "engine": ["tests/test_engine.py"],
+    "paths": ["tests/test_paths.py", "tests/test_exact_paths.py", "tests/test_geometry.py"],
+    "benchmark": ["tests/test_benchmark.py", "tests/test_engine.py::test_cluster_bootstrap_by_hand",
+                  "tests/test_engine.py::test_paired_house_sums_and_the_ratio_table_by_hand", "tests/test_references.py"],
+    "housegen": ["tests/test_housegen.py"],
+    "corpus": ["tests/test_corpus.py"],
+    "heatmap_eval": ["tests/test_heatmap_eval.py", "tests/test_references.py"],
+    "profile": ["tests/test_profile.py"],
+    "robot": ["tests/test_robot.py"],
+    "fileio": ["tests/test_fileio.py", "tests/test_inputs.py"],
+    "native/look.c": ["tests/test_native_look.py"],
     "viewpoints": ["tests/test_viewpoints.py", "tests/test_geometry.py"],
-    "visibility": ["tests/test_viewpoints.py", "tests/test_geometry.py", "tests/test_simulation.py"],
+    "visibility": ["tests/test_viewpoints.py", "tests/test_geometry.py", "tests/test_simulation.py", "tests/test_native_look.py"],
     "utility": ["tests/test_viewpoints.py", "tests/test_geometry.py", "tests/test_exact_paths.py"],
-    "search": ["tests/test_method.py", "tests/test_search.py"],
-    "simulation": ["tests/test_simulation.py", "tests/test_method.py", "tests/test_search.py"],
+    "search": ["tests/test_method.py", "tests/test_search.py", "tests/test_episode.py"],
+    "simulation": ["tests/test_simulation.py", "tests/test_method.py", "tests/test_search.py", "tests/test_episode.py"],
     "tuning": ["tests/test_tuning.py"],
     "mapio": ["tests/test_mapio.py"],
     "priors": ["tests/test_priors.py", "tests/test_method.py"],
@@ -53,6 +67,12 @@ class Mutant:
     new: str
     what: str
     equivalent: str = ""  # why no result can change, for mutants kept to document that
+    fresh: bool = False  # written for issue #23 (scored apart)
+
+    @property
+    def path(self) -> str:
+        """The mutated file under objsearch/: ``paths`` is paths.py, ``native/look.c`` is itself."""
+        return self.module if "." in self.module else f"{self.module}.py"
 
 
 M = Mutant
@@ -73,8 +93,8 @@ MUTANTS = [
       "raw = np.where(f_sum > 0, weighted + background, background) * support", "object cells get the background on top"),
     # eq. (3)-(6)
     M("V1", "viewpoints", "new = cells[~covered[cells]]", "new = cells", "coverage counts overlaps twice"),
-    M("V2", "viewpoints", "return len(covered_flat) / float(space.searchable.sum())",
-      "return len(covered_flat) / float(space.standable.sum())", "C(r) over F(r) instead of R(r)"),
+    M("V2", "viewpoints", "return len(covered_flat) / float(np.count_nonzero(space.searchable))",
+      "return len(covered_flat) / float(np.count_nonzero(space.standable))", "C(r) over F(r) instead of R(r)"),
     M("V3", "viewpoints", "disk = (np.hypot(dd_r, dd_c) < rad - 1e-9)", "disk = (np.hypot(dd_r, dd_c) < 0.5)",
       "viewpoints not kept d_min apart"),
     M("V4", "viewpoints", "pv = np.where(n > 0, p_sum / np.maximum(n, 1), 0.0)\n        ps",
@@ -103,18 +123,19 @@ MUTANTS = [
     M("U2", "utility", "d = np.maximum(np.asarray(d_m, dtype=float), d_floor_m)", "d = np.maximum(np.asarray(d_m, dtype=float), 1.0)",
       "d(V) clamped at 1 m instead of one cell"),
     M("U3", "utility", "return np.where(np.isfinite(d), u, -np.inf)", "return u", "unreachable viewpoints keep U = p"),
-    M("U4", "utility", "s.p >= sigma * top and s.p > 0", "s.p >= sigma * top / 2 and s.p > 0", "relative σ halved"),
-    M("U5", "utility", "chosen = [s for s in v.segments if s.p > sigma]", "chosen = [s for s in v.segments if s.p >= sigma]",
+    M("U4", "utility", "cut = tie_key(sigma * top)", "cut = tie_key(sigma * top / 2)", "relative σ halved"),
+    M("U5", "utility", "chosen = [k for k in range(len(v.segments)) if p[k] > cut]",
+      "chosen = [k for k in range(len(v.segments)) if p[k] >= cut]",
       "absolute σ inclusive"),
-    M("U6", "utility", "return tuple(sorted(chosen, key=lambda s: (-s.p, s.q)))", "return tuple(sorted(chosen, key=lambda s: s.q))",
+    M("U6", "utility", "sorted(chosen, key=lambda k: (-p[k], v.segments[k].q))", "sorted(chosen, key=lambda k: v.segments[k].q)",
       "best segments not visited best first"),
     M("U7", "utility", "best = ranking[0][0] if np.isfinite(ranking[0][2]) else None", "best = ranking[0][0]",
       "an unreachable V* is chosen"),
-    M("U8", "utility", "key=lambda k: (-u[k], viewpoints[k].id)", "key=lambda k: (-u[k], -viewpoints[k].id)",
+    M("U8", "utility", "key=lambda k: (-key[k], viewpoints[k].id)), u", "key=lambda k: (-key[k], -viewpoints[k].id)), u",
       "ties broken by the higher id"),
-    M("U9", "utility", "math.hypot(dr, dc) * resolution", "max(abs(dr), abs(dc)) * resolution",
+    M("U9", "paths", "math.hypot(dr, dc) * resolution", "max(abs(dr), abs(dc)) * resolution",
       "diagonal steps cost 1 cell (scipy's graph, the fallback)"),
-    M("U12", "utility", "math.hypot(1, 1) * self.resolution", "1.0 * self.resolution",
+    M("U12", "paths", "math.hypot(1, 1) * self.resolution", "1.0 * self.resolution",
       "diagonal steps cost 1 cell (the compiled kernel's)"),
     M("U10", "utility", "/ speed_mps + turn / turn_radps + look_s", "/ speed_mps + look_s", "rate: turning free"),
     M("U11", "utility", "[[s.p * s.cells for s in v.segments]", "[[s.p for s in v.segments]", "rate: mean instead of mass"),
@@ -125,36 +146,38 @@ MUTANTS = [
     M("S4", "search", "z = total - (1 - miss_rate) * seen", "z = total - 0.5 * seen", "Bayes' Z with m = 0.5"),
     M("S5", "search", "flat[explored] *= miss_rate", "flat[explored] *= 0.5", "Bayes with m = 0.5"),
     M("S6", "search", "            self.rng.shuffle(order)\n", "            pass\n", "random: rooms not shuffled"),
-    M("S7", "search", 'if not segs and self.chooser == "random":', "if False:", "random: no fallback segments"),
-    M("S8", "search", "if self._new_cells(sp, v, s.q, explored) > 0]\n            if not segs",
-      "if True]\n            if not segs", "segments showing nothing new are looked at"),
+    M("S7", "planners", "return segs or [s for s in v.segments if belief.new_cells(sp, v, s.q, explored) > 0]",
+      "return segs", "random: no fallback segments"),
+    M("S8", "planners", "return [s for s in best_segments(v, self.sigma, self.sigma_mode) if belief.new_cells(sp, v, s.q, explored) > 0]",
+      "return list(best_segments(v, self.sigma, self.sigma_mode))", "segments showing nothing new are looked at"),
     M("S9", "search", "if self.coverage(room) > self.config.rho:", "if self.coverage(room) > 0.5 * self.config.rho:",
       "rooms left at half of ρ"),
-    M("S10", "search", "order = sorted(ok, key=lambda k: (d[k], scored[k].id))", "order = sorted(ok, key=lambda k: (-d[k], scored[k].id))",
+    M("S10", "planners", "return sorted(ok, key=lambda k: (tie_key(d[k]), scored[k].id))",
+      "return sorted(ok, key=lambda k: (-tie_key(d[k]), scored[k].id))",
       "nearest: the farthest viewpoint"),
-    M("S11", "search", '"greedy": (True, "utility", 0.0)', '"greedy": (True, "utility", 1.0)', "greedy uses β = 1"),
+    M("S11", "planners", 'FixedBetaPlanner("greedy", 0.0, **p)', 'FixedBetaPlanner("greedy", 1.0, **p)', "greedy uses β = 1"),
     M("S12", "search", "if stop != self.s.last_stop:", "if True:", "a viewpoint counted once per plan, not per stop"),
-    M("S13", "search", "check_sigma_can_pass(self.config.sigma", "(lambda *a: None)(self.config.sigma",
+    M("S13", "planners", "check_sigma_can_pass(self.sigma", "(lambda *a: None)(self.sigma",
       "an impossible absolute σ not refused"),
     # the simulator
     M("Si1", "simulation", "spl = ell / max(dist, ell) if", "spl = 1.0 - ell / max(dist, ell) if", "SPL inverted"),
-    M("Si2", "simulation", "(visible and rng.random() < robot.p_detect)", "(visible)", "p_detect ignored"),
+    M("Si2", "simulation", "(visible and self.rng.random() < self.robot.p_detect)", "(visible)", "p_detect ignored"),
     M("Si3", "simulation", "> math.radians(sensor.fov_deg) / 2 + 1e-9", "> math.radians(sensor.fov_deg) + 1e-9",
       "the truth's FOV doubled"),
     M("Si4", "simulation", "<= sensor.d_max_m + 1e-9 and reference_line_of_sight(opaque, r, c, int(rt), int(ct))",
       "<= sensor.d_max_m + 1e-9", "ℓ without line of sight"),
     M("Si5", "simulation", "return reference_line_of_sight(opaque, int(r0), int(c0), int(r1), int(c1))", "return True",
       "walls do not block the truth"),
-    M("Si6", "simulation", "t += abs(float(wrap_angle(seg.yaw - yaw))) / robot.turn_radps + robot.detect_s",
-      "t += robot.detect_s", "turning free"),
+    M("Si6", "simulation", "self.t += abs(float(wrap_angle(yaw - self.yaw))) / self.robot.turn_radps",
+      "self.t += 0.0", "turning free"),
     M("Si7", "simulation", "    if not sensor.d_min_m - 1e-9 <= d <= sensor.d_max_m + 1e-9:\n        return False",
       "    if not d <= sensor.d_max_m + 1e-9:\n        return False", "the truth ignores d_min"),
     M("Si8", "simulation", "start_pose(world, start, start_room(world, priors, placement.target, room))",
       "start_pose(world, start, loop.room)", "random starts at its own first room"),
     M("Si9", "simulation", "success = loop.found and target_visible_any(", "success = loop.found or target_visible_any(",
       "a false positive counts as success"),
-    M("Si10", "simulation", "t += leg / robot.speed_mps", "t += leg", "driving at 1 m/s"),
-    M("Si11", "simulation", "(not visible and rng.random() < robot.p_false)", "(False)", "p_false ignored"),
+    M("Si10", "simulation", "self.t += leg / self.robot.speed_mps", "self.t += leg", "driving at 1 m/s"),
+    M("Si11", "simulation", "(not visible and self.rng.random() < self.robot.p_false)", "(False)", "p_false ignored"),
     # tuning beta
     M("T1", "tuning", "rss_const = float(np.sum((d - group_mean[gi]) ** 2))", "rss_const = float(np.sum((d - d.mean()) ** 2))",
       "F-test against the pooled mean, not the offsets"),
@@ -186,15 +209,140 @@ MUTANTS = [
     M("Pr3", "priors", "proxy = self.proxies.get(room_type)", "proxy = None", "room proxies ignored"),
 ]
 
+#: mutants written for issue #23 (2026-12-18), kept apart from the list above so that the score of
+#: the areas the issue names as weak can be read on its own (``--new``)
+N = lambda *a, **k: Mutant(*a, **k, fresh=True)  # noqa: E731
+NEW_MUTANTS = [
+    # the lookahead's belief over several looks
+    N("L1", "lookahead", "u2[cells] *= 1.0 - p_detect", "u2[cells] *= p_detect", "a missed look leaves p_d of the mass, not 1 − p_d"),
+    N("L2", "lookahead", "u2 = u.copy()\n", "u2 = u\n", "sibling sequences share one u (no copy before the update)"),
+    N("L3", "lookahead", "p_find = p_detect * seen / (alive * u0)", "p_find = p_detect * seen / u0",
+      "P_k not conditional on the earlier looks having missed"),
+    N("L4", "lookahead", "t2 = t + alive * step_cost(", "t2 = t + step_cost(", "E[T]: a later look's cost not weighted by survival"),
+    N("L5", "lookahead", "        t += alive * ck\n        alive *= 1.0 - pk\n", "        alive *= 1.0 - pk\n        t += alive * ck\n",
+      "expected_time: survival updated before the look's cost"),
+    N("L7", "lookahead", "if grown[0][0] < best[0]:", "if grown[0][0] <= best[0]:", "a longer sequence wins a tie"),
+    N("L9", "lookahead", "u0 = float(mass.sum() if total is None else total)", "u0 = float(mass.sum())",
+      "U_0 ignores the mass no candidate sees"),
+    N("L10", "lookahead", "return abs((b - a + math.pi) % (2 * math.pi) - math.pi) / turn_radps", "return abs(b - a) / turn_radps",
+      "turn cost not wrapped to [−π, π]"),
+    # planners
+    N("Pl1", "planners", "values.append(c.weight * c.space.scene.prob[cells])", "values.append(c.space.scene.prob[cells])",
+      "lookahead: joint rooms' eq. (1) weight dropped from the mass"),
+    N("Pl3", "planners", "key=lambda t: (tie_key(t[0]), t[1:])", "key=lambda t: (t[0], t[1:])",
+      "rate: raw rates ranked (float noise breaks ties, not the lower index)"),
+    N("Pl4", "planners", "            if (~c.explored[cells]).any():\n", "            if True:\n",
+      "rate: a segment that shows nothing new is shortlisted"),
+    N("Pl5", "planners", "return segs or [s for s in v.segments if belief.new_cells(sp, v, s.q, explored) > 0]",
+      "return segs or list(v.segments)", "random: the fallback looks at segments that show nothing new"),
+    N("Pl6", "planners", "return Reference(name, REFERENCES[name][0], PLANNERS[base].build(full))",
+      'return Reference(name, "priors", PLANNERS[base].build(full))', "references plan on the priors' map"),
+    N("Pl8", "planners", "if np.isfinite(d[k]) and not belief.blocked(scored[k])]", "if np.isfinite(d[k])]",
+      "ranking planners plan blocked viewpoints again"),
+    N("Pl9", "planners", "later = belief.s.passes > 1", "later = belief.s.passes >= 1",
+      "rate: the robot's cell never drawn first, even in the first pass"),
+    # the budget's second pass
+    N("B1", "search", "key=lambda r: (-mass[r], order.index(r))", "key=lambda r: (mass[r], order.index(r))",
+      "second pass: the room with the least mass left first"),
+    N("B2", "search", "        self.s.explored = {r: np.zeros(0, dtype=np.int64) for r in self.s.explored}\n", "",
+      "second pass: coverage not reset"),
+    N("B3", "search", "mass = {r: self._room_p.get(r, 1.0) * float(self.s.prob[r].sum())", "mass = {r: float(self.s.prob[r].sum())",
+      "second pass: eq. (1)'s room weight left out of the order"),
+    N("B5", "search", "if budget is not None and elapsed_s is not None and elapsed_s >= budget:",
+      "if budget is not None and elapsed_s is not None and elapsed_s > budget:", "a plan at exactly max_time_s"),
+    # the time budget inside a viewpoint's segments, blocked and skipped goals, found_at
+    N("E1", "episode", "            if spent():  # the drive took", "            if False:  # the drive took",
+      "a look begins after the drive spent the budget"),
+    N("E2", "episode", "        for seg in step.segments:\n            if spent():", "        for seg in step.segments:\n            if False:",
+      "no budget check before the next segment's goal"),
+    N("E3", "episode", "t >= config.max_time_s)", "t > config.max_time_s)", "budget spent only past max_time_s"),
+    N("E5", "episode", "                loop.block(v.x, v.y)\n                save()", "                save()",
+      "an unreachable viewpoint is not blocked"),
+    N("E6", "episode", "if not standable[v.row, v.col]:", "if False:", "goals outside free space are sent"),
+    N("E7", "episode", '{"x": v.x, "y": v.y, "yaw": round(seg.yaw, 6)}', '{"x": v.x, "y": v.y, "yaw": round(step.segments[0].yaw, 6)}',
+      "found_at: the first segment's yaw"),
+    N("E9", "episode", "result = body.go_to(v.x, v.y, seg.yaw)", "result = body.go_to(v.x, v.y, step.segments[0].yaw)",
+      "every goal of a viewpoint faces its first segment"),
+    # the engine: episode ids and job order
+    N("En1", "engine", "|{self.seed}|{self.start}\"", "|{self.seed}\"", "episode ids collide across starts"),
+    N("En2", "engine", "for src in sources for start in starts for s in planners", "for src in sources for s in planners for start in starts",
+      "jobs: planners outside starts"),
+    N("En3", "engine", "            while next_k in waiting:\n", "            if next_k in waiting:\n",
+      "ordered: one record released per completion"),
+    N("En4", "engine", "        _WORLDS.move_to_end(source.key)\n", "", "world cache: first in, first out instead of LRU"),
+    # house seeds, corpus keys, room weights in target placement
+    N("H1", "housegen", "rng = np.random.default_rng([int(seed), int(index)])", "rng = np.random.default_rng(int(seed) + int(index))",
+      "house streams seed + index: series collide"),
+    N("H2", "corpus", "WorldSpec(f\"s{g['seed']}/house_{j:03d}\"", "WorldSpec(f\"house_{j:03d}\"", "world keys without the series"),
+    N("H3", "housegen", "tag = f\"s{seed}_{", "tag = f\"s_{", "materialised houses cached without their seed"),
+    N("H4", "housegen", "w = np.array(w_rec) * np.array(w_room, dtype=float)", "w = np.array(w_rec, dtype=float)",
+      "placement on supports ignores the room's weight"),
+    N("H5", "housegen", "rw = np.array([obj[\"rooms\"].get(r.type, 0) for r in house_rooms], dtype=float)",
+      "rw = np.ones(len(house_rooms))", "floor placement ignores room weights"),
+    N("H7", "simulation", "weights.append(counts.get(target, 0.0) / total if total else 0.0)",
+      "weights.append(counts.get(target, 0.0) if total else 0.0)", "sample_placements: counts not divided by the support's total"),
+    N("H8", "corpus", "for j in range(start, start + g[\"count\"]):", "for j in range(start, g[\"count\"]):",
+      "generate.start eats into count"),
+    # the bootstrap's ratio of sums
+    N("Bo1", "benchmark", "return a[idx].sum(axis=1) / b[idx].sum(axis=1)", "return (a[idx] / b[idx]).mean(axis=1)",
+      "bootstrap: mean of ratios, not ratio of sums"),
+    N("Bo2", "benchmark", "idx = rng.integers(0, len(a), (n_boot, len(a)))", "idx = rng.integers(0, len(a) - 1, (n_boot, len(a)))",
+      "bootstrap: the last house never drawn"),
+    N("Bo3", "benchmark", "pair = [c for c in PAIR if c in df.columns]\n    base = df[df.planner == reference]",
+      "pair = [c for c in PAIR if c in df.columns and c != \"seed\"]\n    base = df[df.planner == reference]",
+      "episodes paired without their seed"),
+    N("Bo4", "benchmark", "row[k] = f\"{a.sum() / b.sum():.2f}", "row[k] = f\"{np.mean(a / b):.2f}", "ratio table: mean of per-house ratios"),
+    # profile settings dropped
+    N("Pf1", "profile", "if k in table or k in from_sets}", "if k in from_sets}", "--planner drops the profile's shared parameters"),
+    N("Pf2", "profile", "params={k: v for k, v in self.params.items() if k in table})", "params={})",
+      "with_planner drops every parameter"),
+    N("Pf3", "profile", "            if node.get(p) is None:\n", "            if p not in node:\n", "--set into a null section"),
+    N("Pf4", "profile", '"background_scale": c.background_scale,\n', "\n", "settings/digest blind to background_scale"),
+    N("Pf5", "profile", "json.dumps(self.settings(), sort_keys=True", "json.dumps(self.to_dict(), sort_keys=True",
+      "digest depends on meta"),
+    N("Pf6", "profile", "        stop[\"rule\"] = q.pop(\"stop\")\n", "        q.pop(\"stop\")\n", "legacy profile's stop rule dropped"),
+    N("Pf10", "profile", "robot_radius_m=float(r.get(\"radius_m\", 0.18))", "robot_radius_m=0.18", "robot.radius_m dropped"),
+    # the heat-map evaluation's cache
+    N("He1", "heatmap_eval", "key = (pl.target, room.id)", "key = (pl.target,)", "cache keyed by target only: rooms share a map"),
+    N("He2", "heatmap_eval", "(hv[house_mask] > hv[r, c]).mean()", "(hv[house_mask] >= hv[r, c]).mean()", "house_hotter counts ties"),
+    N("He3", "heatmap_eval", "_share(hv, near & house_mask)", "_share(hv, near & room_mask)", "house mass near P over the room only"),
+    # robot liveness from move_base's status
+    N("R1", "robot", "            self._status_t = time.monotonic()\n", "", "move_base's status not counted as liveness"),
+    N("R2", "robot", "self._results.setdefault(gid, st)", "pass", "a lost result never recovered from the status stream"),
+    N("R3", "robot", "and self._status_t > t_sent\n                            and gid not in self._goal_status):",
+      "and self._status_t > t_sent):", "a goal move_base reports is sent again after the grace"),
+    # stdin size limits
+    N("F1", "fileio", "    if len(data) > max_bytes:\n", "    if len(data) >= max_bytes:\n", "stdin of exactly the limit refused"),
+    N("F2", "fileio", "fh.buffer.read(max_bytes + 1) if hasattr(fh, \"buffer\") else fh.read(max_bytes + 1)",
+      "fh.buffer.read(max_bytes) if hasattr(fh, \"buffer\") else fh.read(max_bytes)", "stdin above the limit cut silently"),
+    N("F3", "fileio", "text = _read_stream(sys.stdin, name, MAX_JSONL_BYTES)", "text = sys.stdin.read()", "stdin read without a limit"),
+    # the look kernel's border check
+    N("K1", "native/look.c", "origins[k] >= L - hi", "origins[k] > L - hi", "look.c: a stencil one cell past the end passes"),
+    N("K2", "native/look.c", "origins[k] < -lo ||", "origins[k] < 0 ||", "look.c: a stencil before the start passes"),
+    N("K3", "visibility", "        P = pad + 1\n", "        P = pad\n", "numpy scene: border one cell thinner than the reach"),
+    # paths
+    N("Pa1", "paths", "    if not passable[sr, sc]:\n", "    if False:\n", "a start cell off the passable grid not made passable"),
+    N("Pa2", "paths", "if last is not None and last[0] == start:", "if last is not None:", "the last field returned for any start"),
+    N("Pa3", "paths", "isinstance(g, kind) and g.resolution == resolution and (", "isinstance(g, kind) and (",
+      "the cached graph reused at another resolution"),
+]
+
+
+MUTANTS += NEW_MUTANTS
+
 
 def copy_project(dest: Path) -> None:
-    for name in ("objsearch", "tests", "priors", "examples"):
-        shutil.copytree(ROOT / name, dest / name, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "figures"))
+    for name in ("objsearch", "tests", "priors", "examples", "corpora"):
+        if (ROOT / name).exists():
+            shutil.copytree(ROOT / name, dest / name, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "figures"))
     shutil.copy2(ROOT / "pyproject.toml", dest / "pyproject.toml")
 
 
 def run_tests(work: Path, tests: list[str], timeout: int) -> tuple[str, float]:
-    env = dict(os.environ, PYTHONPATH=str(work), PYTHONDONTWRITEBYTECODE="1")
+    env = dict(os.environ, PYTHONPATH=str(work), PYTHONDONTWRITEBYTECODE="1", OBJSEARCH_REQUIRE_NATIVE="1")
+    tests = [t for t in tests if (work / t.split("::")[0]).exists()]  # a module's own test file may not be written yet
+    if not tests:
+        raise FileNotFoundError("no test file of this module exists")
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-W", "error", "-p", "no:cacheprovider", *tests]
     t0 = time.monotonic()
     try:
@@ -204,39 +352,58 @@ def run_tests(work: Path, tests: list[str], timeout: int) -> tuple[str, float]:
     return ("survived" if r.returncode == 0 else "killed"), time.monotonic() - t0
 
 
+def build_native(work: Path, source: Path) -> None:
+    """Compile one kernel of the copy in place (``objsearch/native/<name>.c`` → its extension module)."""
+    import sysconfig
+
+    out = source.with_name(source.stem + sysconfig.get_config_var("EXT_SUFFIX"))
+    cc = os.environ.get("CC", "cc")
+    subprocess.run([cc, "-O2", "-shared", "-fPIC", f"-I{sysconfig.get_paths()['include']}", str(source), "-o", str(out)],
+                   check=True, capture_output=True)
+
+
 def apply(work: Path, m: Mutant, text: str) -> Path:
-    """Write the mutant of ``text`` (the module as copied) into the copy."""
-    path = work / "objsearch" / f"{m.module}.py"
+    """Write the mutant of ``text`` (the file as copied) into the copy (and rebuild a kernel)."""
+    path = work / "objsearch" / m.path
     n = text.count(m.old)
     if n != 1:
-        raise LookupError(f"{m.id}: the text to mutate occurs {n} times in objsearch/{m.module}.py")
+        raise LookupError(f"{m.id}: the text to mutate occurs {n} times in objsearch/{m.path}")
     path.write_text(text.replace(m.old, m.new))
+    if path.suffix == ".c":
+        build_native(work, path)
     return path
+
+
+def score(rows, new: bool | None) -> tuple[int, int]:
+    scored = [s for m, s, _ in rows if not m.equivalent and s != "stale" and (new is None or m.fresh == new)]
+    return sum(s.startswith("killed") for s in scored), len(scored)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--only", help="comma-separated mutant ids")
+    ap.add_argument("--new", action="store_true", help="only the mutants written for issue #23")
     ap.add_argument("--list", action="store_true", help="check that every mutant applies, run nothing")
-    ap.add_argument("--timeout", type=int, default=600, help="seconds per mutant run")
+    ap.add_argument("--timeout", type=int, default=300, help="seconds per mutant run")
     args = ap.parse_args(argv)
-    chosen = [m for m in MUTANTS if not args.only or m.id in args.only.split(",")]
+    chosen = [m for m in MUTANTS if (not args.only or m.id in args.only.split(",")) and (not args.new or m.fresh)]
     stale = []
     for m in chosen:
-        text = (ROOT / "objsearch" / f"{m.module}.py").read_text()
+        text = (ROOT / "objsearch" / m.path).read_text()
         if text.count(m.old) != 1:
             stale.append(m.id)
     if args.list:
         for m in chosen:
-            print(f"{m.id:5s} {m.module:11s} {'STALE ' if m.id in stale else ''}{m.what}")
+            print(f"{m.id:5s} {m.module:13s} {'STALE ' if m.id in stale else ''}{m.what}")
         return 1 if stale else 0
     if stale:
         print(f"stale mutants (text not found once): {', '.join(stale)}", file=sys.stderr)
+    t_start = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="objsearch-mut-") as tmp:
         work = Path(tmp)
         copy_project(work)
         # the baseline: every test set passes unmutated, and the copy is what gets imported
-        for tests in sorted({tuple(TESTS[m.module]) for m in chosen}):
+        for tests in sorted({tuple(TESTS[m.module]) for m in chosen if not m.equivalent}):
             status, secs = run_tests(work, list(tests), args.timeout)
             print(f"baseline {' '.join(tests)}: {'pass' if status == 'survived' else 'FAIL'} ({secs:.0f} s)", file=sys.stderr)
             if status != "survived":
@@ -246,23 +413,38 @@ def main(argv=None) -> int:
             if m.id in stale:
                 rows.append((m, "stale", 0.0))
                 continue
-            original = (work / "objsearch" / f"{m.module}.py").read_text()
-            path = apply(work, m, original)
+            if m.equivalent:  # not run: nothing it changes can be seen
+                rows.append((m, "equivalent", 0.0))
+                continue
+            path = work / "objsearch" / m.path
+            original = path.read_text()
+            kernel = None
+            if path.suffix == ".c":
+                import sysconfig
+
+                so = path.with_name(path.stem + sysconfig.get_config_var("EXT_SUFFIX"))
+                kernel = (so, so.read_bytes())
             try:
+                apply(work, m, original)
                 status, secs = run_tests(work, TESTS[m.module], args.timeout)
             finally:
                 path.write_text(original)
+                if kernel is not None:
+                    kernel[0].write_bytes(kernel[1])
             rows.append((m, status, secs))
-            print(f"[{i}/{len(chosen)}] {m.id} {status} ({secs:.0f} s)", file=sys.stderr)
-    print("| id | module | mutation | result |\n|---|---|---|---|")
+            print(f"[{i}/{len(chosen)}] {m.id} {status} ({secs:.0f} s)", file=sys.stderr, flush=True)
+    wall = time.monotonic() - t_start
+    print("| id | module | mutation | set | result |\n|---|---|---|---|---|")
     for m, status, _ in rows:
-        shown = "equivalent" if m.equivalent else status
-        print(f"| {m.id} | {m.module} | {m.what} | {shown} |")
-    scored = [(m, s) for m, s, _ in rows if not m.equivalent and s != "stale"]
-    killed = sum(s.startswith("killed") for _, s in scored)
-    print(f"\n{killed} of {len(scored)} non-equivalent mutants killed ({100 * killed / max(len(scored), 1):.0f} %); "
-          f"{sum(1 for m, _, _ in rows if m.equivalent)} equivalent, {len(stale)} stale.")
-    survivors = [m.id for m, s in scored if s == "survived"]
+        shown = f"equivalent ({m.equivalent})" if m.equivalent else status
+        print(f"| {m.id} | {m.module} | {m.what} | {'new' if m.fresh else 'old'} | {shown} |")
+    print()
+    for label, new in (("new (issue #23)", True), ("old", False), ("all", None)):
+        k, n = score(rows, new)
+        if n:
+            print(f"{label}: {k} of {n} non-equivalent mutants killed ({100 * k / n:.0f} %)")
+    print(f"{sum(1 for m, _, _ in rows if m.equivalent)} equivalent, {len(stale)} stale; wall time {wall / 60:.1f} min.")
+    survivors = [m.id for m, s, _ in rows if s == "survived"]
     if survivors:
         print(f"survivors: {', '.join(survivors)}")
     return 0
