@@ -156,3 +156,30 @@ def test_the_simulator_and_serve_robot_on_sim_robot_send_the_same_goals(tmp_path
         assert math.isclose(ax, bx, abs_tol=1e-6) and math.isclose(ay, by, abs_tol=1e-6)
         assert abs(math.remainder(ayaw - byaw, 2 * math.pi)) < 1e-6
     assert rec["found"] is True and r.returncode == 0 and events[-1]["event"] == "found"
+
+
+@pytest.mark.parametrize("budget", [8.0, 10.0])
+def test_no_look_begins_once_the_drive_has_spent_the_budget(hall, budget):
+    """Driving costs 10 s: with max_time_s = 8 s or exactly 10 s the first goal is reached with the
+    budget spent, so nothing is looked at, no second goal is sent and no second plan made."""
+    from dataclasses import replace
+
+    world, pri, cfg = hall
+    loop = SearchLoop(world, pri, "cup", replace(cfg, max_time_s=budget), "utility", rng=0)
+    body = FakeBody((1.0, 1.5, 0.0))
+    events = []
+    out = run(loop, body, lambda kind, **f: events.append(kind), max_steps=5)
+    assert not out.found and body.looks == 0 and len(body.goals) == 1
+    assert events.count("planned") == 1 and "looked" not in events
+
+
+def test_found_on_a_later_segment_of_the_first_viewpoint_says_that_segment(hall):
+    world, pri, cfg = hall
+    step = SearchLoop(world, pri, "cup", cfg, "utility", rng=0).plan(1.0, 1.5, 0.0)
+    assert len(step.segments) >= 2 and step.segments[0].yaw != step.segments[1].yaw
+    loop = SearchLoop(world, pri, "cup", cfg, "utility", rng=0)
+    body = FakeBody((1.0, 1.5, 0.0), hit=2)
+    out = run(loop, body)
+    v, seg = step.viewpoint, step.segments[1]
+    assert out.found_at == {"x": v.x, "y": v.y, "yaw": round(seg.yaw, 6)}
+    assert body.goals == [(v.x, v.y, step.segments[0].yaw), (v.x, v.y, seg.yaw)] == out.goals

@@ -132,3 +132,100 @@ def test_one_step_horizon_is_the_rate_selection(hall, rooms):
     assert len(rate) > 3
     assert looks("lookahead", 1) == rate
     assert looks("lookahead", 3) != rate  # a longer horizon does plan differently here
+
+
+# ---------------------------------------------------------------------------------------------
+# A second implementation: every sequence enumerated, with unconditional find probabilities
+
+
+def _brute_force(looks, mass, p_detect, speed, turn_radps, look_s, yaw, horizon, total):
+    """min over every sequence of distinct looks (length 1..horizon) of E[T] / P, written from the
+    unconditional chance f_k that look k is the first to find the target: f_k = p_d · u_k(S_k) / U_0,
+    u_k the mass after the earlier looks missed (u <- (1 - p_d) u on each earlier look's cells),
+    E[T] = Σ_k (1 - Σ_{j<k} f_j) · c_k, P = Σ_k f_k. Ties: the shorter, then the lower sequence."""
+    import itertools
+    import math
+
+    def turn(a, b):
+        if a is None:
+            return 0.0
+        d = (b - a) % (2 * math.pi)
+        return min(d, 2 * math.pi - d) / turn_radps
+
+    def cost(prev, lk):
+        if prev is None:
+            return lk.d0_m / speed + turn(yaw, lk.yaw) + look_s
+        d = math.dist((prev.x, prev.y), (lk.x, lk.y))
+        if prev.room != lk.room:
+            d = max(d, abs(lk.d0_m - prev.d0_m))
+        return d / speed + turn(prev.yaw, lk.yaw) + look_s
+
+    best = None
+    for n in range(1, horizon + 1):
+        for seq in itertools.permutations(range(len(looks)), n):
+            u = np.array(mass, dtype=float)
+            found, t, prev = 0.0, 0.0, None
+            ok = True
+            for i in seq:
+                f = p_detect * u[looks[i].cells].sum() / total
+                if not f > 0:
+                    ok = False
+                    break
+                t += (1.0 - found) * cost(prev, looks[i])
+                found += f
+                u[looks[i].cells] *= 1.0 - p_detect
+                prev = looks[i]
+            if not ok:
+                continue
+            key = (t / found, n, seq)
+            if best is None or key[0] < best[0] * (1 - 1e-12) or (abs(key[0] - best[0]) <= 1e-12 * best[0] and key[1:] < best[1:]):
+                best = key
+    return best
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_plan_equals_every_sequence_enumerated(seed):
+    # five looks over eight cells that overlap, two rooms, headings on both sides of ±π, a detector
+    # that misses, and mass (0.25 of it) that no look sees: the exhaustive beam must find the same best
+    rng = np.random.default_rng(seed)
+    looks = []
+    for k in range(5):
+        cells = np.sort(rng.choice(8, size=int(rng.integers(1, 4)), replace=False))
+        x, y = rng.uniform(-4, 4, 2)
+        looks.append(Look(float(x), float(y), float(rng.choice([-3.0, 3.0, 0.5, -0.5])), cells,
+                          float(np.hypot(x, y) * rng.uniform(1.0, 1.5)), "ab"[k % 2]))
+    mass = rng.uniform(0.1, 1.0, 8)
+    mass *= 0.75 / mass.sum()
+    kw = dict(p_detect=0.7, speed_mps=0.5, turn_radps=0.8, look_s=2.0, yaw=2.9)
+    want = _brute_force(looks, mass, 0.7, 0.5, 0.8, 2.0, 2.9, 3, 1.0)
+    got = plan(looks, mass, horizon=3, beam=10_000, total=1.0, max_nodes=None, **kw)
+    assert got.score == pytest.approx(want[0], rel=1e-9)
+    assert tuple(got.sequence) == want[2]
+    # the one-step plan is the best single look
+    one = plan(looks, mass, horizon=1, total=1.0, **kw)
+    assert one.score == pytest.approx(_brute_force(looks, mass, 0.7, 0.5, 0.8, 2.0, 2.9, 1, 1.0)[0], rel=1e-9)
+
+
+def test_a_longer_sequence_that_only_ties_does_not_win():
+    # A alone: c = 1 m / 1 m/s + 1 s = 2 s, P = 0.5 -> 4. A then B (1 m on, 1 s look): E[T] = 2 + 0.5 * 2 = 3,
+    # P = 0.75 -> 4 exactly, a tie: the shorter sequence is kept. B alone: 3 / 0.25 = 12; B, A: 4.5 / 0.75 = 6
+    a = Look(1.0, 0.0, 0.0, np.array([0]), 1.0)
+    b = Look(2.0, 0.0, 0.0, np.array([1]), 2.0)
+    got = plan([a, b], np.array([0.5, 0.25]), p_detect=1.0, speed_mps=1.0, turn_radps=1.0, look_s=1.0, horizon=2,
+               total=1.0)
+    assert got.sequence == [0] and got.score == 4.0
+
+
+def test_unseen_mass_counts_as_not_found():
+    # one look showing 0.2 of a total of 1 (0.8 unseen): P = 0.2, E[T] / P = 2 / 0.2 = 10; with the total left
+    # out it would read 0.2 / 0.2 = 1 and the score 2
+    lk = Look(1.0, 0.0, 0.0, np.array([0]), 1.0)
+    got = plan([lk], np.array([0.2]), p_detect=1.0, speed_mps=1.0, turn_radps=1.0, look_s=1.0, total=1.0)
+    assert got.score == pytest.approx(10.0)
+
+
+def test_turning_cost_takes_the_short_way_round():
+    # facing 3.0 rad, a look at -3.0 rad is 2π - 6 = 0.283 rad away, not 6 rad: c = 0 + 0.283 / 1 + 1
+    lk = Look(0.0, 0.0, -3.0, np.array([0]), 0.0)
+    got = plan([lk], np.array([1.0]), p_detect=1.0, speed_mps=1.0, turn_radps=1.0, look_s=1.0, yaw=3.0, total=1.0)
+    assert got.score == pytest.approx(2 * np.pi - 6.0 + 1.0)

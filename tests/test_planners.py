@@ -120,3 +120,86 @@ def test_the_belief_imports_no_planner():
     assert imported <= {"make_planner", "DISTANCES"}
     classes = {n.name for n in ast.walk(tree) if isinstance(n, ast.ClassDef)}
     assert not classes & {"UtilityPlanner", "RatePlanner", "LookaheadPlanner", "RandomPlanner"}
+
+
+# ---------------------------------------------------------------------------------------------
+# The rate planner's shortlist, the random baseline's fallback, blocked viewpoints, references
+
+
+class _Cells:
+    """A belief that says which cells each (viewpoint id, q) shows: ``cells[(id, q)]``."""
+
+    def __init__(self, cells, new=None):
+        self.cells, self.new = cells, new or {}
+
+    def segment_cells(self, sp, v, q):
+        return np.array(self.cells[(v.id, q)], dtype=np.int64)
+
+    def new_cells(self, sp, v, q, explored):
+        return self.new.get((v.id, q), 0)
+
+
+def _vp(i, ps):
+    return Viewpoint(i, float(i), 0.0, 0, i, 10, max(ps), tuple(Segment(q, 0.785 * q, p, 5) for q, p in enumerate(ps)))
+
+
+def test_rate_shortlist_ties_go_to_the_lower_segment_then_room_and_skip_looked_at_segments():
+    from objsearch.planners import RateCandidates, RatePlanner
+
+    a, b = _vp(0, [0.5, 0.5, 0.1]), _vp(0, [0.5, 0.1, 0.1])
+    # rates equal to 9 significant digits (1e-13 apart: float noise) tie; the tie goes to the lower q, then
+    # to the earlier room; room a's q = 1 is the raw maximum but only by noise
+    ra = np.array([[1.0, 1.0 + 1e-13, 0.2]])
+    rb = np.array([[1.0, 0.3, -np.inf]])
+    explored = np.zeros(10, dtype=bool)
+    cands = [RateCandidates("a", None, [a], ra, explored, np.zeros(1), 1.0),
+             RateCandidates("b", None, [b], rb, explored, np.zeros(1), 1.0)]
+    belief = _Cells({(0, 0): [0], (0, 1): [1], (0, 2): [2]})
+    got = [(i, k, q) for i, k, q, _ in RatePlanner().ranked(belief, cands, 10)]
+    assert got == [(0, 0, 0), (0, 0, 1), (1, 0, 0), (1, 0, 1), (0, 0, 2)]
+    # a segment whose cells were all looked at is not shortlisted, however high its rate (cell 0: q = 0 of
+    # both rooms' viewpoints)
+    explored_a = explored.copy()
+    explored_a[0] = True
+    cands[0] = RateCandidates("a", None, [a], ra, explored_a, np.zeros(1), 1.0)
+    cands[1] = RateCandidates("b", None, [b], rb, explored_a, np.zeros(1), 1.0)
+    got = [(i, k, q) for i, k, q, _ in RatePlanner().ranked(belief, cands, 2)]
+    assert got == [(0, 0, 1), (1, 0, 1)]
+
+
+def test_random_baseline_falls_back_to_the_segments_that_show_something_new():
+    from objsearch.planners import RandomPlanner
+
+    v = _vp(3, [0.4, 0.1, 0.3, 0.2])
+    # eq. (9)'s best segment (q = 0) shows nothing new: the fallback is every segment that does (q = 1, 3)
+    belief = _Cells({}, new={(3, 1): 4, (3, 3): 1})
+    assert [s.q for s in RandomPlanner().segments(belief, None, v, None)] == [1, 3]
+    # the best segment shows something new: eq. (9)'s segments only
+    belief = _Cells({}, new={(3, 0): 2, (3, 1): 4})
+    assert [s.q for s in RandomPlanner().segments(belief, None, v, None)] == [0]
+
+
+@pytest.mark.parametrize("name", ["utility", "greedy", "nearest", "random"])
+def test_a_blocked_viewpoint_is_not_planned_again(hall, name):
+    world, pri, cfg = hall
+    first = SearchLoop(world, pri, "cup", cfg, make_planner(name), rng=4).plan(1.0, 1.5, 0.0).viewpoint
+    loop = SearchLoop(world, pri, "cup", cfg, make_planner(name), rng=4)
+    loop.block(first.x, first.y)
+    again = loop.plan(1.0, 1.5, 0.0).viewpoint
+    assert np.hypot(again.x - first.x, again.y - first.y) > SearchLoop.BLOCK_RADIUS_M
+
+
+def test_rate_first_pass_draws_the_robots_cell_first(hall):
+    from objsearch.mapio import world_to_cell
+    from objsearch.planners import RatePlanner
+
+    world, pri, cfg = hall
+    loop = SearchLoop(world, pri, "cup", cfg, make_planner("rate"), rng=0)
+    here = tuple(int(v) for v in world_to_cell(world.map.info, 1.0, 1.5))
+    c = RatePlanner().candidates(loop, loop.room, 1.0, 1.5, 0.0, here)
+    assert (c.scored[0].row, c.scored[0].col) == here  # the first pass: the robot's cell is the draw's first
+
+
+@pytest.mark.parametrize("name", list(REFERENCES))
+def test_references_plan_on_their_own_map(name):
+    assert make_planner(name).prior == REFERENCES[name][0] != "priors"

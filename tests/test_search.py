@@ -485,3 +485,44 @@ def test_distribution_groups_plot_found_episodes_and_count_misses(tmp_path):
         ("utility\nentrance", [1.0, 3.0], 1), ("random\nentrance", [], 1)]
     plot_distributions(recs, tmp_path / "d.png")  # a planner that never found draws an empty box
     assert (tmp_path / "d.png").stat().st_size > 0
+
+
+# ---------------------------------------------------------------------------------------------
+# stop: budget, the second pass
+
+
+def test_the_second_pass_goes_to_the_room_with_most_weighted_mass_and_forgets_coverage(hall):
+    from dataclasses import replace
+
+    world, pri, cfg = hall
+    loop = SearchLoop(world, pri, "cup", replace(cfg, stop="budget"), "utility", rng=0)
+    assert loop.s.room_order == ["west", "east"]  # eq. (1): kitchen 9 of 10, bedroom 1 of 10
+    step = loop.plan(1.0, 1.5, 0.0)
+    loop.looked(step, step.segments[0], False)
+    loop.space("east")
+    assert loop.coverage("west") > 0
+    w_west, w_east = loop.room_weight("west"), loop.room_weight("east")
+    assert w_west > 4 * w_east > 0
+    # west keeps half its mass (0.5 of 1), east all of it (1): weighted, west 0.5 w_west > east w_east, but
+    # unweighted east would come first, and so it would least-mass-first
+    loop.s.prob["west"] = loop.s.prob["west"] * (0.5 / loop.s.prob["west"].sum())
+    loop.s.room_index, loop.s.closed = 2, ["west"]
+    assert loop._next_pass()
+    assert loop.s.room_order == ["west", "east"] and loop.s.room_index == 0 and loop.s.passes == 2
+    assert loop.coverage("west") == 0.0 and loop.s.closed == [] and loop.s.last_stop is None
+    # now east holds more weighted mass: it comes first in the third pass
+    loop.s.looks += 1
+    loop.s.prob["west"] = loop.s.prob["west"] * (0.1 * w_east / w_west / loop.s.prob["west"].sum())
+    assert loop._next_pass()
+    assert loop.s.room_order == ["east", "west"] and loop.s.passes == 3
+    # a pass without a look ends the search
+    assert not loop._next_pass()
+
+
+def test_no_plan_once_the_robot_time_reaches_the_budget_exactly(hall):
+    from dataclasses import replace
+
+    world, pri, cfg = hall
+    loop = SearchLoop(world, pri, "cup", replace(cfg, max_time_s=30.0), "utility", rng=0)
+    assert loop.plan(1.0, 1.5, 0.0, elapsed_s=29.999) is not None
+    assert loop.plan(1.0, 1.5, 0.0, elapsed_s=30.0) is None
