@@ -81,6 +81,46 @@ def profile_from(kwargs, default_profile="default", planner=None):
     return load_profile(path or default_profile, sets, planner)
 
 
+def profile_for_planners(kwargs, planners):
+    """The profile of --profile and --set for a run of several planners: ``--set planner.KEY=V``
+    goes to every planner that takes KEY (one of them must), the others run without it (a note
+    says so); everything else as :func:`profile_from`."""
+    from dataclasses import replace
+
+    from objsearch.profile import parse_set
+
+    sets = list(kwargs.pop("sets", ()))
+    own = [t for t in sets if parse_set(t)[0][:2] == ["planner", "params"]]
+    kwargs["sets"] = [t for t in sets if t not in own]
+    profile = profile_from(kwargs, planner=planners[0] if planners else None)
+    if own:
+        profile = replace(profile, params={**profile.params, **{parse_set(t)[0][2]: parse_set(t)[1] for t in own}})
+    check_planners(profile, list(planners) or [profile.planner], own)
+    return profile
+
+
+def check_planners(profile, planners, sets) -> None:
+    """Every planner's settings checked before any episode; a planner parameter given with --set
+    must be taken by one of the planners, and those that do not take it are named on stderr."""
+    from objsearch.errors import InputError
+    from objsearch.planners import accepted
+    from objsearch.profile import parse_set
+
+    for name in planners:
+        profile.with_planner(name).make_planner()
+    for text in sets:
+        parts, _ = parse_set(text)
+        if parts[:2] != ["planner", "params"]:
+            continue
+        takers = [n for n in planners if parts[2] in accepted(n, profile.with_planner(n).params)]
+        if not takers:
+            raise InputError(f"--set {text}: planner.params.{parts[2]}: none of the planners ({', '.join(planners)}) "
+                             f"takes {parts[2]!r}")
+        others = [n for n in planners if n not in takers]
+        if others:
+            note(f"note: --set {text} applies to {', '.join(takers)}; {', '.join(others)} take no {parts[2]!r}")
+
+
 def with_profile(record: dict, profile) -> dict:
     """``record`` with the profile's name and its settings' digest after ``planner``: a record says
     which settings produced it (``objsearch profile show`` prints them)."""
@@ -274,10 +314,8 @@ def simulate(world_yaml, priors, placements, targets, samples, planners, seeds, 
     from objsearch.priors import load_priors
     from objsearch.world import load_world
 
-    profile = profile_from(kwargs)
+    profile = profile_for_planners(kwargs, planners)
     planners = list(planners) or [profile.planner]
-    for name in planners:
-        profile.with_planner(name).make_planner()  # every planner's settings checked before any episode
     p = load_priors(priors)
     world = load_world(world_yaml)
     from objsearch.errors import InputError
@@ -411,7 +449,7 @@ def benchmark_cmd(worlds, priors, corpus_path, split, houses, allow_tuned, place
     from .options import progress
 
     profile_path = kwargs.get("profile")
-    profile = profile_from(kwargs)
+    profile = profile_for_planners(kwargs, planners)
     profile_meta = profile.meta
     p = load_priors(priors)
     sources, split_note = world_sources(worlds, placement_files, corpus_path, split, houses)
@@ -423,8 +461,7 @@ def benchmark_cmd(worlds, priors, corpus_path, split, houses, allow_tuned, place
             p.check_target(pl.target)
     holdout_note = holdout_check(profile_meta, pls, allow_tuned, profile_path or "the paper profile")
     planners = list(dict.fromkeys(planners or [profile.planner, "random"]))
-    for name in planners:
-        profile.with_planner(name).make_planner()  # every planner's settings checked before any episode
+    check_planners(profile, planners, ())
     start_list = [s.strip() for s in starts.split(",") if s.strip()] if protocol == "house" else ["entrance"]
     for s in start_list:
         if s not in ("entrance", "home"):

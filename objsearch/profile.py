@@ -124,16 +124,18 @@ class Profile:
         """This profile with planner ``name``, keeping the parameters it also takes."""
         from .planners import accepted
 
-        if name == self.planner:
-            return self
         table = accepted(name, self.params)
-        return replace(self, planner=name, params={k: v for k, v in self.params.items() if k in table})
+        params = {k: v for k, v in self.params.items() if k in table}
+        if name == self.planner and params == self.params:
+            return self
+        return replace(self, planner=name, params=params)
 
     def make_planner(self):
         """A fresh planner object (one per search: planners keep per-search counters)."""
         from .planners import make_planner
 
-        return make_planner(self.planner, self.params, f"{self.name}: planner")
+        own = self.with_planner(self.planner)  # parameters meant for other planners of a run stay out
+        return make_planner(own.planner, own.params, f"{self.name}: planner")
 
     def settings(self) -> dict:
         """Every effective setting, defaults filled in, as plain data (``profile show``, records)."""
@@ -143,7 +145,8 @@ class Profile:
         return {"sensor": asdict(c.sensor), "robot": {"radius_m": c.robot_radius_m, **asdict(self.robot)},
                 "belief": {"rho": c.rho, "sigma_m": c.sigma_m, "background_scale": c.background_scale,
                            "calibration": c.calibration, "update": c.update, "miss_rate": c.miss_rate},
-                "planner": {"name": self.planner, "params": check_params(self.planner, dict(self.params))},
+                "planner": {"name": self.planner,
+                            "params": check_params(self.planner, dict(self.with_planner(self.planner).params))},
                 "stop": {"rule": c.stop, "max_time_s": c.max_time_s, "max_looks": c.max_looks}}
 
     def digest(self) -> str:

@@ -263,3 +263,28 @@ def test_simulate_records_carry_planner_profile_and_the_show_digest(tmp_path):
     d = run("profile", "show", "--profile", p, "--digest").stdout.strip()
     assert {(x["planner"], x["profile"], x["settings"]) for x in map(json.loads, r.stdout.splitlines())} == \
         {("utility", "mine", d)}
+
+
+def test_a_planner_parameter_goes_to_the_planners_of_a_run_that_take_it(tmp_path):
+    """simulate --planner utility --planner rate --set planner.beta=2: the utility episodes run with
+    β = 2 (their settings digest is profile show's for utility with β = 2), the rate episodes without
+    it, a note says so; a parameter none of the planners takes is an error naming it."""
+    from .conftest import EXAMPLE
+
+    base = ["simulate", str(EXAMPLE), "--placements", str(EXAMPLE.parent / "targets.yaml"), "--targets", "cup",
+            "--set", "stop.max_looks=2"]
+    r = CliRunner().invoke(cli, base + ["--planner", "utility", "--planner", "rate", "--set", "planner.beta=2"])
+    assert r.exit_code == 0, r.output
+    recs = [json.loads(x) for x in r.stdout.splitlines()]
+    digest = {}
+    for planner, sets in (("utility", ["planner.beta=2"]), ("rate", [])):
+        args = ["profile", "show", "--digest", "--planner", planner, "--set", "stop.max_looks=2"]
+        for s in sets:
+            args += ["--set", s]
+        digest[planner] = CliRunner().invoke(cli, args).stdout.strip()
+    assert digest["utility"] != CliRunner().invoke(cli, ["profile", "show", "--digest", "--planner", "utility", "--set",
+                                                          "stop.max_looks=2"]).stdout.strip()
+    assert {(r["planner"], r["settings"]) for r in recs} == {("utility", digest["utility"]), ("rate", digest["rate"])}
+    assert "applies to utility; rate take no 'beta'" in r.stderr
+    bad = CliRunner().invoke(cli, base + ["--planner", "random", "--planner", "rate", "--set", "planner.beta=2"])
+    assert bad.exit_code == 1 and "planner.params.beta: none of the planners (random, rate)" in bad.stderr
