@@ -156,7 +156,8 @@ class RankingPlanner:
 
         return [s for s in best_segments(v, self.sigma, self.sigma_mode) if belief.new_cells(sp, v, s.q, explored) > 0]
 
-    def order(self, belief, scored, d) -> list:
+    def order(self, belief, scored, d, ok) -> list:
+        """Indices into ``scored`` (of those in ``ok``: reachable, not blocked) in visiting order."""
         raise NotImplementedError
 
     def choose(self, belief, rooms, x, y, yaw, here):
