@@ -148,3 +148,41 @@ def _cell(w, x, y):
 
     r, c = world_to_cell(w.map.info, x, y)
     return int(r), int(c)
+
+
+def _room_of(house, cell):
+    r, c = cell
+    return next(rm for rm in house.rooms if rm.rect.r0 <= r < rm.rect.r1 and rm.rect.c0 <= c < rm.rect.c1)
+
+
+def test_series_do_not_share_houses():
+    # house i of series s is drawn from the stream [s, i]: house 1 of series 2 is not house 2 of series 1
+    a, b = generate_house(1, 2), generate_house(2, 1)
+    assert a.grid.shape != b.grid.shape or not np.array_equal(a.grid, b.grid)
+
+
+def test_materialised_houses_are_cached_per_series(tmp_path):
+    a = housegen.materialise(1, 0, HouseOptions(), tmp_path)
+    b = housegen.materialise(2, 0, HouseOptions(), tmp_path)
+    assert a != b and a.read_bytes() != b.read_bytes()
+    assert (a.parent / "map.pgm").read_bytes() == (generate(tmp_path / "one", 1, 1)[0].parent / "map.pgm").read_bytes()
+
+
+def test_targets_go_only_to_rooms_procthor_puts_them_in():
+    """cup: kitchen 2, bedroom 1, bathroom and living room 0; plunger (on the floor too): bathroom only.
+    Where a house has a room of weight > 0 for the target, no placement lies in a room of weight 0."""
+    objects = housegen.table()["objects"]
+    opts = HouseOptions(rooms=(3, 6), targets=("cup", "plunger"), per_target=8)
+    checked = {"cup": 0, "plunger": 0, "floor": 0}
+    for i in range(6):
+        house = generate_house(7, i, opts)
+        types = {rm.type for rm in house.rooms}
+        for p in house.placements:
+            weights = objects[p["target"]]["rooms"]
+            if not any(weights.get(t, 0) > 0 for t in types):
+                continue
+            room = _room_of(house, p["cell"])
+            assert weights.get(room.type, 0) > 0, (i, p, room.type)
+            checked[p["target"]] += 1
+            checked["floor"] += p["support"] == "floor"
+    assert min(checked.values()) > 0  # every case was met
