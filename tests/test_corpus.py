@@ -71,3 +71,12 @@ def test_tune_reads_tune_and_benchmark_refuses_tuned_worlds_unless_the_header_sa
     assert r.exit_code == 0, r.output
     head = (tmp_path / "b3" / "summary.md").read_text().split("## ")[0]
     assert "split **test**" in head and "Not held out" not in head
+
+
+def test_two_series_with_a_start_give_distinct_keys_and_the_counts_asked_for(tmp_path):
+    c = load_corpus(_manifest(tmp_path, {"tune": [{"generate": {"seed": 1, "count": 2}},
+                                                  {"generate": {"seed": 2, "count": 2, "start": 3}}]}))
+    keys = [w.key for w in c.worlds("tune")]
+    assert keys == ["s1/house_000", "s1/house_001", "s2/house_003", "s2/house_004"]
+    assert [(w.seed, w.index) for w in c.worlds("tune")] == [(1, 0), (1, 1), (2, 3), (2, 4)]
+    assert [w.key for w in c.worlds("tune", houses=1)] == ["s1/house_000", "s2/house_003"]
