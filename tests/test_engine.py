@@ -280,3 +280,42 @@ def test_interrupt_leaves_one_line_no_worker_tracebacks_and_resume_finishes(corp
     assert f"resume: {kept} of" in r.output
     ids = [json.loads(line)["episode"] for line in ep.read_text().splitlines()]
     assert len(ids) == len(set(ids)) and len(ids) > kept
+
+
+def test_the_world_cache_drops_the_least_recently_used(monkeypatch):
+    from objsearch import engine
+
+    loads = []
+
+    class Src:
+        def __init__(self, key):
+            self.key = key
+
+        def load(self):
+            loads.append(self.key)
+            return self.key, []
+
+    monkeypatch.setattr(engine, "WORLD_CACHE", 2)
+    monkeypatch.setattr(engine, "_WORLDS", engine.OrderedDict())
+    a, b, c = Src("a"), Src("b"), Src("c")
+    for s in (a, b, a, c, a):  # a used again before c comes: b is the least recently used, not a
+        assert engine._world(s) == (s.key, [])
+    assert loads == ["a", "b", "c"]
+
+
+def test_jobs_come_world_by_world_with_every_combination_once():
+    from objsearch import engine
+
+    srcs = [engine.Source("w1"), engine.Source("w2")]
+    pls = {"w1": [benchmark_placement("cup"), benchmark_placement("book")], "w2": [benchmark_placement("cup")]}
+    jobs = engine.make_jobs(srcs, pls, ["utility", "random"], [0, 1], ["home", "entrance"])
+    assert len(jobs) == (2 + 1) * 2 * 2 * 2 == len({j.id for j in jobs})
+    worlds = [j.source.key for j in jobs]
+    assert worlds == sorted(worlds) and worlds.count("w1") == 16
+    assert {(j.placement, j.target) for j in jobs if j.source.key == "w1"} == {(0, "cup"), (1, "book")}
+
+
+def benchmark_placement(target):
+    from objsearch.simulation import Placement
+
+    return Placement(target, 1.0, 1.0)
