@@ -288,3 +288,32 @@ def test_a_planner_parameter_goes_to_the_planners_of_a_run_that_take_it(tmp_path
     assert "applies to utility; rate take no 'beta'" in r.stderr
     bad = CliRunner().invoke(cli, base + ["--planner", "random", "--planner", "rate", "--set", "planner.beta=2"])
     assert bad.exit_code == 1 and "planner.params.beta: none of the planners (random, rate)" in bad.stderr
+
+
+def test_every_belief_value_reaches_the_settings_and_the_digest(tmp_path):
+    # each belief key given in a file (not through --set) shows in settings() and moves the digest
+    paper = load_profile("paper")
+    for key, value in {"rho": 0.5, "sigma_m": 0.2, "background_scale": 0.5, "calibration": "support",
+                       "update": "bayes", "miss_rate": 0.3}.items():
+        (tmp_path / "p.yaml").write_text(yaml.safe_dump({"belief": {key: value}}))
+        prof = load_profile(tmp_path / "p.yaml")
+        assert prof.settings()["belief"][key] == value and getattr(prof.config, key) == value, key
+        assert prof.digest() != paper.digest(), key
+
+
+def test_set_fills_a_section_the_file_leaves_empty(tmp_path):
+    (tmp_path / "p.yaml").write_text("stop:\nplanner:\n  name: utility\n  params:\n")
+    prof = load_profile(tmp_path / "p.yaml", ["stop.max_looks=7", "planner.beta=3"])
+    assert prof.config.max_looks == 7 and prof.params == {"beta": 3.0}
+
+
+def test_with_planner_keeps_the_parameters_the_other_planner_takes(tmp_path):
+    (tmp_path / "p.yaml").write_text(yaml.safe_dump({"planner": {"name": "utility", "params": {
+        "beta": 2.5, "distance": "path", "sigma": 0.7}}}))
+    prof = load_profile(tmp_path / "p.yaml")
+    assert prof.with_planner("nearest").params == {"distance": "path", "sigma": 0.7}
+    assert prof.with_planner("rate").params == {"distance": "path"}
+    assert prof.with_planner("utility").params == {"beta": 2.5, "distance": "path", "sigma": 0.7}
+    # what a run of each planner gets: the same as --planner on the command line
+    for name in ("nearest", "rate", "lookahead"):
+        assert prof.with_planner(name).digest() == load_profile(tmp_path / "p.yaml", planner=name).digest(), name
