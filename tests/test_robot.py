@@ -582,3 +582,56 @@ def test_sim_robot_unsubscribe_by_id_and_goal_states(sim):
                     or rosmsg.PREEMPTED in seen)
     order = [st for i, st in enumerate(seen) if i == 0 or seen[i - 1] != st]
     assert order == [rosmsg.PENDING, rosmsg.ACTIVE, rosmsg.PREEMPTING, rosmsg.PREEMPTED]
+
+
+def _still_robot(pose_timeout_s=1.5, grace_s=0.3):
+    """A RosbridgeRobot with no bridge: connected, no pose ever (amcl is quiet while the robot stands
+    still), goals published to ``r.sent``."""
+    from objsearch.robot import RosbridgeRobot
+
+    r = RosbridgeRobot.__new__(RosbridgeRobot)
+    r._init_state(pose_timeout_s=pose_timeout_s)
+    r.STATUS_GRACE_S = grace_s
+    r._on_ready()
+    r.ros = type("Ros", (), {"is_connected": False})()
+    r.sent = []
+    r._goal_pub = type("Pub", (), {"publish": lambda self, msg: r.sent.append(msg["goal_id"]["id"])})()
+    return r
+
+
+def _feed(r, statuses, period_s=0.1):
+    """move_base's status stream in a thread: ``statuses`` (one per period) for the goal being run."""
+    import threading
+    import time
+
+    def go():
+        while not r.sent:
+            time.sleep(0.01)
+        for st in statuses:
+            time.sleep(period_s)
+            r._on_status({"status_list": [{"goal_id": {"id": r.sent[0]}, "status": st}]})
+
+    t = threading.Thread(target=go, daemon=True)
+    t.start()
+    return t
+
+
+def test_move_base_status_keeps_a_goal_alive_and_ends_it_when_the_result_is_lost():
+    """2.5 s of ACTIVE in move_base's status stream, no pose, a pose timeout of 1.5 s and a grace of
+    0.3 s: the goal is alive on the status alone, sent once (move_base knows it), and it ends
+    SUCCEEDED from the status stream although no result message comes."""
+    from objsearch.episode import NavResult
+
+    r = _still_robot()
+    t = _feed(r, [rosmsg.ACTIVE] * 25 + [rosmsg.SUCCEEDED])
+    assert r.go_to(1.0, 2.0, 0.0) is NavResult.SUCCEEDED
+    t.join(5)
+    assert len(r.sent) == 1
+
+
+def test_no_status_and_no_pose_cancels_the_goal():
+    from objsearch.robot import RobotError
+
+    r = _still_robot(pose_timeout_s=0.4)
+    with pytest.raises(RobotError, match="no pose .* and no status"):
+        r.go_to(1.0, 2.0, 0.0)
