@@ -332,7 +332,7 @@ MUTANTS += NEW_MUTANTS
 
 
 def copy_project(dest: Path) -> None:
-    for name in ("objsearch", "tests", "priors", "examples", "corpora"):
+    for name in ("objsearch", "tests", "priors", "examples", "corpora", "docs"):
         if (ROOT / name).exists():
             shutil.copytree(ROOT / name, dest / name, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "figures"))
     shutil.copy2(ROOT / "pyproject.toml", dest / "pyproject.toml")
