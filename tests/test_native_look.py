@@ -228,3 +228,22 @@ def test_outputs_must_be_given():
         KERNEL.look(*args)
     with pytest.raises(TypeError):
         KERNEL.look(*args[:5])
+
+
+def test_origins_at_the_very_edges_of_the_buffer():
+    """The stencil spans offsets lo..hi (lo <= 0 <= hi) around an origin: every origin o with
+    0 <= o + lo and o + hi <= L - 1 is inside the L cells, one cell further either way is not."""
+    args = good_call(random_space(9))
+    off = np.asarray(args[2])
+    lo, hi, L = int(off.min()), int(off.max()), len(args[0])
+    assert lo < 0 < hi
+    for o, ok in ((-lo, True), (L - 1 - hi, True), (-lo - 1, False), (L - hi, False)):
+        call = list(args)
+        call[8] = np.array([o], dtype=np.int64)
+        Q = args[11].shape[1]
+        call[10:] = [np.empty(1), np.empty((1, Q)), np.empty(1), np.empty((1, Q))]
+        if ok:
+            KERNEL.look(*call)
+        else:
+            with pytest.raises(IndexError):
+                KERNEL.look(*call)
