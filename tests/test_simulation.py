@@ -131,3 +131,24 @@ def test_clock_is_driving_plus_turning_plus_looking(room):
     expected = rec["distance_m"] / 0.25 + turning / 0.5 + 3.0 * len(trace)
     assert rec["time_s"] == pytest.approx(expected, abs=2e-3)
     assert rec["segments"] == len(trace)
+
+
+def test_sample_placements_weigh_supports_by_the_share_of_their_load(tmp_path):
+    """A shelf holds cups 1 time in 10 (9 books), a table always cups: P(cup | on c) = 0.1 and 1.0, so
+    1 / 1.1 of the cups go on the table (by raw counts, 1 and 2, it would be 2 / 3)."""
+    from objsearch.simulation import sample_placements
+
+    from .conftest import box, write_ascii_map, write_world
+
+    art = "\n".join(["#" * 42] + ["#" + "." * 40 + "#"] * 20 + ["#" * 42])
+    m = write_ascii_map(tmp_path, art, resolution=0.1)
+    w = load_world(write_world(tmp_path, m, [{"id": "r", "type": "kitchen", "polygon": box(0.1, 0.1, 4.1, 2.1)}],
+                               objects=[{"id": "s", "class": "shelf", "confidence": 1.0, "footprint": box(0.5, 0.5, 1.0, 1.0)},
+                                        {"id": "t", "class": "dining table", "confidence": 1.0,
+                                         "footprint": box(2.5, 0.5, 3.5, 1.5)}]))
+    rec = {"shelf": {"cup": 1.0, "book": 9.0}, "dining table": {"cup": 2.0}}
+    pls = sample_placements(w, rec, "cup", 3000, rng=0)
+    on_table = sum(p.support == "t" for p in pls) / len(pls)
+    assert on_table == pytest.approx(1 / 1.1, abs=0.02)
+    for p in pls:  # each on a cell of its support's footprint
+        assert (0.5 <= p.x <= 1.0 and 0.5 <= p.y <= 1.0) if p.support == "s" else (2.5 <= p.x <= 3.5 and 0.5 <= p.y <= 1.5)
