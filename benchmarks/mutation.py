@@ -383,10 +383,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--only", help="comma-separated mutant ids")
     ap.add_argument("--new", action="store_true", help="only the mutants written for issue #23")
+    ap.add_argument("--old", action="store_true", help="only the mutants written before issue #23")
     ap.add_argument("--list", action="store_true", help="check that every mutant applies, run nothing")
     ap.add_argument("--timeout", type=int, default=300, help="seconds per mutant run")
     args = ap.parse_args(argv)
-    chosen = [m for m in MUTANTS if (not args.only or m.id in args.only.split(",")) and (not args.new or m.fresh)]
+    chosen = [m for m in MUTANTS if (not args.only or m.id in args.only.split(",")) and (not args.new or m.fresh) and (not args.old or not m.fresh)]
     stale = []
     for m in chosen:
         text = (ROOT / "objsearch" / m.path).read_text()
