@@ -139,14 +139,14 @@ class _Cells:
         return self.new.get((v.id, q), 0)
 
 
-def _vp(i, ps):
+def _scored_vp(i, ps):
     return Viewpoint(i, float(i), 0.0, 0, i, 10, max(ps), tuple(Segment(q, 0.785 * q, p, 5) for q, p in enumerate(ps)))
 
 
 def test_rate_shortlist_ties_go_to_the_lower_segment_then_room_and_skip_looked_at_segments():
     from objsearch.planners import RateCandidates, RatePlanner
 
-    a, b = _vp(0, [0.5, 0.5, 0.1]), _vp(0, [0.5, 0.1, 0.1])
+    a, b = _scored_vp(0, [0.5, 0.5, 0.1]), _scored_vp(0, [0.5, 0.1, 0.1])
     # rates equal to 9 significant digits (1e-13 apart: float noise) tie; the tie goes to the lower q, then
     # to the earlier room; room a's q = 1 is the raw maximum but only by noise
     ra = np.array([[1.0, 1.0 + 1e-13, 0.2]])
@@ -170,7 +170,7 @@ def test_rate_shortlist_ties_go_to_the_lower_segment_then_room_and_skip_looked_a
 def test_random_baseline_falls_back_to_the_segments_that_show_something_new():
     from objsearch.planners import RandomPlanner
 
-    v = _vp(3, [0.4, 0.1, 0.3, 0.2])
+    v = _scored_vp(3, [0.4, 0.1, 0.3, 0.2])
     # eq. (9)'s best segment (q = 0) shows nothing new: the fallback is every segment that does (q = 1, 3)
     belief = _Cells({}, new={(3, 1): 4, (3, 3): 1})
     assert [s.q for s in RandomPlanner().segments(belief, None, v, None)] == [1, 3]
