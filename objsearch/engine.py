@@ -173,7 +173,7 @@ def run(jobs: list[Job], settings: Settings, workers: int = 1, scheduler: str | 
 
     # their log lines would drown the progress bar, and a stopped run's shutdown makes workers log
     # lost heartbeats with tracebacks; a task's own failure still reaches us as its exception
-    for name in ("distributed", "dask"):
+    for name in ("distributed", "dask", "tornado", "asyncio"):
         logging.getLogger(name).setLevel(logging.CRITICAL)
     cluster = None
     if scheduler is None:
