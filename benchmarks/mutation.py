@@ -34,25 +34,37 @@ ROOT = Path(__file__).resolve().parent.parent
 #: module -> the test files that speak about it
 TESTS = {
     "probmap": ["tests/test_probmap.py", "tests/test_method.py"],
-    "planners": ["tests/test_planners.py", "tests/test_lookahead.py", "tests/test_references.py", "tests/test_search.py"],
-    "lookahead": ["tests/test_lookahead.py"],
-    "episode": ["tests/test_episode.py"],
-    "engine": ["tests/test_engine.py"],
-    "paths": ["tests/test_paths.py", "tests/test_exact_paths.py", "tests/test_geometry.py"],
-    "benchmark": ["tests/test_benchmark.py", "tests/test_engine.py::test_cluster_bootstrap_by_hand",
-                  "tests/test_engine.py::test_paired_house_sums_and_the_ratio_table_by_hand", "tests/test_references.py"],
-    "housegen": ["tests/test_housegen.py"],
-    "corpus": ["tests/test_corpus.py"],
-    "heatmap_eval": ["tests/test_heatmap_eval.py", "tests/test_references.py"],
-    "profile": ["tests/test_profile.py"],
-    "robot": ["tests/test_robot.py"],
-    "fileio": ["tests/test_fileio.py", "tests/test_inputs.py"],
-    "native/look.c": ["tests/test_native_look.py"],
     "viewpoints": ["tests/test_viewpoints.py", "tests/test_geometry.py"],
     "visibility": ["tests/test_viewpoints.py", "tests/test_geometry.py", "tests/test_simulation.py", "tests/test_native_look.py"],
     "utility": ["tests/test_viewpoints.py", "tests/test_geometry.py", "tests/test_exact_paths.py"],
-    "search": ["tests/test_method.py", "tests/test_search.py", "tests/test_episode.py"],
+    "search": ["tests/test_search.py::test_the_second_pass_goes_to_the_room_with_most_weighted_mass_and_forgets_coverage",
+               "tests/test_search.py::test_no_plan_once_the_robot_time_reaches_the_budget_exactly",
+               "tests/test_method.py", "tests/test_search.py", "tests/test_episode.py"],
+    "planners": ["tests/test_planners.py", "tests/test_lookahead.py", "tests/test_references.py", "tests/test_search.py"],
+    "lookahead": ["tests/test_lookahead.py"],
+    "episode": ["tests/test_episode.py"],
     "simulation": ["tests/test_simulation.py", "tests/test_method.py", "tests/test_search.py", "tests/test_episode.py"],
+    "engine": ["tests/test_engine.py::test_the_world_cache_drops_the_least_recently_used",
+               "tests/test_engine.py::test_jobs_come_world_by_world_with_every_combination_once", "tests/test_engine.py"],
+    "paths": ["tests/test_paths.py", "tests/test_exact_paths.py", "tests/test_geometry.py"],
+    "benchmark": ["tests/test_benchmark.py", "tests/test_engine.py::test_cluster_bootstrap_by_hand",
+                  "tests/test_engine.py::test_paired_house_sums_and_the_ratio_table_by_hand", "tests/test_references.py"],
+    "housegen": ["tests/test_housegen.py::test_series_do_not_share_houses",
+                 "tests/test_housegen.py::test_materialised_houses_are_cached_per_series",
+                 "tests/test_housegen.py::test_targets_go_only_to_rooms_procthor_puts_them_in", "tests/test_housegen.py"],
+    "corpus": ["tests/test_corpus.py"],
+    "heatmap_eval": ["tests/test_heatmap_eval.py", "tests/test_references.py"],
+    "profile": ["tests/test_profile.py::test_every_belief_value_reaches_the_settings_and_the_digest",
+                "tests/test_profile.py::test_set_fills_a_section_the_file_leaves_empty",
+                "tests/test_profile.py::test_with_planner_keeps_the_parameters_the_other_planner_takes", "tests/test_profile.py"],
+    # the robot's end-to-end tests start a simulated robot each (minutes in all): the goal-level ones
+    "robot": ["tests/test_robot.py::test_move_base_status_keeps_a_goal_alive_and_ends_it_when_the_result_is_lost",
+              "tests/test_robot.py::test_no_status_and_no_pose_cancels_the_goal",
+              "tests/test_robot.py::test_aborted_goal_marks_viewpoint_unreachable",
+              "tests/test_robot.py::test_connection_dropped_mid_goal_reconnects_and_finds",
+              "tests/test_robot.py::test_pose_stops_cancels_and_stops_safely"],
+    "fileio": ["tests/test_fileio.py", "tests/test_inputs.py"],
+    "native/look.c": ["tests/test_native_look.py"],
     "tuning": ["tests/test_tuning.py"],
     "mapio": ["tests/test_mapio.py"],
     "priors": ["tests/test_priors.py", "tests/test_method.py"],
@@ -343,7 +355,8 @@ def run_tests(work: Path, tests: list[str], timeout: int) -> tuple[str, float]:
     tests = [t for t in tests if (work / t.split("::")[0]).exists()]  # a module's own test file may not be written yet
     if not tests:
         raise FileNotFoundError("no test file of this module exists")
-    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-W", "error", "-p", "no:cacheprovider", *tests]
+    # one process (-n 0): most runs stop at their first failure, and workers would each import numpy and scipy
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-n", "0", "-W", "error", "-p", "no:cacheprovider", *tests]
     t0 = time.monotonic()
     try:
         r = subprocess.run(cmd, cwd=work, env=env, capture_output=True, timeout=timeout)
@@ -386,6 +399,9 @@ def main(argv=None) -> int:
     ap.add_argument("--old", action="store_true", help="only the mutants written before issue #23")
     ap.add_argument("--list", action="store_true", help="check that every mutant applies, run nothing")
     ap.add_argument("--timeout", type=int, default=300, help="seconds per mutant run")
+    ap.add_argument("--skip-baseline", action="store_true", help="do not first run each test set unmutated")
+    ap.add_argument("--tests", help="comma-separated test files or node ids to run instead of TESTS (a quick check "
+                                     "of one new test against its mutants; no baseline)")
     args = ap.parse_args(argv)
     chosen = [m for m in MUTANTS if (not args.only or m.id in args.only.split(",")) and (not args.new or m.fresh) and (not args.old or not m.fresh)]
     stale = []
@@ -405,7 +421,8 @@ def main(argv=None) -> int:
         copy_project(work)
         # the baseline: every test set passes unmutated, and the copy is what gets imported
         broken = set()  # test sets that fail unmutated: their mutants are not scored
-        for tests in sorted({tuple(TESTS[m.module]) for m in chosen if not m.equivalent}):
+        tests_of = (lambda m: args.tests.split(",")) if args.tests else (lambda m: TESTS[m.module])
+        for tests in ([] if args.tests or args.skip_baseline else sorted({tuple(TESTS[m.module]) for m in chosen if not m.equivalent})):
             status, secs = run_tests(work, list(tests), args.timeout)
             print(f"baseline {' '.join(tests)}: {'pass' if status == 'survived' else 'FAIL'} ({secs:.0f} s)", file=sys.stderr,
                   flush=True)
@@ -419,7 +436,7 @@ def main(argv=None) -> int:
             if m.equivalent:  # not run: nothing it changes can be seen
                 rows.append((m, "equivalent", 0.0))
                 continue
-            if tuple(TESTS[m.module]) in broken:
+            if tuple(tests_of(m)) in broken:
                 rows.append((m, "stale", 0.0))  # its tests fail unmutated: not scored
                 continue
             path = work / "objsearch" / m.path
@@ -432,7 +449,7 @@ def main(argv=None) -> int:
                 kernel = (so, so.read_bytes())
             try:
                 apply(work, m, original)
-                status, secs = run_tests(work, TESTS[m.module], args.timeout)
+                status, secs = run_tests(work, tests_of(m), args.timeout)
             finally:
                 path.write_text(original)
                 if kernel is not None:
