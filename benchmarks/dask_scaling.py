@@ -49,7 +49,7 @@ def main():
             if jobs == 2:
                 assert lines == (tmp / f"j1_{k}" / "episodes.jsonl").read_text(), "episodes differ between 1 and 2 workers"
     print(f"load average after: {os.getloadavg()[0]:.2f}")
-    print(f"{n} episodes ({a.houses} generated houses of the test split + the example house, paper, 1 seed, start home)")
+    print(f"{n} episodes ({a.houses} generated houses of the test split + the example house, planner utility, 1 seed, start home)")
     rate = {}
     for jobs, ts in times.items():
         best = min(ts)

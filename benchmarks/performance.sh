@@ -1,19 +1,23 @@
 #!/usr/bin/env bash
-# Regenerate every figure of docs/performance.md from today's code (about 10 minutes on 2 idle
+# Regenerate the figures of docs/performance.md from today's code (about 20 minutes on 2 idle
 # cores): each script prints its figures, ratios against a reference measured in the same run, and
-# the load average before and after. The raw output goes to docs/figures/performance.txt; the
-# tables in docs/performance.md are copied from it by hand.
+# the load average before and after. Each script's raw output goes to
+# docs/figures/performance/NAME.txt; the tables in docs/performance.md are copied from them by hand.
+#
+#   bash benchmarks/performance.sh              # every script
+#   bash benchmarks/performance.sh quickstart   # some of them (names as in benchmarks/NAME.py)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-out=docs/figures/performance.txt
-{
-  echo "# objsearch $(git describe --always --dirty) on $(uname -n), $(nproc) cores, $(date -u +%Y-%m-%dT%H:%MZ)"
-  # scaling.py re-measures generation and the map rows on the code before issue #18's generation
-  # work (71b6a76) in the same run, as docs/performance.md's table shows
-  for s in "scaling --reference 71b6a76" quickstart viewpoints planning map_load probmap priors_load detector priors_coco; do
-    # shellcheck disable=SC2086  # the script name and its arguments
-    set -- $s
-    echo; echo "## python benchmarks/$1.py ${*:2}"
-    nice -n 10 python "benchmarks/$1.py" "${@:2}"
-  done
-} 2>&1 | tee "$out"
+mkdir -p docs/figures/performance
+all="quickstart gridpath_share map_load probmap priors_load priors_coco viewpoints planning scaling dask_scaling detector"
+declare -A extra=([scaling]="--reference 71b6a76" [dask_scaling]="--houses 4")
+for s in ${*:-$all}; do
+  out=docs/figures/performance/$s.txt
+  echo "== python benchmarks/$s.py ${extra[$s]:-} -> $out"
+  {
+    echo "# python benchmarks/$s.py${extra[$s]:+ ${extra[$s]}}: objsearch $(git describe --always --dirty) on $(uname -n)," \
+         "$(nproc) cores, $(date -u +%Y-%m-%dT%H:%MZ)"
+    # shellcheck disable=SC2086  # the script's arguments
+    nice -n 5 python "benchmarks/$s.py" ${extra[$s]:-}
+  } 2>&1 | tee "$out"
+done

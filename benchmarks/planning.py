@@ -1,17 +1,17 @@
-"""Decision latency of the search loop, by selection, on the example house.
+"""Decision latency of the search loop, by planner, on the example house.
 
-    python benchmarks/planning.py [--seeds 1]
+    nice -n 5 python benchmarks/planning.py [--seeds 1]
 
 Times every SearchLoop.plan() call (one decision: where to look next) of whole simulated searches
 (18 placements x the seeds, house protocol, from the first room's entrance, the tuned profile) and
 reports the mean, 95th percentile and max per decision in wall time, the mean and max in this
 process's CPU time (on a shared machine the wall time includes waiting for a core), and the one-off
-setup (the loop's construction: with `rooms: joint` it builds every room's probability map). The reference is
-`paper` (eq. 7-9, which plans once per viewpoint and looks at several segments), measured in the
-same run; the ratios say what the rate selection's one-look-at-a-time planning costs on top, and
-what the lookahead planner (`paper+ahead`, horizon 3, beam 8, 12 shortlisted looks, at most
+setup (the loop's construction: with `planner.rooms=joint` it builds every room's probability map). The
+reference is `utility` (eq. 7-9, which plans once per viewpoint and looks at several segments), measured in
+the same run; the ratios say what the rate planner's one-look-at-a-time planning costs on top, and
+what the lookahead planner (horizon 3, beam 8, 12 shortlisted looks, at most
 `plan_nodes` = 200 sequences and `plan_deadline_s` = 0.3 s per decision) costs beside the rate
-selection it extends. A look costs 20 s of robot time: one decision may take 0.5 s (the max
+planner it extends. A look costs 20 s of robot time: one decision may take 0.5 s (the max
 column). The lookahead's nodes per decision and the decisions its deadline cut are counted.
 """
 
@@ -28,8 +28,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 #: label → (planner, --set settings) over the example house's profile
-STRATEGIES = {"paper": ("utility", ()), "paper+rate": ("rate", ()), "paper+ahead": ("lookahead", ()),
-              "paper+joint": ("rate", ("planner.rooms=joint",)), "paper+ahead+joint": ("lookahead", ("planner.rooms=joint",))}
+STRATEGIES = {"utility": ("utility", ()), "rate": ("rate", ()), "lookahead": ("lookahead", ()),
+              "rate rooms=joint": ("rate", ("planner.rooms=joint",)),
+              "lookahead rooms=joint": ("lookahead", ("planner.rooms=joint",))}
 
 
 def main():
@@ -88,11 +89,11 @@ def main():
             print(f"{strategy}: done ({len(spent)} decisions)", flush=True)
     finally:
         SearchLoop.plan, SearchLoop.__init__ = plan, init
-    ref, rate = rows["paper"][0], rows["paper+rate"][0]
+    ref, rate = rows["utility"][0], rows["rate"][0]
     for strategy, (mean, p95, worst, n, init_s, most, cuts, wall, cpu_mean, cpu_max) in rows.items():
         extra = f"; lookahead at most {most} nodes, {cuts} deadline cuts" if most is not None else ""
-        print(f"{strategy:18s} per decision mean {mean * 1000:6.1f} ms ({mean / ref:4.1f}x paper's, "
-              f"{mean / rate:4.1f}x paper+rate's), p95 {p95 * 1000:6.1f} ms, max {worst * 1000:6.1f} ms over {n} "
+        print(f"{strategy:21s} per decision mean {mean * 1000:6.1f} ms ({mean / ref:4.1f}x utility's, "
+              f"{mean / rate:4.1f}x rate's), p95 {p95 * 1000:6.1f} ms, max {worst * 1000:6.1f} ms over {n} "
               f"decisions; CPU mean {cpu_mean * 1000:6.1f} ms, max {cpu_max * 1000:6.1f} ms; setup {init_s * 1000:5.1f} ms; whole simulated episode {wall:5.2f} s{extra}")
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 

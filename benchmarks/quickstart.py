@@ -1,13 +1,11 @@
-"""CPU time of the README's quick start and of `objsearch --help`: today's code against earlier
-revisions (benchmarks/_reference.py) and against `python -c 'import numpy'`, in the same run,
-alternating, each run a fresh process.
+"""CPU and wall time of the README's quick start and of `objsearch --help`: today's code against an
+earlier revision (benchmarks/_reference.py, its compiled kernels built) and against
+`python -c 'import numpy'`, in the same run, alternating, each run a fresh process.
 
-    nice -n 10 python benchmarks/quickstart.py [--repeat 5] [--reference REV ...]
+    nice -n 5 python benchmarks/quickstart.py [--repeat 5] [--reference REV ...]
 
-CPU = user + system time of the child process; medians of --repeat runs (second and later runs:
-the .pyc files exist). A "first run" is also timed once per code: fresh PYTHONPYCACHEPREFIX (every
-module compiled again, an upper bound on a first run after installing) and a fresh MPLCONFIGDIR
-(matplotlib, where it is imported, builds its font cache). Also says which heavy modules `--help`
+CPU = user + system time of the child process; medians of --repeat runs after one unmeasured run
+each (.pyc files written, matplotlib's font cache built). Also says which heavy modules `--help`
 and the quick start load.
 """
 
@@ -19,51 +17,26 @@ import resource
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _reference import BEFORE_18, ROOT, reference_path  # noqa: E402
+from _reference import ROOT, reference_path  # noqa: E402
 
-#: main before the quick start's figures were drawn without matplotlib (issue #18's last target);
-#: ba89c71, between it and them, changed only the priors' data (the quick start's episode is the same)
-BEFORE_PIL = "71b6a76"
+#: main just before issue #23's refactor (planners, one episode driver, matplotlib and scipy back)
+BEFORE_23 = "ea58ea5"
 QUICK = ["search", str(ROOT / "examples/small_house/world.yaml"), "--target", "cup", "--overwrite", "-o"]
-HEAVY = "{'numpy', 'scipy', 'matplotlib', 'yaml', 'cv2', 'pandas', 'torch', 'PIL'}"
+HEAVY = "{'numpy', 'scipy', 'matplotlib', 'yaml', 'cv2', 'pandas', 'torch', 'PIL', 'dask', 'distributed'}"
 
 
-#: the quick start's imports, cumulatively, each timed in a fresh process; the last row is what
-#: scipy's two modules, which the quick start no longer imports, would add on top
-LIBRARY = ("import objsearch.search, objsearch.simulation, objsearch.plotting, objsearch.native.gridpath, PIL.ImageDraw, "
-           "PIL.ImageFont")
-IMPORTS = {
-    "python + click + the CLI (objsearch --help)": "from objsearch_cli.main import cli",
-    "... + numpy": "from objsearch_cli.main import cli; import numpy",
-    "... + the library and Pillow": f"from objsearch_cli.main import cli; {LIBRARY}",
-    "(not imported) ... + scipy.ndimage, .sparse.csgraph": f"from objsearch_cli.main import cli; {LIBRARY}; "
-                                                           "import scipy.ndimage, scipy.sparse.csgraph",
-}
-FIGURE = """
-import time, numpy as np
-from pathlib import Path
-from objsearch.plotting import plot_probmap
-from objsearch.probmap import load_probmap
-from objsearch.world import load_world
-pm, w = load_probmap(Path({out!r}) / 'cup.yaml'), load_world({world!r})
-t = []
-for _ in range(5):
-    t0 = time.process_time(); plot_probmap(pm, w, Path({out!r}) / 'figure.png'); t.append(time.process_time() - t0)
-print(np.median(t))
-"""
-
-
-def cpu_of(argv, env, cwd) -> float:
-    # cwd is not the checkout: its objsearch/ would come first on sys.path and hide the reference
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+def times_of(argv, env, cwd) -> tuple[float, float]:
+    """(CPU, wall) seconds of one run; cwd is not the checkout, whose objsearch/ would hide the reference."""
+    before, t = resource.getrusage(resource.RUSAGE_CHILDREN), time.perf_counter()
     subprocess.run(argv, cwd=cwd, env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    wall, after = time.perf_counter() - t, resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime), wall
 
 
 def loads(env, argv) -> str:
@@ -79,62 +52,39 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--reference", action="append", default=None,
-                    help=f"git revision to compare with (repeatable) [default: {BEFORE_PIL}, {BEFORE_18}]")
+                    help=f"git revision to compare with (repeatable) [default: {BEFORE_23}]")
     args = ap.parse_args(argv)
-    refs = args.reference or [BEFORE_PIL, BEFORE_18]
-    print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
+    refs = args.reference or [BEFORE_23]
+    rev = subprocess.run(["git", "-C", str(ROOT), "describe", "--always", "--dirty"], capture_output=True,
+                         text=True).stdout.strip()
+    print(f"objsearch {rev}; load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} "
+          f"({os.cpu_count()} cores)")
     # a user's shell: no settings of ours (PYTHONDONTWRITEBYTECODE would compile every module on every run)
-    base = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "PYTHONDONTWRITEBYTECODE")}
-    envs = {"today": dict(base), **{r: {**base, "PYTHONPATH": str(reference_path(r))} for r in refs}}
+    base = {k: v for k, v in os.environ.items()
+            if k not in ("OPENBLAS_NUM_THREADS", "PYTHONDONTWRITEBYTECODE", "OBJSEARCH_NATIVE")}
+    envs = {"today": dict(base), **{r: {**base, "PYTHONPATH": str(reference_path(r, native=True))} for r in refs}}
     cli = [sys.executable, "-m", "objsearch_cli.main"]
-    numpy_only = [sys.executable, "-c", "import numpy"]
     times = {k: {"quick start": [], "--help": []} for k in envs}
     floor = []
-    parts = {k: [] for k in IMPORTS}
     with tempfile.TemporaryDirectory() as out:
-        for name, env in envs.items():  # one unmeasured run each: .pyc files written, caches built
-            cpu_of(cli + QUICK + [out], env, out)
-        for _ in range(args.repeat):
-            for name, env in envs.items():
-                times[name]["quick start"].append(cpu_of(cli + QUICK + [out], env, out))
-                times[name]["--help"].append(cpu_of(cli + ["--help"], env, out))
-            floor.append(cpu_of(numpy_only, base, out))
-            for k, code in IMPORTS.items():
-                parts[k].append(cpu_of([sys.executable, "-c", code], base, out))
-        # the same command run again straight after itself, nothing between (a user re-running it):
-        # the alternating runs above each follow other programs, whose memory traffic leaves the
-        # caches cold (+0.3-0.5 s here), so both are printed
-        again = {name: [cpu_of(cli + QUICK + [out], env, out) for _ in range(args.repeat + 1)][1:]
-                 for name, env in envs.items()}
-        figure = subprocess.run([sys.executable, "-c", FIGURE.format(out=out, world=QUICK[1])], env=base, cwd=out,
-                                capture_output=True, text=True, check=True).stdout.split()
-        first = {}
-        for name, env in envs.items():
-            with tempfile.TemporaryDirectory() as fresh:
-                e = {**env, "PYTHONPYCACHEPREFIX": str(Path(fresh) / "pyc"), "MPLCONFIGDIR": str(Path(fresh) / "mpl")}
-                first[name] = cpu_of(cli + QUICK + [out], e, out)
-    ref = refs[0]
+        for env in envs.values():  # one unmeasured run each
+            times_of(cli + QUICK + [out], env, out)
+        for i in range(args.repeat):
+            for name in (list(envs) if i % 2 == 0 else list(envs)[::-1]):
+                times[name]["quick start"].append(times_of(cli + QUICK + [out], envs[name], out))
+                times[name]["--help"].append(times_of(cli + ["--help"], envs[name], out))
+            floor.append(times_of([sys.executable, "-c", "import numpy"], base, out)[0])
     f = float(np.median(floor))
     print(f"python -c 'import numpy': CPU median {f:.2f} s (min {min(floor):.2f}, max {max(floor):.2f})")
+    ref = refs[0]
     for what in ("quick start", "--help"):
-        r = np.median(times[ref][what])
+        rc, rw = (float(np.median([t[k] for t in times[ref][what]])) for k in (0, 1))
         for name in envs:
-            t = times[name][what]
-            m = float(np.median(t))
-            print(f"{what:12s} {name:8s} CPU median {m:.2f} s (min {min(t):.2f}, max {max(t):.2f}, {len(t)} runs), "
-                  f"{m / r:.2f}x {ref}, {m / f:.1f}x importing numpy")
-    r = np.median(again[ref])
-    for name, t in again.items():
-        m = float(np.median(t))
-        print(f"back to back {name:8s} CPU median {m:.2f} s (min {min(t):.2f}, max {max(t):.2f}, {len(t)} runs in a row "
-              f"after one more), {m / r:.2f}x {ref}, {m / f:.1f}x importing numpy")
-    print("where today's quick start goes (CPU medians of a fresh process doing only that, same run):")
-    for k, t in parts.items():
-        print(f"  {k:52s} {np.median(t):.2f} s")
-    print(f"  {'one figure (plot_probmap, in process)':52s} {float(figure[0]):.3f} s (median of 5), the two ~{2 * float(figure[0]):.2f} s")
-    for name in envs:
-        print(f"first run    {name:8s} CPU {first[name]:.2f} s (fresh .pyc cache and matplotlib config), "
-              f"{first[name] / np.median(times[name]['quick start']):.2f}x its later runs")
+            cpu, wall = ([t[k] for t in times[name][what]] for k in (0, 1))
+            c, w = float(np.median(cpu)), float(np.median(wall))
+            print(f"{what:12s} {name:8s} CPU median {c:.2f} s (min {min(cpu):.2f}, max {max(cpu):.2f}), "
+                  f"wall median {w:.2f} s (min {min(wall):.2f}, max {max(wall):.2f}), {len(cpu)} runs; "
+                  f"{c / rc:.2f}x {ref} CPU, {w / rw:.2f}x wall, {c / f:.1f}x importing numpy")
     with tempfile.TemporaryDirectory() as out:
         for name, env in envs.items():
             print(f"{name:8s} --help loads: {loads(env, ['--help'])}; the quick start loads: "

@@ -52,14 +52,15 @@ def measure(world_yaml, repeat, seeds, episodes=True):
     from objsearch.probmap import build_probmap
     from objsearch.profile import load_profile
     from objsearch.simulation import load_placements, run_episode
-    from objsearch.paths import geodesic_distance
     from objsearch.viewpoints import generate, search_space
     from objsearch.world import load_world
 
     house = ROOT / "examples/small_house"
     priors = load_priors(ROOT / "priors/default.json")
-    prof = load_profile(house / "profile.yaml")
-    config, robot = prof.config, prof.robot
+    # a reference revision reads its own example profile (the format changed with #23), and
+    # before #23 load_profile returned a (config, robot, ...) tuple
+    prof = load_profile(Path(os.environ.get("SCALING_PROFILE", house / "profile.yaml")))
+    config, robot = (prof.config, prof.robot) if hasattr(prof, "config") else prof[:2]
     placements = load_placements(house / "targets.yaml")[:6]
 
     def load():
@@ -89,6 +90,8 @@ def measure(world_yaml, repeat, seeds, episodes=True):
     row["probe: f64 multiply"], _ = cpu(lambda: np.multiply(big, big, out=np.empty_like(big)), repeat)
     if not episodes:
         return row
+    from objsearch.paths import geodesic_distance
+
     passable = world.passable(config.robot_radius_m)
     geodesic_distance(passable, tuple(int(v) for v in np.argwhere(passable)[0]), world.map.info.resolution)  # graph once
 
@@ -127,7 +130,8 @@ def reference_rows(args) -> dict:
     from _reference import reference_path
 
     lib = reference_path(args.reference)
-    env = {**os.environ, "PYTHONPATH": str(lib)}
+    env = {**os.environ, "PYTHONPATH": str(lib),
+           "SCALING_PROFILE": str(lib.parent / "tree/examples/small_house/profile.yaml")}
     with tempfile.TemporaryDirectory() as cwd:
         out = Path(cwd) / "rows.json"
         subprocess.run([sys.executable, __file__, "--k", args.k, "--repeat", str(args.repeat), "--seeds", str(args.seeds),

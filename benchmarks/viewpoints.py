@@ -1,4 +1,4 @@
-"""Dense viewpoint scoring and one paper-mode decision on the example house, with references
+"""Dense viewpoint scoring and one utility-planner decision on the example house, with references
 measured in the same run.
 
     nice -n 10 python benchmarks/viewpoints.py [--reference REV]
@@ -145,7 +145,7 @@ def main(argv=None):
             c = time.process_time()
             decide(world, space, world.room(pm_k.room).entrance, rng=seed)
             times.append(time.process_time() - c)
-        print(f"paper decision (generate + score + select, {pm_k.room}, occlusion {'on' if occl else 'off'}): "
+        print(f"utility-planner decision (generate + score + select, {pm_k.room}, occlusion {'on' if occl else 'off'}): "
               f"median {np.median(times) * 1000:.1f} ms CPU over 10 seeds")
     for d_max in (2.0, 3.5, 5.0):
         space = search_space(world, pm.values, None, SensorModel(d_max_m=d_max))
