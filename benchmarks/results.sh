@@ -38,8 +38,8 @@ done
 # 4. heat-map quality without driving: eq. (2) as written (before) and calibrated by the support model (after)
 for cal in none support; do
   nice -n 10 objsearch -q probmap evaluate --corpus corpora/default.yaml --split test --houses "$HOUSES_ROOM" \
-    --calibration $cal -o docs/figures/quality_corpus_$cal.csv --summary docs/figures/quality_corpus_$cal.md --overwrite
-  nice -n 10 objsearch -q probmap evaluate $W --calibration $cal -o docs/figures/quality_example_$cal.csv \
+    --set belief.calibration=$cal -o docs/figures/quality_corpus_$cal.csv --summary docs/figures/quality_corpus_$cal.md --overwrite
+  nice -n 10 objsearch -q probmap evaluate $W --set belief.calibration=$cal -o docs/figures/quality_example_$cal.csv \
     --summary docs/figures/quality_example_$cal.md --overwrite
 done
 # 5. the README's quick start: its heat map (the default profile: the furniture a cup stands on is hot)

@@ -40,7 +40,8 @@ def detect(images, model, backend, device, threshold, iou, layout, input_size, p
     from .options import refuse_outputs
 
     if plot_dir:
-        refuse_outputs([Path(plot_dir) / (Path(p).stem + ".png") for p in images], list(images) + [model], overwrite)
+        refuse_outputs([Path(plot_dir) / (Path(p).stem + ".png") for p in images], list(images) + [model], overwrite,
+                       folders=[plot_dir])
     for path in images:  # every image's size from its header, before the model loads or a line is written
         image_size(path)
     det = load_detector(model, backend=backend, device=device, threshold=threshold, iou=iou, layout=layout,

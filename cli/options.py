@@ -6,7 +6,8 @@ option             used by
 ``-o/--output``    map grid, world plot, priors build/merge, probmap, plot, search
 ``--overwrite``    every command that writes files
 ``--seed``         viewpoints generate, search, simulate
-sensor options     viewpoints generate/score/select, search
+profile options    --profile/--set: probmap, viewpoints, plot (search etc.: search_cmd.settings_options)
+sensor options     viewpoints generate/score, with --profile/--set
 ``--priors``       probmap, search
 ``-q/-v/--debug``  every command, anywhere on the line (:class:`GlobalFlagsGroup`)
 =================  ==========================================================================
@@ -136,16 +137,17 @@ def handle_errors(f):
     return wrapper
 
 
-def refuse_outputs(outputs, inputs=(), overwrite=False, stream_ok=False) -> None:
-    """Check every output before any work: none exists without --overwrite, none is an input, and
-    ``-`` (stdout) only where the command writes one stream."""
+def refuse_outputs(outputs, inputs=(), overwrite=False, stream_ok=False, folders=()) -> None:
+    """Check every output before any work: none exists without --overwrite, none is an input, each
+    one's folder exists (or is one of ``folders``, output folders the command creates, whose parent
+    exists), and ``-`` (stdout) only where the command writes one stream."""
     from objsearch.errors import OutputExistsError
     from objsearch.fileio import check_outputs
 
     outputs = [o for o in outputs if o is not None]
     if not stream_ok and any(str(o) == "-" or str(o).startswith("-/") for o in outputs):
         raise OutputExistsError("-o -: this command writes files, not one stream to stdout: give a file or folder name")
-    check_outputs([o for o in outputs if str(o) != "-"], inputs, overwrite)
+    check_outputs([o for o in outputs if str(o) != "-"], inputs, overwrite, folders)
 
 
 output_opt = click.option("-o", "--output", type=click.Path(dir_okay=False), required=True, help="Output file.")
@@ -156,6 +158,37 @@ priors_opt = click.option(
     "--priors", type=click.Path(dir_okay=False), default=None,
     help="Priors file from `objsearch priors build` [default: the shipped priors/default.json].",
 )
+
+
+def profile_options(what="the heat map's settings (belief), the sensor's and the robot's"):
+    """--profile and --set without --planner: for the commands that compute a heat map or need the
+    sensor and robot settings but plan no search (probmap, viewpoints, plot). Their default is the
+    search's (the shipped ``default`` profile), so every command gives the same map for the same
+    inputs as ``objsearch search``."""
+    def deco(f):
+        opts = [
+            click.option("--profile", type=click.Path(dir_okay=False), default=None,
+                         help=f"Search profile YAML, or a shipped one by name, for {what}: default (what "
+                              "`objsearch search` uses; eq. (2) calibrated by the support model) or paper (eq. (2) "
+                              "as written) [default: default]. `objsearch profile show` prints one."),
+            click.option("--set", "sets", multiple=True, metavar="SECTION.KEY=VALUE",
+                         help="Change one setting of the profile, e.g. --set belief.calibration=none "
+                              "--set belief.sigma_m=0.5 (repeatable; keys in docs/formats.md)."),
+        ]
+        for o in reversed(opts):
+            f = o(f)
+        return f
+    return deco
+
+
+def profile_of(kwargs, default_profile="default"):
+    """The :class:`~objsearch.profile.Profile` of --profile and --set, popped from ``kwargs``
+    (without --profile, the shipped ``default_profile``: the search's default)."""
+    from objsearch.profile import load_profile
+
+    path = kwargs.pop("profile", None)
+    sets = kwargs.pop("sets", ())
+    return load_profile(path or default_profile, sets)
 
 
 def profile_range(key: str):
@@ -200,34 +233,37 @@ def _fraction(ctx, param, value):
 
 
 def sensor_options(f):
-    """--d-min-m, --d-max-m, --fov-deg, --segments, --robot-radius-m, --occlusion/--no-occlusion."""
+    """--profile, --set and the shortcuts --d-min-m, --d-max-m, --fov-deg, --segments,
+    --robot-radius-m, --occlusion/--no-occlusion (each unset: the profile's value)."""
     opts = [
         click.option("--d-min-m", type=float, default=None, callback=profile_range("sensor.d_min_m"),
-                     help="Minimum perception distance [m], in [0, 30) (default 0.8)."),
+                     help="Minimum perception distance [m], in [0, 30) [default: the profile's sensor.d_min_m, 0.8]."),
         click.option("--d-max-m", type=float, default=None, callback=profile_range("sensor.d_max_m"),
-                     help="Maximum perception distance [m], in (0, 30] (default 3.5)."),
+                     help="Maximum perception distance [m], in (0, 30] [default: the profile's sensor.d_max_m, 3.5]."),
         click.option("--fov-deg", type=float, default=None, callback=profile_range("sensor.fov_deg"),
-                     help="Horizontal field of view [deg], in (0, 360] (default 58)."),
+                     help="Horizontal field of view [deg], in (0, 360] [default: the profile's sensor.fov_deg, 58]."),
         click.option("--segments", type=int, default=None, callback=profile_range("sensor.segments"),
-                     help="Camera segments per viewpoint, 1..360 (default 8)."),
+                     help="Camera segments per viewpoint, 1..360 [default: the profile's sensor.segments, 8]."),
         click.option("--robot-radius-m", type=float, default=None, callback=profile_range("robot.radius_m"),
-                     help="Robot radius [m], in [0, 5] (default 0.18)."),
-        click.option("--occlusion/--no-occlusion", default=None, help="Count a cell as covered only in line of sight (default off: the paper)."),
+                     help="Robot radius [m], in [0, 5] [default: the profile's robot.radius_m, 0.18]."),
+        click.option("--occlusion/--no-occlusion", default=None,
+                     help="Count a cell as covered only in line of sight [default: the profile's sensor.occlusion, off]."),
     ]
     for o in reversed(opts):
         f = o(f)
-    return f
+    return profile_options("the sensor and the robot's radius")(f)
 
 
 def sensor_from(kwargs):
-    """SensorModel and robot radius: the sensor options over the paper profile's values."""
+    """SensorModel and robot radius: the sensor options over --profile and --set (popped from
+    ``kwargs``; without --profile, the shipped ``default`` profile, as ``objsearch search``)."""
     from objsearch.profile import load_profile
 
     names = {"d_min_m": "sensor.d_min_m", "d_max_m": "sensor.d_max_m", "fov_deg": "sensor.fov_deg",
              "segments": "sensor.segments", "occlusion": "sensor.occlusion", "robot_radius_m": "robot.radius_m"}
     sets = [f"{key}={str(kwargs[k]).lower() if isinstance(kwargs[k], bool) else kwargs[k]!r}"
             for k, key in names.items() if kwargs.get(k) is not None]
-    prof = load_profile("paper", sets)
+    prof = load_profile(kwargs.pop("profile", None) or "default", [*kwargs.pop("sets", ()), *sets])
     return prof.config.sensor, prof.config.robot_radius_m
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from .options import handle_errors, note, overwrite_opt, refuse_outputs
+from .options import handle_errors, note, overwrite_opt, profile_of, profile_options, refuse_outputs
 
 
 @click.command("plot")
@@ -17,10 +17,14 @@ from .options import handle_errors, note, overwrite_opt, refuse_outputs
 @click.option("--world", "world_yaml", type=click.Path(dir_okay=False), default=None, help="World [default: the one the map names].")
 @click.option("--log", is_flag=True, help="Logarithmic colour scale.")
 @click.option("--dpi", type=click.IntRange(min=20), default=150, show_default=True)
+@profile_options("the sensor the segment wedges are drawn with")
 @overwrite_opt
 @handle_errors
-def plot(maps, output, overlays, world_yaml, log, dpi, overwrite):
+def plot(maps, output, overlays, world_yaml, log, dpi, overwrite, **kwargs):
     """One PNG per probability map: heat map, colour bar, rooms, objects, optional overlays.
+
+    The maps are drawn as written (`objsearch probmap` computes them); --profile gives the sensor
+    that segment wedges are drawn with (the search's default profile unless given).
 
     \b
     Examples:
@@ -35,9 +39,12 @@ def plot(maps, output, overlays, world_yaml, log, dpi, overwrite):
 
     out = Path(output)
     dests = [out / (Path(m).stem + ".png") for m in maps]
-    refuse_outputs(dests, list(maps) + [o for o in overlays if o != "-"] + [world_yaml], overwrite)
+    profile_path = kwargs.get("profile")
+    sensor = profile_of(kwargs).config.sensor
+    refuse_outputs(dests, list(maps) + [o for o in overlays if o != "-"] + [world_yaml, profile_path], overwrite,
+                   folders=[out])
     records = [r for o in overlays for r in read_jsonl(o, "overlay")]
-    out.mkdir(parents=True, exist_ok=True)
+    out.mkdir(exist_ok=True)
     worlds = {}
     for i, m in enumerate(maps, 1):
         pm = load_probmap(m)
@@ -49,5 +56,5 @@ def plot(maps, output, overlays, world_yaml, log, dpi, overwrite):
                 worlds[key] = load_world(wpath)
             world = worlds[key]
         dest = dests[i - 1]
-        plot_probmap(pm, world, dest, overlays=records, dpi=dpi, overwrite=overwrite, log=log)
+        plot_probmap(pm, world, dest, overlays=records, sensor=sensor, dpi=dpi, overwrite=overwrite, log=log)
         note(f"[{i}/{len(maps)}] wrote {dest}")

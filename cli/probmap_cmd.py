@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from .options import handle_errors, note, overwrite_opt, priors_opt, profile_range, refuse_outputs
+from .options import handle_errors, note, overwrite_opt, priors_opt, profile_of, profile_options, refuse_outputs
 
 
 @click.command("probmap", context_settings={"help_option_names": ["-h", "--help"]})
@@ -17,25 +17,23 @@ from .options import handle_errors, note, overwrite_opt, priors_opt, profile_ran
                    "source know: eq. (1) and (2) both need it).")
 @click.option("--room", default=None, help="Room id to search [default: r* of eq. (1)].")
 @click.option("--all-rooms", is_flag=True, help="One map over the whole house, rooms weighted by p(target | room).")
-@click.option("--sigma-m", type=float, default=0.3, show_default=True, callback=profile_range("belief.sigma_m"),
-              help="Gaussian spread around objects [m], in [0, 5].")
-@click.option("--background-scale", type=float, default=1.0, show_default=True, callback=profile_range("belief.background_scale"),
-              help="lambda: eq. (2)'s room prior off objects times lambda (1 = the paper; the example profile uses 0.02).")
-@click.option("--calibration", type=click.Choice(["none", "support"]), default="none", show_default=True,
-              help="none: eq. (2) as written; support: its two lines on one scale by the support model (docs/method.md).")
+@profile_options("eq. (2)'s belief.sigma_m, belief.background_scale and belief.calibration")
 @click.option("-o", "--output", required=True, type=click.Path(),
               help="Output YAML (one target) or folder (several: TARGET.yaml each).")
 @overwrite_opt
 @handle_errors
-def probmap(world_yaml, priors, targets, targets_list, room, all_rooms, sigma_m, background_scale, calibration, output, overwrite):
+def probmap(world_yaml, priors, targets, targets_list, room, all_rooms, output, overwrite, **kwargs):
     """Probability map p(target | cell): map-server-style YAML beside a float64 .npy.
 
-    The ranked rooms of eq. (1) are printed on stderr and stored in the YAML. How good the maps
-    are against known placements: `objsearch probmap evaluate` (its own --help).
+    The map is the one `objsearch search` makes for the same inputs: the same profile (the shipped
+    default: eq. (2) calibrated by the support model; `--profile paper`: eq. (2) as written). The
+    ranked rooms of eq. (1) are printed on stderr and stored in the YAML. How good the maps are
+    against known placements: `objsearch probmap evaluate` (its own --help).
 
     \b
     Examples:
       objsearch probmap examples/small_house/world.yaml --target cup -o cup.yaml
+      objsearch probmap examples/small_house/world.yaml --target cup --profile paper -o cup_paper.yaml
       objsearch probmap examples/small_house/world.yaml --targets all --all-rooms -o maps/
     """
     from objsearch.priors import load_priors
@@ -48,7 +46,9 @@ def probmap(world_yaml, priors, targets, targets_list, room, all_rooms, sigma_m,
     names = [t for spec in list(targets) + ([targets_list] if targets_list else []) for t in spec.split(",") if t.strip()]
     if not names:
         raise click.UsageError("give --target NAME (or --targets a,b / all)")
-    refuse_outputs([output], [world_yaml, priors], overwrite=True)
+    profile_path = kwargs.get("profile")
+    config = profile_of(kwargs).config
+    refuse_outputs([output], [world_yaml, priors, profile_path], overwrite=True)
     p = load_priors(priors)
     world = load_world(world_yaml)
     if any(n.strip().lower() == "all" for n in names):
@@ -63,12 +63,13 @@ def probmap(world_yaml, priors, targets, targets_list, room, all_rooms, sigma_m,
     if not single and Path(output).is_file():
         raise click.UsageError(f"{output}: is a file; several maps need a folder (or one --target and -o NAME.yaml)")
     refuse_outputs([d for dest in dests for d in (dest, dest.with_suffix(".npy"))],
-                   [world_yaml, priors, world.map.yaml_path, world.map.image_path], overwrite)
+                   [world_yaml, priors, profile_path, world.map.yaml_path, world.map.image_path], overwrite,
+                   folders=[] if single else [output])
     if not single:
-        Path(output).mkdir(parents=True, exist_ok=True)
+        Path(output).mkdir(exist_ok=True)
     for i, target in enumerate(names, 1):
-        pm, notices = build_probmap(world, p, target, room_id=room, all_rooms=all_rooms, sigma_m=sigma_m,
-                                    background_scale=background_scale, calibration=calibration)
+        pm, notices = build_probmap(world, p, target, room_id=room, all_rooms=all_rooms, sigma_m=config.sigma_m,
+                                    background_scale=config.background_scale, calibration=config.calibration)
         for n in dict.fromkeys(notices):
             note(f"note: {n}")
         if len(names) == 1:
@@ -105,19 +106,15 @@ probmap_group = _MapsOrEvaluate("probmap", help=probmap.help, invoke_without_com
               help="Evaluate a corpus manifest's --split instead of WORLDS.")
 @click.option("--split", type=click.Choice(["test", "tune"]), default="test", show_default=True)
 @click.option("--houses", type=click.IntRange(min=1), default=None, help="Only the first N generated houses of each group.")
-@click.option("--sigma-m", type=float, default=0.3, show_default=True, callback=profile_range("belief.sigma_m"),
-              help="Gaussian spread around objects [m].")
-@click.option("--background-scale", type=float, default=1.0, show_default=True,
-              callback=profile_range("belief.background_scale"), help="lambda of eq. (2).")
-@click.option("--calibration", type=click.Choice(["none", "support"]), default="none", show_default=True)
+@profile_options("eq. (2)'s belief.sigma_m, belief.background_scale and belief.calibration")
 @click.option("-o", "--output", default="-", show_default=True, type=click.Path(dir_okay=False),
               help="CSV of one row per placement and priors file ('-': stdout).")
 @click.option("--summary", "summary_path", type=click.Path(dir_okay=False), default=None,
               help="Also a Markdown table of the means per priors file (and per target).")
 @overwrite_opt
 @handle_errors
-def evaluate(worlds, priors_files, placement_files, corpus_path, split, houses, sigma_m, background_scale, calibration,
-             output, summary_path, overwrite):
+def evaluate(worlds, priors_files, placement_files, corpus_path, split, houses, output, summary_path, overwrite,
+             **kwargs):
     """Heat-map quality per placement, without driving: the share of the room's and the house's
     probability within 0.5 m of the target, and the share of the area hotter than the target's cell.
 
@@ -126,9 +123,13 @@ def evaluate(worlds, priors_files, placement_files, corpus_path, split, houses, 
     house_hotter (0 = the target's cell is the hottest, 1 = the coldest), room_rank (eq. 1).
 
     \b
+    The maps are those of `objsearch probmap` and `objsearch search` (the same --profile default).
+
+    \b
     Example:
       objsearch probmap evaluate examples/small_house/world.yaml --priors priors/default.json -o quality.csv
       objsearch probmap evaluate --corpus corpora/default.yaml --houses 20 --summary quality.md
+      objsearch probmap evaluate examples/small_house/world.yaml --profile paper -o quality_paper.csv
     """
     import sys
 
@@ -140,7 +141,11 @@ def evaluate(worlds, priors_files, placement_files, corpus_path, split, houses, 
 
     from .search_cmd import world_sources
 
-    refuse_outputs([None if output == "-" else output, summary_path], list(priors_files) + list(worlds), overwrite)
+    profile_path = kwargs.get("profile")
+    config = profile_of(kwargs).config
+    sigma_m, background_scale, calibration = config.sigma_m, config.background_scale, config.calibration
+    refuse_outputs([None if output == "-" else output, summary_path],
+                   list(priors_files) + list(worlds) + [profile_path, corpus_path], overwrite)
     sources, _ = world_sources(worlds, placement_files, corpus_path, split, houses)
     rows = []
     for pf in priors_files or [None]:

@@ -13,7 +13,17 @@ from .options import fail, handle_errors, note, overwrite_opt, parse_xy, priors_
 def _start(ctx, param, value):
     if value is None or value in ("entrance", "home"):
         return value
-    return parse_xy(ctx, param, value)
+    try:
+        return parse_xy(ctx, param, value)
+    except click.BadParameter:
+        raise click.BadParameter(f"expected entrance, home or X,Y[,YAW] (metres, yaw in radians), got {value!r}") from None
+
+
+def _one_target(ctx, param, value):
+    if value is not None and "," in value:
+        raise click.BadParameter(f"one target, got {value!r} (search looks for one object; simulate and benchmark "
+                                 "take several with --targets a,b)")
+    return value
 
 
 protocol_opt = click.option(
@@ -136,7 +146,7 @@ def with_profile(record: dict, profile) -> dict:
 @click.command("search")
 @click.argument("world_yaml", type=click.Path(dir_okay=False))
 @priors_opt
-@click.option("--target", required=True, help="Target class, e.g. cup.")
+@click.option("--target", required=True, callback=_one_target, help="Target class (one), e.g. cup.")
 @click.option("--placements", type=click.Path(dir_okay=False), default=None,
               help="Ground-truth placements [default: targets.yaml beside the world, if any].")
 @click.option("--index", type=click.IntRange(min=0), default=0, show_default=True, help="Which placement of the target (from 0).")
@@ -184,17 +194,17 @@ def search(world_yaml, priors, target, placements, index, output, start, seed, o
     stem = target.replace(' ', '_')
     refuse_outputs([out / f for f in (f"{stem}.yaml", f"{stem}.npy", "goals.yaml", "heatmap.png", "episode.png",
                                       "episode.json")] if str(output) != "-" else ["-"],
-                   [world_yaml, priors, placements, profile_path], overwrite)
+                   [world_yaml, priors, placements, profile_path], overwrite, folders=[out])
     p = load_priors(priors)
     world = load_world(world_yaml)
     p.check_target(target)
 
     # Everything is computed before the first file is written: a bad --start or --index (found only
-    # against the world and the placements) must leave no output behind.
+    # against the world and the placements) must leave no output behind; and before the first
+    # note: an error is the one line on stderr, not the last after the notes.
     pm, notices = build_probmap(world, p, target, sigma_m=config.sigma_m, background_scale=config.background_scale, calibration=config.calibration)
-    for n in dict.fromkeys(notices):
-        note(f"note: {n}")
-    note("p(%s | room): %s" % (target, ", ".join(f"{r.room_id} {r.probability:.3f}" for r in pm.ranked_rooms)))
+    notes = [f"note: {n}" for n in dict.fromkeys(notices)]
+    notes.append("p(%s | room): %s" % (target, ", ".join(f"{r.room_id} {r.probability:.3f}" for r in pm.ranked_rooms)))
 
     loop = SearchLoop(world, p, target, config, profile.make_planner(), rng=seed, robot=robot)
     x, y, yaw = start_pose(world, start, start_room(world, p, target))
@@ -224,8 +234,10 @@ def search(world_yaml, priors, target, placements, index, output, start, seed, o
                                      background_scale=config.background_scale, calibration=config.calibration)
             episode = (house, episode_overlays(record, trace, pl))
         else:
-            note(f"no placement of {target} in {place_file}: no simulated episode")
+            notes.append(f"no placement of {target} in {place_file}: no simulated episode")
 
+    for line in notes:
+        note(line)
     out.mkdir(parents=True, exist_ok=True)
     save_probmap(pm, out / f"{stem}.yaml", overwrite=overwrite)
     if sel is not None:
@@ -438,8 +450,8 @@ def benchmark_cmd(worlds, priors, corpus_path, split, houses, allow_tuned, place
     out_dir = Path(output)
     inputs = list(worlds) + list(placement_files) + [priors, kwargs.get("profile"), corpus_path]
     refuse_outputs([out_dir / f for f in ("episodes.jsonl", "summary.csv", "summary.md", "distributions.png")],
-                   inputs, overwrite or resume)  # --resume continues the run that is there
-    refuse_outputs([report], inputs, overwrite=True)  # the report is replaced: it is named on purpose
+                   inputs, overwrite or resume, folders=[out_dir])  # --resume continues the run that is there
+    refuse_outputs([report], inputs, overwrite=True, folders=[out_dir])  # the report is replaced: it is named on purpose
 
     from objsearch import benchmark, engine
     from objsearch.corpus import holdout_check

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import click
 
-from .options import fail, handle_errors, note, parse_xy, seed_opt, sensor_from, sensor_options
+from .options import fail, handle_errors, note, parse_xy, profile_of, profile_options, seed_opt, sensor_from, sensor_options
 
 
 def _space(probmap_yaml, world_yaml, kwargs):
@@ -130,32 +130,35 @@ def score_cmd(probmap_yaml, viewpoints, world_yaml, dense, **kwargs):
 @click.argument("scored", type=click.Path(allow_dash=True, dir_okay=False), default="-", required=False)
 @click.option("--from", "start", required=True, callback=parse_xy,
               help="Robot pose X,Y[,YAW] [m, rad] in the map frame (YAW: the rate selection's turning cost).")
-@click.option("--profile", type=click.Path(dir_okay=False), default=None,
-              help="Search profile: beta, sigma, distance, robot radius [default: the paper's]; options override it.")
+@profile_options("the planner's parameters (beta, sigma, distance), the robot's radius and timing")
 @click.option("--selection", type=click.Choice(["utility", "rate"]), default=None,
-              help="utility: eq. (7)-(9); rate: the one segment with the most probability per second of robot time "
-                   "(the profile's speed, turning rate and time per look) [profile: utility].")
-@click.option("--beta", type=float, default=None, help="beta of eq. (7): U = p (1 + beta / d) [profile: 1.0].")
-@click.option("--sigma", type=float, default=None, help="Best-segment threshold of eq. (9) [profile: 0.9].")
+              help="utility: eq. (7)-(9), V* and its best segments; rate: the one segment with the most probability per "
+                   "second of robot time (the profile's speed, turning rate and time per look) [default: rate for the "
+                   "profile's planner rate or lookahead (the default profile), else utility (--profile paper)].")
+@click.option("--beta", type=float, default=None, help="beta of eq. (7): U = p (1 + beta / d) [default: the profile's, 1.0].")
+@click.option("--sigma", type=float, default=None, help="Best-segment threshold of eq. (9) [default: the profile's, 0.9].")
 @click.option("--sigma-mode", type=click.Choice(["relative", "absolute"]), default=None,
-              help="relative: p(segment) >= sigma * best segment's p; absolute: p(segment) > sigma (the paper) [profile: relative].")
+              help="relative: p(segment) >= sigma * best segment's p; absolute: p(segment) > sigma (the paper) "
+                   "[default: the profile's, relative].")
 @click.option("--distance", type=click.Choice(["euclidean", "path"]), default=None,
-              help="d(V): straight line (the paper) or shortest path on the grid [profile: euclidean].")
+              help="d(V): straight line (the paper) or shortest path on the grid [default: the profile's, euclidean].")
 @click.option("--probmap", "probmap_yaml", type=click.Path(dir_okay=False), default=None,
               help="Probability map [default: the one the scored records name].")
-@click.option("--robot-radius-m", type=float, default=None, help="[profile: 0.18]")
+@click.option("--robot-radius-m", type=float, default=None, help="[default: the profile's robot.radius_m, 0.18]")
 @handle_errors
-def select_cmd(scored, start, profile, selection, beta, sigma, sigma_mode, distance, probmap_yaml, robot_radius_m):
-    """Utility (eq. 7) of each viewpoint, the ranking, V* (eq. 8) and its best segments (eq. 9).
+def select_cmd(scored, start, selection, beta, sigma, sigma_mode, distance, probmap_yaml, robot_radius_m, **kwargs):
+    """Utility (eq. 7) of each viewpoint, the ranking, V* (eq. 8) and its best segments (eq. 9),
+    or with the rate selection the next look.
 
     Prints one JSON record: best viewpoint, best segments in visiting order, full ranking. With
-    --selection rate: the one segment with the most probability per second, its viewpoint, and the
-    viewpoints ranked by their best segment's rate.
+    --selection rate (the default profile's planner is rate): the one segment with the most
+    probability per second, its viewpoint, and the viewpoints ranked by their best segment's rate.
+    `--profile paper` selects by eq. (7)-(9) as the paper does.
 
     \b
     Examples:
-      objsearch viewpoints score cup.yaml vps.jsonl | objsearch viewpoints select - --from -1.9,-0.8
-      objsearch viewpoints score cup.yaml vps.jsonl | objsearch viewpoints select - --from -1.9,-0.8,0 --selection rate
+      objsearch viewpoints score cup.yaml vps.jsonl | objsearch viewpoints select - --from -1.9,-0.8,0
+      objsearch viewpoints score cup.yaml vps.jsonl | objsearch viewpoints select - --from -1.9,-0.8 --profile paper
     """
     from objsearch.fileio import read_jsonl
     from objsearch.probmap import load_probmap
@@ -165,9 +168,9 @@ def select_cmd(scored, start, profile, selection, beta, sigma, sigma_mode, dista
     from objsearch.world import load_world
 
     from objsearch.planners import check_params
-    from objsearch.profile import check_value, load_profile
+    from objsearch.profile import check_value
 
-    prof = load_profile(profile)
+    prof = profile_of(kwargs)
     given = {k: v for k, v in (("beta", beta), ("sigma", sigma), ("sigma_mode", sigma_mode), ("distance", distance))
              if v is not None}
     params = check_params("utility", {**prof.with_planner("utility").params, **given}, "options")
@@ -245,8 +248,11 @@ def _select_rate(vps, d, start, robot, pm, distance) -> dict:
 
 
 def goal_list(selection: dict, frame: str, where: str = "selection") -> list[dict]:
-    """One pose per best segment, in visiting order: (x, y, yaw, frame_id) and a quaternion.
+    """One pose per best segment of ``selection``, in visiting order: (x, y, yaw, frame_id) and a
+    quaternion. A utility selection (eq. 9, ``--profile paper``) has every best segment of V*; a
+    rate selection (the default profile's planner) one: the next look.
 
+    The quaternion (qz, qw) = (sin(yaw/2), cos(yaw/2)) is taken from the yaw as given, unrounded.
     Every field used is checked first (finite numbers, a list of segments): a NaN never becomes
     ``"x": null`` in a goal."""
     from objsearch.errors import InputError
@@ -272,9 +278,13 @@ def goal_list(selection: dict, frame: str, where: str = "selection") -> list[dic
 @click.option("--frame", default="map", show_default=True, help="frame_id of the poses.")
 @handle_errors
 def goals(selected, fmt, frame):
-    """The goal list: one pose per best segment, in visiting order, for move_base or a waypoint follower.
+    """The goal list: one pose per best segment of the selection, in visiting order, for move_base
+    or a waypoint follower.
 
-    Each pose is (x, y, yaw, frame_id) with the orientation also as a quaternion (qz, qw).
+    With the default profile's rate selection that is one pose (the next look); with the utility
+    selection of eq. (7)-(9) (`viewpoints select --profile paper`) one per best segment of V*.
+    Each pose is (x, y, yaw, frame_id) with the orientation also as a quaternion (qz, qw) of the
+    exact yaw.
 
     \b
     Example:

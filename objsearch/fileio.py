@@ -57,12 +57,25 @@ def _install_sigterm_cleanup() -> None:
         signal.signal(signal.SIGTERM, _remove_pending_and_exit)
 
 
-def check_outputs(outputs, inputs=(), overwrite: bool = False) -> None:
-    """Refuse, before any work, outputs that exist (without ``overwrite``) or that are an input.
+def check_outputs(outputs, inputs=(), overwrite: bool = False, folders=()) -> None:
+    """Refuse, before any work, outputs that exist (without ``overwrite``), that are an input, or
+    whose folder does not exist.
 
     ``outputs`` and ``inputs`` are paths (None entries are skipped). An output that is an input
     would be destroyed by the rename even with ``overwrite`` (``map grid map.yaml -o map.pgm``).
+    ``folders`` are the output folders the command creates itself (``search -o out/``): an output
+    may lie in one of them, whose own parent must exist; every other output's folder must exist
+    (a typo in a path never creates folders).
     """
+    made = set()
+    for f in folders:
+        if f is None or str(f) == "-":
+            continue
+        f = Path(f)
+        if f.exists() and not f.is_dir():
+            raise OutputExistsError(f"{f}: is a file, expected a folder")
+        made.add(Path(os.path.abspath(f)))
+        _check_folder(f.parent, f)
     ins = {}
     for p in inputs:
         if p is None or str(p) == "-":
@@ -87,6 +100,17 @@ def check_outputs(outputs, inputs=(), overwrite: bool = False) -> None:
             raise OutputExistsError(f"{path}: is a folder, expected a file name")
         if not overwrite and path.exists():
             raise OutputExistsError(f"{path}: exists (use --overwrite to replace it)")
+        if Path(os.path.abspath(path.parent)) not in made:
+            _check_folder(path.parent, path)
+
+
+def _check_folder(folder: Path, output) -> None:
+    """OutputExistsError naming ``folder`` unless it is an existing folder (``output`` goes in it)."""
+    if folder.is_dir():
+        return
+    if folder.exists():
+        raise OutputExistsError(f"{output}: {folder} is not a folder")
+    raise OutputExistsError(f"{output}: folder {folder} does not exist (create it first)")
 
 
 @contextlib.contextmanager

@@ -43,7 +43,8 @@ class Viewpoint:
                "cells": self.cells}
         if self.p is not None:
             rec["p"] = self.p
-            rec["segments"] = [{"q": s.q, "yaw": round(s.yaw, 6), "p": s.p, "cells": s.cells} for s in self.segments]
+            # the yaw unrounded: a goal's quaternion is taken from it (round(-pi, 6) gave qw = -1.7e-07)
+            rec["segments"] = [{"q": s.q, "yaw": s.yaw, "p": s.p, "cells": s.cells} for s in self.segments]
         return rec
 
 

@@ -204,3 +204,46 @@ def test_an_option_off_the_data_is_a_data_error_naming_option_and_file(run, comm
         assert len(errors) == 1 and all(w in errors[0] for w in words), (extra, r.stderr)
     r = CliRunner().invoke(cli, [str(a) for a in base + ["--index", "-1"]])
     assert r.exit_code == 2  # outside the option's own range: still a usage error
+
+
+def test_an_output_into_a_missing_folder_is_refused_before_any_work(run, tmp_path):
+    """Issue #29: -o into a folder that does not exist is refused (one line naming the folder, exit
+    1, no folder created), like every other bad output; an output folder itself (search -o out/,
+    plot -o figures/) is still created when its parent exists."""
+    missing = tmp_path / "nonexistent" / "dir"
+    pm = tmp_path / "cup.yaml"
+    assert run("probmap", EXAMPLE, "--target", "cup", "-o", pm).exit_code == 0
+    cases = [("world", "plot", EXAMPLE, "-o", missing / "x.png"),
+             ("probmap", EXAMPLE, "--target", "cup", "-o", missing / "cup.yaml"),
+             ("probmap", EXAMPLE, "--targets", "cup,tv", "-o", missing / "maps"),
+             ("plot", pm, "-o", missing / "figures"),
+             ("search", EXAMPLE, "--target", "cup", "-o", missing / "out"),
+             ("priors", "merge", PRIORS, "-o", missing / "p.json"),
+             ("probmap", "evaluate", EXAMPLE, "-o", missing / "q.csv")]
+    for args in cases:
+        r = run(*args)
+        assert r.exit_code == 1, (args, r.output)
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and "does not exist" in lines[0] and str(missing.parent) in lines[0], (args, r.stderr)
+        assert not missing.parent.exists()
+    r = run("plot", pm, "-o", tmp_path / "figures")
+    assert r.exit_code == 0 and (tmp_path / "figures" / "cup.png").exists()
+
+
+def test_start_and_target_messages_say_what_is_expected(run, tmp_path):
+    r = run("search", EXAMPLE, "--target", "cup", "--start", "kitchen", "-o", tmp_path / "o")
+    assert r.exit_code == 2 and "expected entrance, home or X,Y[,YAW] (metres, yaw in radians)" in r.stderr
+    r = run("search", EXAMPLE, "--target", "cup,laptop", "-o", tmp_path / "o")
+    assert r.exit_code == 2 and "one target" in r.stderr and "nearest" not in r.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_search_error_comes_before_any_note(run, tmp_path):
+    """Issue #29: an error found against the files (--index past the placements) is the one line on
+    stderr: the notes about the priors come only once everything is computed."""
+    r = run("search", EXAMPLE, "--target", "cup", "--index", "99", "-o", tmp_path / "o")
+    assert r.exit_code == 1
+    assert r.stderr.strip().splitlines() == [r.stderr.strip()] and "--index 99" in r.stderr
+    assert not (tmp_path / "o").exists()
+    r = run("search", EXAMPLE, "--target", "cup", "-o", tmp_path / "o")
+    assert r.exit_code == 0 and "note:" in r.stderr and "p(cup | room)" in r.stderr

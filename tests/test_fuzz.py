@@ -391,8 +391,10 @@ def test_fuzz_set_values(sets, planner):
 
 
 @budget(40)
-@given(opts=st.lists(st.tuples(st.sampled_from(["--sigma-m", "--background-scale"]), NUMBERS), min_size=1, max_size=2))
+@given(opts=st.lists(st.tuples(st.just("--set"), st.sampled_from(["belief.sigma_m", "belief.background_scale"]), NUMBERS)
+                     .map(lambda t: (t[0], f"{t[1]}={t[2]}")), min_size=1, max_size=2))
 def test_fuzz_probmap_option_ranges(tiny, tmp_path_factory, opts):
+    # probmap's eq. (2) settings are the profile's (--set, as search's, issue #29)
     d = _work(tmp_path_factory, "pmo")
     r = invoke(["probmap", tiny["world_path"], "--target", "cup", "-o", d / "c.yaml", *[a for o in opts for a in o]])
     check(r, d, [], [d / "c.yaml"])

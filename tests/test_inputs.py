@@ -443,8 +443,13 @@ def test_search_setting_ranges(run, tmp_path, args, key):
 
 
 def test_probmap_sigma_range(run, tmp_path):
-    r = run("probmap", EXAMPLE, "--target", "cup", "--sigma-m", "1e9", "-o", tmp_path / "c.yaml")
-    assert r.exit_code == 2 and "--sigma-m" in r.stderr and "[0, 5]" in r.stderr
+    # the map's settings come from the profile as the search's do (issue #29): a value out of its
+    # range is a data error naming the key and its range, and nothing is written
+    r = run("probmap", EXAMPLE, "--target", "cup", "--set", "belief.sigma_m=1e9", "-o", tmp_path / "c.yaml")
+    one_line_error(r, "belief.sigma_m", "[0, 5]")
+    assert not (tmp_path / "c.yaml").exists()
+    r = run("probmap", EXAMPLE, "--target", "cup", "--sigma-m", "0.5", "-o", tmp_path / "c.yaml")
+    assert r.exit_code == 2 and "--sigma-m" in r.stderr  # the old option is gone: one way to set it
 
 
 def test_quiet_anywhere_and_compact_json(run, tmp_path):
