@@ -169,8 +169,9 @@ def profile_options(what="the heat map's settings (belief), the sensor's and the
         opts = [
             click.option("--profile", type=click.Path(dir_okay=False), default=None,
                          help=f"Search profile YAML, or a shipped one by name, for {what}: default (what "
-                              "`objsearch search` uses; eq. (2) calibrated by the support model) or paper (eq. (2) "
-                              "as written) [default: default]. `objsearch profile show` prints one."),
+                              "`objsearch search` uses: the rate planner, eq. (2) calibrated by the support model) or "
+                              "paper (the paper's method exactly: eq. (2) as written, eq. (7)-(9)) [default: default]. "
+                              "`objsearch profile show` prints one."),
             click.option("--set", "sets", multiple=True, metavar="SECTION.KEY=VALUE",
                          help="Change one setting of the profile, e.g. --set belief.calibration=none "
                               "--set belief.sigma_m=0.5 (repeatable; keys in docs/formats.md)."),

@@ -163,7 +163,8 @@ def search(world_yaml, priors, target, placements, index, output, start, seed, o
     Writes into OUTPUT:
       TARGET.yaml/.npy   the probability map of the first room (eq. 1-2)
       heatmap.png        the map with V* and its best segments
-      goals.yaml         the first goal list (one pose per best segment)
+      goals.yaml         the first goal list (rate planner: one pose, the next look;
+                         --profile paper: one pose per best segment of V*)
       episode.png        the simulated search: path driven, looks, ground truth
       episode.json       its metrics (distance, time, coverage, viewpoints, segments, SPL)
     and prints the metrics as one JSON line on stdout.
