@@ -40,7 +40,8 @@ TESTS = {
     "search": ["tests/test_search.py::test_the_second_pass_goes_to_the_room_with_most_weighted_mass_and_forgets_coverage",
                "tests/test_search.py::test_no_plan_once_the_robot_time_reaches_the_budget_exactly",
                "tests/test_method.py", "tests/test_search.py", "tests/test_episode.py"],
-    "planners": ["tests/test_planners.py", "tests/test_lookahead.py", "tests/test_references.py", "tests/test_search.py"],
+    "planners": ["tests/test_planners.py", "tests/test_lookahead.py", "tests/test_references.py", "tests/test_search.py",
+                 "tests/test_method.py::test_absolute_sigma_that_no_segment_can_pass_is_refused"],
     "lookahead": ["tests/test_lookahead.py"],
     "episode": ["tests/test_episode.py"],
     "simulation": ["tests/test_simulation.py", "tests/test_method.py", "tests/test_search.py", "tests/test_episode.py"],
@@ -331,7 +332,9 @@ NEW_MUTANTS = [
     # the look kernel's border check
     N("K1", "native/look.c", "origins[k] >= L - hi", "origins[k] > L - hi", "look.c: a stencil one cell past the end passes"),
     N("K2", "native/look.c", "origins[k] < -lo ||", "origins[k] < 0 ||", "look.c: a stencil before the start passes"),
-    N("K3", "visibility", "        P = pad + 1\n", "        P = pad\n", "numpy scene: border one cell thinner than the reach"),
+    N("K3", "visibility", "        P = pad + 1\n", "        P = pad\n", "numpy scene: border one cell thinner",
+      equivalent="the stencil spans offsets of at most ±R = pad cells, so a border of pad cells already holds every "
+                 "cell a look from the window reads (the extra ring is a margin that no index reaches)"),
     # paths
     N("Pa1", "paths", "    if not passable[sr, sc]:\n", "    if False:\n", "a start cell off the passable grid not made passable"),
     N("Pa2", "paths", "if last is not None and last[0] == start:", "if last is not None:", "the last field returned for any start"),
@@ -343,16 +346,29 @@ NEW_MUTANTS = [
 MUTANTS += NEW_MUTANTS
 
 
-def copy_project(dest: Path) -> None:
+def copy_project(dest: Path, tests_at: str | None = None) -> None:
+    """The project under ``dest``; ``tests_at``: the tests as they were at that git revision."""
     for name in ("objsearch", "tests", "priors", "examples", "corpora", "docs"):
         if (ROOT / name).exists():
             shutil.copytree(ROOT / name, dest / name, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "figures"))
     shutil.copy2(ROOT / "pyproject.toml", dest / "pyproject.toml")
+    if tests_at:
+        shutil.rmtree(dest / "tests")
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", tests_at, "tests"], check=True, capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
+
+
+def _exists(work: Path, test: str) -> bool:
+    """Whether a test file, or a test function named as ``file::name``, is in the copy."""
+    path, _, name = test.partition("::")
+    if not (work / path).exists():
+        return False
+    return not name or f"def {name.split('[')[0]}(" in (work / path).read_text()
 
 
 def run_tests(work: Path, tests: list[str], timeout: int) -> tuple[str, float]:
     env = dict(os.environ, PYTHONPATH=str(work), PYTHONDONTWRITEBYTECODE="1")
-    tests = [t for t in tests if (work / t.split("::")[0]).exists()]  # a module's own test file may not be written yet
+    tests = [t for t in tests if _exists(work, t)]  # a module's own test file may not be written yet
     if not tests:
         raise FileNotFoundError("no test file of this module exists")
     # one process (-n 0): most runs stop at their first failure, and workers would each import numpy and scipy
@@ -399,6 +415,8 @@ def main(argv=None) -> int:
     ap.add_argument("--old", action="store_true", help="only the mutants written before issue #23")
     ap.add_argument("--list", action="store_true", help="check that every mutant applies, run nothing")
     ap.add_argument("--timeout", type=int, default=300, help="seconds per mutant run")
+    ap.add_argument("--tests-at", metavar="REV", help="run against the tests as they were at git revision REV "
+                                                       "(a first pass against an older suite)")
     ap.add_argument("--skip-baseline", action="store_true", help="do not first run each test set unmutated")
     ap.add_argument("--tests", help="comma-separated test files or node ids to run instead of TESTS (a quick check "
                                      "of one new test against its mutants; no baseline)")
@@ -418,7 +436,7 @@ def main(argv=None) -> int:
     t_start = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="objsearch-mut-") as tmp:
         work = Path(tmp)
-        copy_project(work)
+        copy_project(work, args.tests_at)
         # the baseline: every test set passes unmutated, and the copy is what gets imported
         broken = set()  # test sets that fail unmutated: their mutants are not scored
         tests_of = (lambda m: args.tests.split(",")) if args.tests else (lambda m: TESTS[m.module])
