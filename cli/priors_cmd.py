@@ -54,6 +54,9 @@ def build(coco_files, coco_counts, nyu_files, scene_files, receptacle_files, rec
 
     if not (coco_files or coco_counts or nyu_files or scene_files or receptacle_files):
         raise click.UsageError("give at least one source: --coco, --coco-counts, --nyu, --scene-objects or --receptacles")
+    from .options import refuse_outputs
+
+    refuse_outputs([output], [*coco_files, *nyu_files, *scene_files, *receptacle_files, vocabulary], overwrite)
     if not smoothing > 0:
         raise click.BadParameter(f"must be positive, got {smoothing}", param_hint="--smoothing")
     vocab = load_vocabulary(vocabulary)

@@ -131,6 +131,7 @@ def generate(output, count, start, rooms, size, density, targets, per_target, se
     from objsearch.housegen import DEFAULT_TARGETS, HouseOptions, generate as generate_houses, parse_rooms
     from objsearch.vocabulary import load_vocabulary
 
+    refuse_outputs([], folders=[output])  # the output folder is created, its parent must exist
     targets = ",".join(DEFAULT_TARGETS) if targets is None else targets
 
     vocab = load_vocabulary()

@@ -219,6 +219,8 @@ def test_an_output_into_a_missing_folder_is_refused_before_any_work(run, tmp_pat
              ("plot", pm, "-o", missing / "figures"),
              ("search", EXAMPLE, "--target", "cup", "-o", missing / "out"),
              ("priors", "merge", PRIORS, "-o", missing / "p.json"),
+             ("priors", "build", "--coco", DATA / "coco" / "instances_val2014_100.json", "-o", missing / "p.json"),
+             ("world", "generate", "-o", missing / "houses"),
              ("probmap", "evaluate", EXAMPLE, "-o", missing / "q.csv")]
     for args in cases:
         r = run(*args)
