@@ -129,3 +129,31 @@ def test_paper_profile_changes_the_map(tmp_path):
     # the same map as --set belief.calibration=none on the default profile (their other belief settings agree)
     _sh(probmap.replace("-o cup.yaml", "-o none.yaml") + " --set belief.calibration=none", d1)
     assert np.abs(np.load(d1 / "none.npy") - b).max() <= 1e-12
+
+
+def test_scored_yaws_are_exact_and_a_goal_facing_minus_pi_is_a_unit_quaternion(tmp_path):
+    """Records carry each segment's yaw unrounded (round(-pi, 6) made qw = -1.7e-07), and goals
+    take their quaternion from it."""
+    from click.testing import CliRunner
+
+    from objsearch.visibility import SensorModel
+    from objsearch_cli.main import cli
+
+    from .conftest import EXAMPLE
+
+    def run(*args, input=None):
+        r = CliRunner().invoke(cli, [str(a) for a in args], input=input, catch_exceptions=False)
+        assert r.exit_code == 0, r.output
+        return r.stdout
+
+    pm = tmp_path / "cup.yaml"
+    run("probmap", EXAMPLE, "--target", "cup", "-o", pm)
+    scored = run("viewpoints", "score", pm, "-", input=run("viewpoints", "generate", pm, "--seed", 1))
+    yaws = SensorModel().segment_yaws()
+    recs = [json.loads(line) for line in scored.splitlines()]
+    assert all(s["yaw"] == float(yaws[s["q"]]) for r in recs for s in r["segments"])
+    best = recs[0]
+    sel = {"best": best, "best_segments": [s for s in best["segments"] if s["q"] == 4]}  # yaw -pi
+    goals = yaml.safe_load(run("goals", "-", input=json.dumps(sel) + "\n"))["goals"]
+    assert goals[0]["yaw"] == -math.pi and goals[0]["qz"] == -1.0 and abs(goals[0]["qw"]) < 1e-16
+    _check_goals(goals)
