@@ -378,6 +378,10 @@ def run_tests(work: Path, tests: list[str], timeout: int) -> tuple[str, float]:
         r = subprocess.run(cmd, cwd=work, env=env, capture_output=True, timeout=timeout)
     except subprocess.TimeoutExpired:
         return "killed (timeout)", time.monotonic() - t0
+    if r.returncode != 0:  # say what killed it: the first failing test (or pytest's own complaint)
+        out = r.stdout.decode(errors="replace").splitlines() + r.stderr.decode(errors="replace").splitlines()
+        why = next((x for x in out if x.startswith(("FAILED", "ERROR"))), out[-1] if out else f"exit {r.returncode}")
+        print(f"    {why[:160]}", file=sys.stderr)
     return ("survived" if r.returncode == 0 else "killed"), time.monotonic() - t0
 
 

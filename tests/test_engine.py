@@ -319,3 +319,21 @@ def benchmark_placement(target):
     from objsearch.simulation import Placement
 
     return Placement(target, 1.0, 1.0)
+
+
+@pytest.mark.slow
+def test_ordered_records_come_in_job_order_from_a_local_cluster(corpus):
+    """simulate and tune-beta ask for records in the order of their jobs: each record waits for those
+    before it, and every one comes out, from two workers as from one process."""
+    from objsearch import engine
+    from objsearch.corpus import load_corpus
+    from objsearch.profile import load_profile
+
+    specs = load_corpus(corpus).worlds("test")
+    sources = [engine.Source(s.key, s) for s in specs]
+    pls = {s.key: s.placements_only() for s in sources}
+    jobs = engine.make_jobs(sources, pls, ["utility", "random"], [0, 1, 2], ["home"])
+    settings = engine.Settings(None, load_profile("paper"))
+    got = []
+    engine.run(jobs, settings, workers=2, ordered=True, on_record=lambda r: got.append(r["episode"]))
+    assert got == [j.id for j in jobs]
