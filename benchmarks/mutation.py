@@ -9,9 +9,11 @@ a mutant is *killed* when that run fails, *survived* when it passes. Mutants mar
 
     nice -n 10 python benchmarks/mutation.py                 # all mutants, table on stdout
     nice -n 10 python benchmarks/mutation.py --only S2,Si1   # some of them
+    nice -n 10 python benchmarks/mutation.py --new           # the set written for issue #23 (--old: the rest)
     python benchmarks/mutation.py --list                     # check every mutant still applies
 
-Not part of the CI run (about 15 minutes on 2 cores). docs/testing.md holds the last table.
+Not part of the CI run (about 30 minutes on 2 loaded cores, 10 of them baselines). The log names
+the test that killed each mutant. docs/testing.md holds the last table.
 mutmut and cosmic-ray were not used: both mutate in place (the worktree is shared) and
 generate thousands of operator swaps, most of them in I/O code, which this machine cannot run
 against a 3-minute suite; the seeded list targets the method.
