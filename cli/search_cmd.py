@@ -361,7 +361,7 @@ def simulate(world_yaml, priors, placements, targets, samples, planners, seeds, 
 
         det = load_detector(detector_model, threshold=0.05)
         cameras = {t: ImageCamera.from_folder(det, images_dir, t) for t in sorted({pl.target for pl in pls})}
-    source = engine.Source(str(world_yaml), world=str(world_yaml), inline=tuple(pls))
+    source = engine.WorldSource(str(world_yaml), world=str(world_yaml), inline=tuple(pls))
     start_text = start if isinstance(start, str) else ",".join(map(str, start))
     jobs_list = engine.make_jobs([source], {source.key: pls}, planners, range(seeds), [start_text])
     settings = engine.Settings(priors, profile, in_room=protocol == "room", keep_path=keep_path or bool(trace_dir),
@@ -548,8 +548,8 @@ def benchmark_cmd(worlds, priors, corpus_path, split, houses, allow_tuned, place
 
 
 def world_sources(worlds, placement_files, corpus_path, split, houses):
-    """([engine.Source], a line for the report) from WORLDS or a corpus's split."""
-    from objsearch.engine import Source
+    """([engine.WorldSource], a line for the report) from WORLDS or a corpus's split."""
+    from objsearch.engine import WorldSource
 
     if corpus_path:
         from objsearch.corpus import load_corpus
@@ -564,7 +564,7 @@ def world_sources(worlds, placement_files, corpus_path, split, houses):
                 + (f", the first {houses} of each group" if houses else "") + f", {len(specs) - n_gen} world files).")
         if split == "tune":
             line += " **This is the tuning split: not held out.**"
-        return [Source(s.key, spec=s) for s in specs], line
+        return [WorldSource(s.key, spec=s) for s in specs], line
     if not worlds:
         raise click.UsageError("give WORLDS or --corpus FILE")
     if placement_files and len(placement_files) != len(worlds):
@@ -573,7 +573,7 @@ def world_sources(worlds, placement_files, corpus_path, split, houses):
     for i, wp in enumerate(worlds):
         key = Path(wp).parent.name + "/" + Path(wp).stem
         pf = Path(placement_files[i]) if placement_files else Path(wp).parent / "targets.yaml"
-        out.append(Source(key, world=str(wp), placements=str(pf)))
+        out.append(WorldSource(key, world=str(wp), placements=str(pf)))
     return out, None
 
 

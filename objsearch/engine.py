@@ -23,7 +23,7 @@ WORLD_CACHE = 16  #: worlds a worker keeps (a house of 8 rooms with its caches i
 
 
 @dataclass(frozen=True)
-class Source:
+class WorldSource:
     """Where a world comes from: a corpus entry (generated or a file) or a world + placements file."""
 
     key: str
@@ -61,7 +61,7 @@ class Source:
 
 @dataclass(frozen=True)
 class Job:
-    source: Source
+    source: WorldSource
     placement: int  # index into the world's placements
     target: str
     planner: str
@@ -89,7 +89,7 @@ _WORLDS: OrderedDict = OrderedDict()
 _PRIORS: dict = {}
 
 
-def _world(source: Source):
+def _world(source: WorldSource):
     if source.key in _WORLDS:
         _WORLDS.move_to_end(source.key)
         return _WORLDS[source.key]
@@ -143,7 +143,7 @@ def run_job(job: Job, settings: Settings, loaded=None, priors=None) -> dict:
     return {"episode": job.id, **rec}
 
 
-def make_jobs(sources: Iterable[Source], placements: dict, planners, seeds, starts) -> list[Job]:
+def make_jobs(sources: Iterable[WorldSource], placements: dict, planners, seeds, starts) -> list[Job]:
     """Every combination, world by world (the order of the final episodes.jsonl)."""
     return [Job(src, i, pl.target, s, int(seed), start) for src in sources for start in starts for s in planners
             for i, pl in enumerate(placements[src.key]) for seed in seeds]

@@ -306,7 +306,7 @@ def test_the_world_cache_drops_the_least_recently_used(monkeypatch):
 def test_jobs_come_world_by_world_with_every_combination_once():
     from objsearch import engine
 
-    srcs = [engine.Source("w1"), engine.Source("w2")]
+    srcs = [engine.WorldSource("w1"), engine.WorldSource("w2")]
     pls = {"w1": [benchmark_placement("cup"), benchmark_placement("book")], "w2": [benchmark_placement("cup")]}
     jobs = engine.make_jobs(srcs, pls, ["utility", "random"], [0, 1], ["home", "entrance"])
     assert len(jobs) == (2 + 1) * 2 * 2 * 2 == len({j.id for j in jobs})
@@ -330,7 +330,7 @@ def test_ordered_records_come_in_job_order_from_a_local_cluster(corpus):
     from objsearch.profile import load_profile
 
     specs = load_corpus(corpus).worlds("test")
-    sources = [engine.Source(s.key, s) for s in specs]
+    sources = [engine.WorldSource(s.key, s) for s in specs]
     pls = {s.key: s.placements_only() for s in sources}
     jobs = engine.make_jobs(sources, pls, ["utility", "random"], [0, 1, 2], ["home"])
     settings = engine.Settings(None, load_profile("paper"))
