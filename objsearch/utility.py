@@ -87,6 +87,11 @@ def segment_rates(viewpoints: list[Viewpoint], distances_m: np.ndarray, speed_mp
                          f"{speed_mps}, {turn_radps}, {look_s}")
     from .visibility import wrap_angle
 
+    q = len(viewpoints[0].segments)
+    for v in viewpoints:
+        if len(v.segments) != q or not q:
+            raise InputError(f"viewpoints: viewpoint {v.id} has {len(v.segments)} segments where viewpoint "
+                             f"{viewpoints[0].id} has {q}: every viewpoint needs the same segments, one sensor's")
     mass = weight * np.array([[s.p * s.cells for s in v.segments] for v in viewpoints], dtype=float)
     yaws = np.array([s.yaw for s in viewpoints[0].segments])
     turn = np.zeros_like(mass) if yaw is None else np.abs(wrap_angle(yaws[None, :] - yaw))
