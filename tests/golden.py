@@ -5,7 +5,7 @@ faster (issue #18) is seen to leave results alone.
     python -m tests.golden --write    # rewrite tests/data/golden_episodes.jsonl
 
 Rewrite the file only with a change that alters the method on purpose (say which in the commit),
-never to make a speed-up pass. tests/test_golden.py recomputes every record and compares.
+never to make a speed-up pass. tests/integration/test_golden.py recomputes every record and compares.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """A real rospy node standing in for a TurtleBot 2 with amcl, move_base and a detector.
 
-Runs with Debian's /usr/bin/python3 against a real rosmaster (tests/test_ros1.py starts it):
+Runs with Debian's /usr/bin/python3 against a real rosmaster (tests/integration/test_ros1.py starts it):
 
 * ``/map``: nav_msgs/OccupancyGrid, latched, read from a map_server YAML + PGM (as map_server);
 * ``/amcl_pose``: PoseWithCovarianceStamped, latched, republished only after the robot moved

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Build a real ROS 1 stack for the integration tests (tests/test_ros1.py): Debian's rosmaster,
+# Build a real ROS 1 stack for the integration tests (tests/integration/test_ros1.py): Debian's rosmaster,
 # rospy, actionlib and message packages, plus rosbridge_suite 0.11.17, rosauth, vision_msgs and
 # darknet_ros_msgs from the unmodified archives in ../shared/vendor/ros1 (Debian lacks them).
 #

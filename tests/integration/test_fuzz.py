@@ -25,7 +25,7 @@ from hypothesis import strategies as st
 
 from objsearch_cli.main import cli
 
-from .conftest import DATA, EXAMPLE, box, write_ascii_map
+from ..conftest import DATA, EXAMPLE, box, write_ascii_map
 
 SCALE = float(os.environ.get("OBJSEARCH_FUZZ_SCALE", "1"))
 HANG_S = 30  # an input that takes longer counts as a hang

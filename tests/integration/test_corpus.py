@@ -10,7 +10,7 @@ from objsearch.corpus import load_corpus
 from objsearch.errors import InputError
 from objsearch_cli.main import cli
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 TINY = {"rooms": "2", "size": 0.8, "density": 0.5, "targets": "cup,book", "per_target": 2}
 

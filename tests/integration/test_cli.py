@@ -12,7 +12,7 @@ from click.testing import CliRunner
 
 from objsearch_cli.main import cli
 
-from .conftest import DATA, EXAMPLE, PRIORS
+from ..conftest import DATA, EXAMPLE, PRIORS
 
 
 @pytest.fixture

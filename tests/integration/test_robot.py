@@ -11,7 +11,7 @@ import pytest
 
 from objsearch import rosmsg
 
-from .conftest import EXAMPLE, robot_priors
+from ..conftest import EXAMPLE, robot_priors
 
 pytest.importorskip("roslibpy")
 pytest.importorskip("websockets")
@@ -229,7 +229,7 @@ def test_in_process_detector_on_camera_images(sim, tmp_path):
     torch = pytest.importorskip("torch")
     import warnings
 
-    from .test_detector import FixedYolo, v8_tensor
+    from ..test_detector import FixedYolo, v8_tensor
 
     onnx = tmp_path / "v8.onnx"
     with warnings.catch_warnings():

@@ -18,7 +18,7 @@ from objsearch.world import check_world, load_world, self_intersects
 
 from objsearch_cli.main import cli
 
-from .conftest import EXAMPLE, box, write_ascii_map, write_world
+from ..conftest import EXAMPLE, box, write_ascii_map, write_world
 
 ROOM_ART = """
     ########
@@ -600,7 +600,7 @@ def test_tune_beta_streams_episodes_and_resume_equals_uninterrupted(run, tmp_pat
     (lambda x: x["images"].append(dict(x["images"][0])), ["images: id", "appears 2 times"]),
 ])
 def test_coco_fields_are_validated(run, tmp_path, mutate, words):
-    from .conftest import DATA
+    from ..conftest import DATA
 
     doc = json.loads((DATA / "coco" / "instances_val2014_100.json").read_text())
     mutate(doc)
@@ -711,7 +711,7 @@ def test_simulate_progress_names_the_placement(run, tmp_path):
     (lambda d: d["sources"][0].update(meta=3), "meta"),
 ])
 def test_priors_file_fields(run, tmp_path, mutate, field):
-    from .conftest import PRIORS
+    from ..conftest import PRIORS
 
     doc = json.loads(PRIORS.read_text())
     mutate(doc)
@@ -722,7 +722,7 @@ def test_priors_file_fields(run, tmp_path, mutate, field):
 
 
 def test_priors_build_refuses_empty_counts_and_merge_refuses_doubling(run, tmp_path):
-    from .conftest import PRIORS
+    from ..conftest import PRIORS
 
     csv = tmp_path / "scene.csv"
     csv.write_text("image,scene_type,object\n1,,cup\n2,,bed\n")
@@ -742,7 +742,7 @@ def test_priors_build_refuses_empty_counts_and_merge_refuses_doubling(run, tmp_p
 def _nyu(path, scenes=("bedroom", "kitchen"), names=("bed", "cup"), labels=None, numeric=None, labels_as=None):
     import h5py
 
-    from .test_priors import write_nyu_mat
+    from ..test_priors import write_nyu_mat
 
     if labels is None:
         labels = np.zeros((len(scenes), 4, 3), dtype=np.uint16)
@@ -797,7 +797,7 @@ def test_nyu_mat_corrupted_byte(run, tmp_path):
 
 
 def test_coco_key_names_nested_in_values_do_not_mislead_the_scanner(run, tmp_path):
-    from .conftest import DATA
+    from ..conftest import DATA
 
     doc = json.loads((DATA / "coco" / "instances_val2014_100.json").read_text())
 
@@ -854,7 +854,7 @@ def test_an_object_the_priors_do_not_know_gets_the_background_its_notice_promise
     from objsearch.priors import load_priors
     from objsearch.probmap import build_probmap
 
-    from .conftest import write_priors
+    from ..conftest import write_priors
 
     art = "\n".join(["#" * 8] + ["#" + "." * 6 + "#"] * 6 + ["#" * 8])
     m = write_ascii_map(tmp_path, art, resolution=1.0)

@@ -15,8 +15,8 @@ import time
 
 import pytest
 
-from .conftest import EXAMPLE, robot_priors
-from .ros1 import stack as ros1
+from ..conftest import EXAMPLE, robot_priors
+from ..ros1 import stack as ros1
 
 pytestmark = pytest.mark.skipif(ros1.missing() is not None, reason=str(ros1.missing()))
 pytest.importorskip("roslibpy")

@@ -15,7 +15,7 @@ from objsearch import rosmsg
 
 from .test_robot import sim  # noqa: F401  (the fixture)
 
-JS = Path(__file__).resolve().parent / "roslibjs"
+JS = Path(__file__).resolve().parent.parent / "roslibjs"
 
 
 def line(version):

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 pytestmark = pytest.mark.slow
 
@@ -139,7 +139,7 @@ def test_scored_yaws_are_exact_and_a_goal_facing_minus_pi_is_a_unit_quaternion(t
     from objsearch.visibility import SensorModel
     from objsearch_cli.main import cli
 
-    from .conftest import EXAMPLE
+    from ..conftest import EXAMPLE
 
     def run(*args, input=None):
         r = CliRunner().invoke(cli, [str(a) for a in args], input=input, catch_exceptions=False)

@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from .conftest import EXAMPLE
+from ..conftest import EXAMPLE
 
 
 def _mpl_inside(tx, ty, vx, vy):
@@ -155,7 +155,7 @@ def test_a_probability_map_without_its_world_is_drawn_over_the_whole_map(tmp_pat
     from objsearch.plotting import plot_probmap
     from objsearch.probmap import ProbMap
 
-    from .conftest import write_ascii_map
+    from ..conftest import write_ascii_map
 
     m = load_map(write_ascii_map(tmp_path, "\n".join(["." * 40] * 20)))
     values = np.zeros((20, 40))
