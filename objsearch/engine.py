@@ -173,7 +173,9 @@ def run(jobs: list[Job], settings: Settings, workers: int = 1, scheduler: str | 
 
     # their log lines would drown the progress bar, and a stopped run's shutdown makes workers log
     # lost heartbeats with tracebacks; a task's own failure still reaches us as its exception
-    for name in ("distributed", "dask", "tornado", "asyncio"):
+    # distributed sets tornado.application to ERROR on import: it logs the callbacks a stopping
+    # cluster cancels ("Exception in callback ...") with their tracebacks
+    for name in ("distributed", "dask", "tornado", "tornado.application", "asyncio"):
         logging.getLogger(name).setLevel(logging.CRITICAL)
     cluster = None
     if scheduler is None:
