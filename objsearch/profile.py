@@ -17,7 +17,7 @@ with another (``--planner``), it keeps the parameters the other planner also tak
 On the command line a setting is changed one way: ``--set section.key=value`` (``planner.beta=2``
 is short for ``planner.params.beta=2``), the planner by ``--planner NAME``. ``objsearch/profiles/``
 ships ``paper`` (the paper's method exactly) and ``default`` (the command line's default: the best
-configuration measured on the corpus's tune split). Profiles of objsearch before 0.9 (one ``search``
+configuration measured on the corpus's tune split). Profiles of objsearch before 0.2 (one ``search``
 section) are read too.
 """
 
@@ -174,7 +174,7 @@ _LEGACY_KEYS = {"rho", "update", "miss_rate", "sigma_m", "background_scale", "ca
 
 
 def _legacy(doc: dict) -> dict:
-    """A profile of one ``search`` section (objsearch before 0.9) in today's sections."""
+    """A profile of one ``search`` section (objsearch before 0.2) in today's sections."""
     from .planners import accepted
 
     doc = dict(doc)
@@ -193,7 +193,7 @@ def _legacy(doc: dict) -> dict:
 
     known = {k: p for e in PLANNERS.values() for k, p in e.params.items()}
     for k, v in q.items():
-        # a key no planner takes was an error before 0.9 too (a typo must not pass silently), and a
+        # a key no planner takes was an error before 0.2 too (a typo must not pass silently), and a
         # key this planner does not take was ignored but checked
         if k not in known:
             raise InputError(f"search.{k}: unknown key (known: {', '.join(sorted(set(known) | _LEGACY_KEYS))})")

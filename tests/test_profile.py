@@ -1,5 +1,5 @@
 """Search profiles and the one settings system: profile show, --planner, --set, the digest that
-records carry, and profiles of objsearch before 0.9."""
+records carry, and profiles of objsearch before 0.2."""
 
 from __future__ import annotations
 

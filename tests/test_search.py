@@ -356,7 +356,7 @@ def test_selection_is_validated(tmp_path):
     with pytest.raises(InputError, match=r"planner: unknown 'fastest' \(known: utility, greedy, shubina, nearest, random, "
                                          r"rate, lookahead, oracle, uniform\)"):
         load_profile(tmp_path / "p.yaml")
-    # a profile of objsearch before 0.9 (one search section) is read, and checked, too
+    # a profile of objsearch before 0.2 (one search section) is read, and checked, too
     (tmp_path / "o.yaml").write_text("search: {selection: fastest}\n")
     with pytest.raises(InputError, match="o.yaml: search.selection: expected utility, rate or ahead"):
         load_profile(tmp_path / "o.yaml")

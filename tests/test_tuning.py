@@ -123,7 +123,7 @@ def test_profiles_round_trip_and_reject_unknown_keys(tmp_path):
     back = load_profile(tmp_path / "p.yaml")
     assert back.config == changed.config and back.robot == changed.robot and back.meta == {"note": "test"}
     assert (back.planner, back.params) == (changed.planner, changed.params) and back.digest() == changed.digest()
-    (tmp_path / "bad.yaml").write_text("search: {beta: 1, gamma: 2}\n")  # a profile of objsearch before 0.9
+    (tmp_path / "bad.yaml").write_text("search: {beta: 1, gamma: 2}\n")  # a profile of objsearch before 0.2
     with pytest.raises(InputError, match="search.gamma: unknown key"):
         load_profile(tmp_path / "bad.yaml")
     (tmp_path / "bad1.yaml").write_text("planner: {params: {beta: 1, gamma: 2}}\n")

@@ -401,7 +401,7 @@ def test_empty_stream_is_an_error_not_silence(run, scored_pipeline):
     ("planner: {params: {distance: 3}}", "planner.params: distance"),
     ("planner: {params: {sigma_mode: both}}", "planner.params: sigma_mode"), ("sensor: [1]", "sensor"), ("meta: 5", "meta"),
     ("planner: {name: rate, params: {horizon: 0}}", "planner.params.horizon"), ("planner: [rate]", "planner"),
-    # a profile of objsearch before 0.9 (one search section) is checked the same
+    # a profile of objsearch before 0.2 (one search section) is checked the same
     ("search: {rho: 2}", "belief.rho"), ("search: {beta: -1}", "search: beta"),
     ("search: {selection: ahead, horizon: 0}", "search: horizon"), ("search: {selection: rate, beta: -1}", "search: beta"),
     ("search: [1]", "search"),
