@@ -182,14 +182,15 @@ def profile_options(what="the heat map's settings (belief), the sensor's and the
     return deco
 
 
-def profile_of(kwargs, default_profile="default"):
-    """The :class:`~objsearch.profile.Profile` of --profile and --set, popped from ``kwargs``
-    (without --profile, the shipped ``default_profile``: the search's default)."""
+def profile_of(kwargs, default_profile="default", planner=None):
+    """The :class:`~objsearch.profile.Profile` of --profile, --set and (given) --planner, popped
+    from ``kwargs`` (without --profile, the shipped ``default_profile``: the search's default)."""
     from objsearch.profile import load_profile
 
     path = kwargs.pop("profile", None)
     sets = kwargs.pop("sets", ())
-    return load_profile(path or default_profile, sets)
+    planner = kwargs.pop("planner", None) or planner
+    return load_profile(path or default_profile, sets, planner)
 
 
 def profile_range(key: str):

@@ -81,14 +81,10 @@ start_opt = click.option("--start", default="entrance", show_default=True, callb
 
 
 def profile_from(kwargs, default_profile="default", planner=None):
-    """The :class:`~objsearch.profile.Profile` of --profile (a file, or a shipped name), --planner
-    and --set, popped from ``kwargs``; without --profile, the shipped ``default_profile``."""
-    from objsearch.profile import load_profile
+    """The :class:`~objsearch.profile.Profile` of --profile, --planner and --set (options.profile_of)."""
+    from .options import profile_of
 
-    path = kwargs.pop("profile", None)
-    sets = kwargs.pop("sets", ())
-    planner = kwargs.pop("planner", None) or planner
-    return load_profile(path or default_profile, sets, planner)
+    return profile_of(kwargs, default_profile, planner)
 
 
 def profile_for_planners(kwargs, planners):
