@@ -389,7 +389,7 @@ def look_numpy(scene: Scene, st: Stencil, origins: np.ndarray, occlusion: bool, 
     """:func:`look` in numpy: the fallback where the kernel is not built, and its reference.
 
     ``chunk`` viewpoints are gathered at a time: 64 keeps the temporaries (64 × |annulus| doubles, ~7 MB at d_max 3.5 m)
-    near the cache; 256 was 1.65× slower without occlusion and 1.86× with (docs/performance.md).
+    near the cache; 256 was 1.65× slower without occlusion and 1.86× with (measured 2026-12-16, git history of docs/performance.md).
     With occlusion a chunk of up to 64 is one word of :func:`_clear_bits`.
 
     One gather of :meth:`Scene.codes` gives a chunk both R(r) and the opaque cells; buffers are
