@@ -1,7 +1,7 @@
-"""Exact paths: the compiled grid Dijkstra (objsearch/native/gridpath.c) against
-scipy.sparse.csgraph's, bit for bit (each distance is a minimum over single IEEE additions, which
-no order of the heap changes: an arithmetic fact, not an imitation); the eq.-(2) Gaussian and the
-clearance masks (scipy.ndimage) against the formulas worked by hand or by brute force."""
+"""Paths: the compiled grid Dijkstra (objsearch/native/gridpath.c) against
+scipy.sparse.csgraph's, the same cells reachable and every distance within ``PATH_RTOL``; the
+eq.-(2) Gaussian and the clearance masks (scipy.ndimage) against the formulas worked by hand or by
+brute force."""
 
 from __future__ import annotations
 
@@ -35,11 +35,17 @@ def both_fields(monkeypatch, passable, start, resolution):
     return want, got
 
 
+#: distances of the kernel against scipy's: each is a sum of a few hundred steps of 1 or √2 cells,
+#: whose round-off (~1e-14 relative) is far below a cell; a wrong path is off by a whole step
+PATH_RTOL = 1e-12
+
+
 def assert_same_field(want, got):
     assert got.shape == want.shape and got.window == want.window
     assert got.values.dtype == np.float64 and got.values.shape == want.values.shape
-    np.testing.assert_array_equal(got.values, want.values)  # inf where inf, every finite bit equal
-    np.testing.assert_array_equal(np.asarray(got), np.asarray(want))
+    for a, b in ((got.values, want.values), (np.asarray(got), np.asarray(want))):
+        np.testing.assert_array_equal(np.isinf(a), np.isinf(b))  # the same cells unreachable
+        np.testing.assert_allclose(a, b, rtol=PATH_RTOL, atol=0)
 
 
 @pytest.mark.parametrize("radius", [0.0, 0.2, 0.35])

@@ -72,7 +72,7 @@ def _run_both(tmp_path, profile):
 
 def _check_goals(goals, segments=8):
     """Each goal's quaternion is of the exact yaw: a unit quaternion, the yaw recovered from it,
-    and the yaw is the segment's (2 pi q / Q wrapped to [-pi, pi)) to the last bits."""
+    and the yaw is the segment's (2 pi q / Q wrapped to [-pi, pi)), each within 1e-12."""
     from objsearch.visibility import SensorModel
 
     yaws = SensorModel(segments=segments).segment_yaws()
