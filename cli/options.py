@@ -172,14 +172,18 @@ def profile_options(what="the heat map's settings (belief), the sensor's and the
                               "`objsearch search` uses: the rate planner, eq. (2) calibrated by the support model) or "
                               "paper (the paper's method exactly: eq. (2) as written, eq. (7)-(9)) [default: default]. "
                               "`objsearch profile show` prints one."),
-            click.option("--set", "sets", multiple=True, metavar="SECTION.KEY=VALUE",
-                         help="Change one setting of the profile, e.g. --set belief.calibration=none "
-                              "--set belief.sigma_m=0.5 (repeatable; keys in docs/formats.md)."),
+            set_option("--set belief.calibration=none --set belief.sigma_m=0.5"),
         ]
         for o in reversed(opts):
             f = o(f)
         return f
     return deco
+
+
+def set_option(example: str):
+    """``--set SECTION.KEY=VALUE`` (repeatable): one setting of the profile, ``example`` in its help."""
+    return click.option("--set", "sets", multiple=True, metavar="SECTION.KEY=VALUE",
+                        help=f"Change one setting of the profile, e.g. {example} (repeatable; keys in docs/formats.md).")
 
 
 def profile_of(kwargs, default_profile="default", planner=None):

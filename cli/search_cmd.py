@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from .options import fail, handle_errors, note, overwrite_opt, parse_xy, priors_opt, refuse_outputs, seed_opt
+from .options import fail, handle_errors, note, overwrite_opt, parse_xy, priors_opt, refuse_outputs, seed_opt, set_option
 
 def _start(ctx, param, value):
     if value is None or value in ("entrance", "home"):
@@ -65,9 +65,7 @@ def settings_options(multiple_planners=False, default_profile="default"):
                          multiple=multiple_planners, default=None,
                          help="The planner [default: the profile's]" + ("; repeatable, one series each" if multiple_planners
                                                                          else "") + ". " + _planner_help() + "."),
-            click.option("--set", "sets", multiple=True, metavar="SECTION.KEY=VALUE",
-                         help="Change one setting of the profile, e.g. --set planner.beta=2 --set stop.max_time_s=600 "
-                              "--set sensor.occlusion=true (repeatable; keys in docs/formats.md)."),
+            set_option("--set planner.beta=2 --set stop.max_time_s=600 --set sensor.occlusion=true"),
         ]
         for o in reversed(opts):
             f = o(f)
