@@ -6,6 +6,7 @@ option             used by
 ``-o/--output``    map grid, world plot, priors build/merge, probmap, plot, search
 ``--overwrite``    every command that writes files
 ``--seed``         viewpoints generate, search, simulate
+``--memory``       search, simulate, benchmark, serve-robot
 profile options    --profile/--set: probmap, viewpoints, plot (search etc.: search_cmd.settings_options)
 sensor options     viewpoints generate/score, with --profile/--set
 ``--priors``       probmap, search
@@ -219,6 +220,23 @@ overwrite_opt = click.option("--overwrite", is_flag=True, help="Replace output f
 MAX_SEED = 2**63 - 1
 seed_type = click.IntRange(0, MAX_SEED)
 seed_opt = click.option("--seed", type=seed_type, default=0, show_default=True, help="Random seed (same seed, same output).")
+memory_opt = click.option(
+    "--memory", "memory_path", type=click.Path(dir_okay=False), default=None,
+    help="The house's memory (JSON Lines, docs/memory.md): each search starts from the priors updated by what "
+         "the earlier searches of the target in this house found, and appends what it learned. Without it "
+         "nothing changes.")
+
+
+def memory_notes(path) -> None:
+    """Each damaged line of the memory file ``path``, as a warning on stderr (it is skipped, never fatal)."""
+    if path is None:
+        return
+    from objsearch.memory import read
+
+    for w in read(path)[1]:
+        note(f"warning: {w}")
+
+
 json_opt = click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
 priors_opt = click.option(
     "--priors", type=click.Path(dir_okay=False), default=None,

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import click
 
-from .options import (fail, handle_errors, note, overwrite_opt, parse_xy, priors_opt, refuse_outputs, scheduler_url,
-                      seed_opt, set_option)
+from .options import (fail, handle_errors, memory_notes, memory_opt, note, overwrite_opt, parse_xy, priors_opt,
+                      refuse_outputs, scheduler_url, seed_opt, set_option)
 
 def _start(ctx, param, value):
     if value is None or value in ("entrance", "home"):
@@ -163,9 +163,10 @@ def with_profile(record: dict, profile) -> dict:
 @settings_options()
 @start_opt
 @seed_opt
+@memory_opt
 @overwrite_opt
 @handle_errors
-def search(world_yaml, priors, target, placements, index, output, start, seed, overwrite, **kwargs):
+def search(world_yaml, priors, target, placements, index, output, start, seed, overwrite, memory_path, **kwargs):
     """The main job: heat map, goal list and a whole simulated search of a target in a world.
 
     \b
@@ -176,7 +177,8 @@ def search(world_yaml, priors, target, placements, index, output, start, seed, o
                          --profile paper: one pose per best segment of V*)
       episode.png        the simulated search: path driven, looks, ground truth
       episode.json       its metrics (distance, time, coverage, viewpoints, segments, SPL)
-    and prints the metrics as one JSON line on stdout.
+    and prints the metrics as one JSON line on stdout. With --memory FILE the map starts from
+    what the house's memory knows of the target, and the simulated search's outcome is appended.
 
     \b
     Example:
@@ -204,21 +206,29 @@ def search(world_yaml, priors, target, placements, index, output, start, seed, o
     stem = target.replace(' ', '_')
     refuse_outputs([out / f for f in (f"{stem}.yaml", f"{stem}.npy", "goals.yaml", "heatmap.png", "episode.png",
                                       "episode.json")] if str(output) != "-" else ["-"],
-                   [world_yaml, priors, placements, profile_path], overwrite, folders=[out])
+                   [world_yaml, priors, placements, profile_path], overwrite, folders=[out], replaced=[memory_path])
     p = load_priors(priors)
     world = load_world(world_yaml)
     p.check_target(target)
+    adjust = hm = None
+    if memory_path is not None:
+        from objsearch import memory
+
+        hm = memory.for_search(world, p, target, config, memory.read(memory_path)[0], memory.house_key(world_yaml))
+        adjust = hm.adjust
 
     # Everything is computed before the first file is written: a bad --start or --index (found only
     # against the world and the placements) must leave no output behind; and before the first
     # note: an error is the one line on stderr, not the last after the notes.
     pm, notices = build_probmap(world, p, target, sigma_m=config.sigma_m, background_scale=config.background_scale,
-                                calibration=config.calibration, rank=config.room_rank)
+                                calibration=config.calibration, rank=config.room_rank, adjust=adjust)
+    if hm is not None:
+        pm.meta["memory"] = {"file": str(memory_path), "searches": len(hm.records)}
     notes = [f"note: {n}" for n in dict.fromkeys(notices)]
     notes.append("p(%s | room): %s" % (target, ", ".join(f"{r.room_id} {r.probability:.3f}" for r in pm.ranked_rooms)))
 
-    loop = SearchLoop(world, p, target, config, profile.make_planner(), rng=seed, robot=robot)
-    x, y, yaw = start_pose(world, start, start_room(world, p, target, config=config))
+    loop = SearchLoop(world, p, target, config, profile.make_planner(), rng=seed, robot=robot, adjust=adjust)
+    x, y, yaw = start_pose(world, start, start_room(world, p, target, config=config, adjust=adjust))
     step = loop.plan(x, y, yaw)
     sel = None
     if step is not None:
@@ -236,20 +246,24 @@ def search(world_yaml, priors, target, placements, index, output, start, seed, o
                                  f"{index} is out of range (0..{len(cands) - 1})")
             pl = cands[index]
             trace = []
+            learned = {} if hm is not None else None
             record = run_episode(world, p, pl, config, profile.make_planner(), seed=seed, start=start, robot=robot,
-                                 trace=trace)
+                                 trace=trace, adjust=adjust, learned=learned)
             record = with_profile(record, profile)
+            if hm is not None:
+                record["memory_searches"] = len(hm.records)
             from objsearch.plotting import episode_overlays
 
             house, _ = build_probmap(world, p, target, all_rooms=True, sigma_m=config.sigma_m,
                                      background_scale=config.background_scale, calibration=config.calibration,
-                                     rank=config.room_rank)
+                                     rank=config.room_rank, adjust=adjust)
             episode = (house, episode_overlays(record, trace, pl))
         else:
             notes.append(f"no placement of {target} in {place_file}: no simulated episode")
 
     for line in notes:
         note(line)
+    memory_notes(memory_path)
     out.mkdir(parents=True, exist_ok=True)
     save_probmap(pm, out / f"{stem}.yaml", overwrite=overwrite)
     if sel is not None:
@@ -263,6 +277,11 @@ def search(world_yaml, priors, target, placements, index, output, start, seed, o
     overlays = ([sel] if sel is not None else []) + [{"start_xy": [x, y], "start_yaw": yaw}]
     plot_probmap(pm, world, out / "heatmap.png", overlays=overlays, sensor=config.sensor, overwrite=overwrite,
                  title=heatmap_title(pm, len(sel["best_segments"]) if sel else 0))
+    if record is not None and hm is not None:
+        import uuid
+
+        memory.append(memory_path, memory.record(hm.house, target, f"search#{uuid.uuid4().hex[:12]}", learned))
+        note(f"memory: appended the search to {memory_path}")
     note(f"wrote {out}/: {stem}.yaml, heatmap.png, goals.yaml" + (", episode.png, episode.json" if record else ""))
     if record:
         sys.stdout.write(dumps_record({k: v for k, v in record.items() if k != "path"}) + "\n")
@@ -315,14 +334,19 @@ def placements_for(world, path, targets, samples, seed):
 @protocol_opt
 @settings_options(multiple_planners=True)
 @start_opt
+@memory_opt
 @handle_errors
 def simulate(world_yaml, priors, placements, targets, samples, planners, seeds, jobs, scheduler, keep_path, trace_dir,
-             detector_model, images_dir, protocol, start, **kwargs):
+             detector_model, images_dir, protocol, start, memory_path, **kwargs):
     """Simulated searches: one JSON Lines record per episode on stdout.
 
     Each record: target, x, y, planner, profile, settings (the digest of the effective settings:
     `objsearch profile show`), seed, found, distance_m, time_s, coverage, viewpoints, segments,
     rooms_searched, spl (and first_room, shortest_m, success), in the order of the episodes.
+
+    With --memory FILE the episodes run in order in this process, each reading the house's memory
+    as the one before left it and appending what it learned (a lived-in house, docs/memory.md);
+    each record then says how many earlier searches it drew on (memory_searches).
 
     \b
     Examples:
@@ -338,7 +362,9 @@ def simulate(world_yaml, priors, placements, targets, samples, planners, seeds, 
     from objsearch.world import load_world
 
     # --trace is a folder this command creates (its parent must exist), never one of the inputs
-    refuse_outputs([], [world_yaml, priors, placements, kwargs.get("profile"), detector_model], folders=[trace_dir])
+    refuse_outputs([], [world_yaml, priors, placements, kwargs.get("profile"), detector_model], folders=[trace_dir],
+                   replaced=[memory_path])
+    jobs = _memory_jobs(memory_path, jobs, scheduler)
     profile = profile_for_planners(kwargs, planners)
     planners = list(planners) or [profile.planner]
     p = load_priors(priors)
@@ -381,7 +407,8 @@ def simulate(world_yaml, priors, placements, targets, samples, planners, seeds, 
     start_text = start if isinstance(start, str) else ",".join(map(str, start))
     jobs_list = engine.make_jobs([source], {source.key: pls}, planners, range(seeds), [start_text])
     settings = engine.Settings(priors, profile, in_room=protocol == "room", keep_path=keep_path or bool(trace_dir),
-                               cameras=cameras)
+                               cameras=cameras, memory=memory_path)
+    memory_notes(memory_path)
     done = [0]
 
     def on_record(rec):
@@ -402,6 +429,18 @@ def simulate(world_yaml, priors, placements, targets, samples, planners, seeds, 
         engine.run(jobs_list, settings, workers=jobs, scheduler=scheduler, on_record=on_record, ordered=True,
                    loaded={source.key: (world, pls)}, priors=p, on_start=note, client=client)
     _note_prior_gaps({world_yaml: world}, p)
+
+
+def _memory_jobs(memory_path, jobs, scheduler) -> int:
+    """With --memory the searches run one after the other in this process (each reads what the one
+    before appended): --scheduler is refused, --jobs above 1 is ignored with a note."""
+    if memory_path is None:
+        return jobs
+    if scheduler:
+        raise click.UsageError("--memory runs the searches in order in this process: it does not take --scheduler")
+    if jobs > 1:
+        note(f"note: --memory: the searches run in order in this process (--jobs {jobs} ignored)")
+    return 1
 
 
 def _trace(world, priors, rec, profile, folder, in_room=False):
@@ -451,12 +490,15 @@ def _trace(world, priors, rec, profile, folder, in_room=False):
 @click.option("--title", default=None, help="What the report's heading says the runs are [default: from --protocol].")
 @protocol_opt
 @settings_options(multiple_planners=True)
+@memory_opt
 @overwrite_opt
 @handle_errors
 def benchmark_cmd(worlds, priors, corpus_path, split, houses, allow_tuned, placement_files, planners, seeds, starts, jobs,
-                  scheduler, resume, output, report, title, protocol, overwrite, **kwargs):
+                  scheduler, resume, output, report, title, protocol, overwrite, memory_path, **kwargs):
     """Many searches (worlds x placements x planners x seeds x starts) in parallel, and summary
     tables laid out like the paper's Tables I and III, with distance and time distributions.
+    With --memory FILE the episodes run in order in this process, each house's searches reading and
+    appending to its memory (docs/memory.md).
 
     \b
     Example (docs/results.md itself is regenerated by benchmarks/results.sh):
@@ -474,7 +516,8 @@ def benchmark_cmd(worlds, priors, corpus_path, split, houses, allow_tuned, place
     log = [out_dir / "episodes.jsonl"]
     refuse_outputs([out_dir / f for f in ("summary.csv", "summary.md", "distributions.png", "per_house.png")]
                    + log * (not resume), inputs, overwrite or resume, folders=[out_dir],
-                   replaced=log * resume + [report])
+                   replaced=log * resume + [report, memory_path])
+    jobs = _memory_jobs(memory_path, jobs, scheduler)
 
     from objsearch import benchmark, engine
     from objsearch.corpus import holdout_check
@@ -507,7 +550,8 @@ def benchmark_cmd(worlds, priors, corpus_path, split, houses, allow_tuned, place
     client = engine.connect(scheduler)[0] if scheduler and todo else None  # before anything is written
     if resume:
         note(f"resume: {len(done)} of {len(jobs_list)} episodes already in {episodes_path}, {len(todo)} to run")
-    settings = engine.Settings(priors, profile, in_room=protocol == "room")
+    settings = engine.Settings(priors, profile, in_room=protocol == "room", memory=memory_path)
+    memory_notes(memory_path)
     out.mkdir(parents=True, exist_ok=True)
     with atomic_text(episodes_path, overwrite=True) as fh:  # the kept episodes, without a cut last line
         for r in done.values():

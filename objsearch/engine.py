@@ -91,6 +91,9 @@ class Settings:
     in_room: bool = False
     keep_path: bool = False
     cameras: dict | None = None  # target → ImageCamera (a real detector on images): run in this process
+    #: [beyond] a memory file (objsearch/memory.py): each episode reads it and appends what it learned,
+    #: so the episodes run in this process, in order
+    memory: str | None = None
 
 
 _WORLDS: OrderedDict = OrderedDict()
@@ -134,9 +137,23 @@ def run_job(job: Job, settings: Settings, loaded=None, priors=None) -> dict:
     pl = placements[job.placement]
     profile = settings.profile.with_planner(job.planner)
     cameras = settings.cameras or {}
-    rec = run_episode(world, priors if priors is not None else _priors(settings.priors), pl, profile.config,
+    priors = priors if priors is not None else _priors(settings.priors)
+    extra = {}
+    if settings.memory is not None:
+        from . import memory
+
+        house = memory_house(job.source)
+        hm = memory.for_search(world, priors, pl.target, profile.config, memory.read(settings.memory)[0], house)
+        extra = {"adjust": hm.adjust, "learned": {}}
+    rec = run_episode(world, priors, pl, profile.config,
                       profile.make_planner(), seed=job.seed, start=_start_spec(job.start), robot=profile.robot,
-                      in_room=settings.in_room, camera=cameras.get(pl.target))
+                      in_room=settings.in_room, camera=cameras.get(pl.target), **extra)
+    if settings.memory is not None:
+        import uuid
+
+        memory.append(settings.memory, memory.record(house, pl.target, f"{job.id}#{uuid.uuid4().hex[:12]}",
+                                                     extra["learned"]))
+        rec["memory_searches"] = len(hm.records)
     # after planner, as search's records have them (simulate's help lists them there)
     out = {}
     for k, v in rec.items():
@@ -149,6 +166,13 @@ def run_job(job: Job, settings: Settings, loaded=None, priors=None) -> dict:
     if not settings.keep_path:
         rec.pop("path", None)
     return {"episode": job.id, **rec}
+
+
+def memory_house(source: WorldSource) -> str:
+    """The house's name in a memory file: ``FOLDER/STEM`` of its world file, a generated house's key."""
+    from .memory import house_key
+
+    return house_key(source.world_file) if source.world_file else source.key
 
 
 def make_jobs(sources: Iterable[WorldSource], placements: dict, planners, seeds, starts) -> list[Job]:
@@ -174,7 +198,7 @@ def run(jobs: list[Job], settings: Settings, workers: int = 1, scheduler: str | 
         if client is not None:
             client.close()
         return
-    if (scheduler is None and workers <= 1) or settings.cameras:
+    if (scheduler is None and workers <= 1) or settings.cameras or settings.memory:
         loaded = loaded or {}
         for job in jobs:
             on_record(run_job(job, settings, loaded.get(job.source.key), priors))

@@ -50,8 +50,24 @@ class ProbMap:
 RANKS = ("prior", "mass")
 
 
+@dataclass(frozen=True)
+class Adjustment:
+    """[beyond] A per-house adjustment of eq. (1)-(2) (objsearch/memory.py, docs/method.md (M3)).
+
+    ``objects``: mapped object id → factor on its p(o_τ | o_s) (eq. 2's first line); ``floors``:
+    room id → factor on the room's background (eq. 2's second line); ``rooms``: room id → factor
+    on p(o_τ | l_j) when rooms are ranked by eq. (1) alone (``rank="prior"``; ranked by mass, the
+    room's mass already holds its objects' and floor's factors). A missing id has factor 1.
+    ``None`` instead of an Adjustment is eq. (1)-(2) untouched, bit for bit.
+    """
+
+    objects: dict = field(default_factory=dict)
+    floors: dict = field(default_factory=dict)
+    rooms: dict = field(default_factory=dict)
+
+
 def rank_rooms(world: World, priors: Priors, target: str, rank: str = "prior", calibration: str = "support",
-               background_scale: float = 1.0) -> list[RankedRoom]:
+               background_scale: float = 1.0, adjust: Adjustment | None = None) -> list[RankedRoom]:
     """Eq. (1): rooms sorted by p(o_τ | l_j), highest first; ties keep the world's room order.
 
     r* = argmax_j p(o_τ | l_j) is the first entry. Room types no source covers use the target's
@@ -61,13 +77,22 @@ def rank_rooms(world: World, priors: Priors, target: str, rank: str = "prior", c
     instead (:func:`room_mass`): p(o_τ | l_j) times what the room holds to put the target on, so a
     living room with a coffee table, a sofa and shelves outranks an exercise room of the same type
     prior, and a bare corridor of 2 m² is no first choice. ``mass`` then holds the share.
+
+    [beyond] ``adjust`` (a house's memory, (M3)): ranked by prior, each p(o_τ | l_j) is multiplied
+    by the room's factor; ranked by mass, each room's mass holds its objects' and floor's factors.
     """
     if rank not in RANKS:
         raise InputError(f"room_rank: expected one of {', '.join(RANKS)}, got {rank!r}")
     ranked = _rank_by_prior(world, priors, target)
     if rank == "prior":
+        if adjust is not None and adjust.rooms:
+            for r in ranked:
+                r.probability *= adjust.rooms.get(r.room_id, 1.0)
+            index = {r.id: k for k, r in enumerate(world.rooms)}
+            ranked.sort(key=lambda r: (-r.probability, index[r.room_id]))
         return ranked
-    masses = {r.room_id: room_mass(world, priors, target, r.room_id, r.probability, background_scale, calibration)
+    masses = {r.room_id: room_mass(world, priors, target, r.room_id, r.probability, background_scale, calibration,
+                                   adjust)
               for r in ranked}
     total = sum(masses.values())
     for r in ranked:
@@ -77,7 +102,7 @@ def rank_rooms(world: World, priors: Priors, target: str, rank: str = "prior", c
 
 
 def room_mass(world: World, priors: Priors, target: str, room_id: str, room_prior: float,
-              background_scale: float = 1.0, calibration: str = "support") -> float:
+              background_scale: float = 1.0, calibration: str = "support", adjust: Adjustment | None = None) -> float:
     """[beyond] Σ over room ``room_id``'s searchable cells of eq. (2)'s values before the room's
     normalisation: with ``calibration="support"`` p(o_τ | r)/p̄(o_τ) · Σ_P p(on s(P) | o_τ), the
     expected number of the target's placements the room's supports and floor hold, relative to
@@ -86,7 +111,8 @@ def room_mass(world: World, priors: Priors, target: str, room_id: str, room_prio
     support = world.searchable(room_id, window)
     if not support.any():
         return 0.0
-    raw, _, _ = _room_raw(world, priors, target, room_id, room_prior, background_scale, window, calibration, support)
+    raw, _, _ = _room_raw(world, priors, target, room_id, room_prior, background_scale, window, calibration, support,
+                          adjust)
     return float(raw[support].sum())
 
 
@@ -234,9 +260,15 @@ def gaussian_spread(values: np.ndarray, support: np.ndarray, sigma_px: float) ->
     return out
 
 
-def _room_raw(world, priors, target, room_id, room_prior, background_scale, window, calibration, support):
+def _room_raw(world, priors, target, room_id, room_prior, background_scale, window, calibration, support,
+              adjust=None, masses=None):
     """Eq. (2)'s values over ``window`` before normalisation (0 off ``support``), the mask of cells
-    that objects cover, and notices."""
+    that objects cover, and notices.
+
+    ``adjust`` (:class:`Adjustment`): the house memory's factors (M3) on each object's p(o_τ | o_s)
+    and on the room's background. ``masses``: a dict filled with each object's share of the sum
+    (object id → Σ_P f(o_s, P) p(o_τ | o_s) over the room's cells) and the background's
+    (``None`` → background × its cells), the generic masses π of (M1)."""
     notices = []
     f_sum = np.zeros(support.shape, dtype=np.float64)
     weighted = np.zeros(support.shape, dtype=np.float64)
@@ -253,11 +285,15 @@ def _room_raw(world, priors, target, room_id, room_prior, background_scale, wind
     else:
         background = background_scale * room_prior
         weights = object_weights(world, priors, target, background, near)
+    if adjust is not None:
+        background *= adjust.floors.get(room_id, 1.0)
     for k, (p_to, est) in zip(near, weights):
         obj, fp = world.objects[k], world.object_footprints[k]
         win, mask = fp.within(window)
         if not mask.any():
             continue
+        if adjust is not None and est is not None:
+            p_to = p_to * adjust.objects.get(obj.id, 1.0)
         if est is None:
             # a class the priors do not know says nothing: it is no o_s of eq. (2)'s sum, so where it
             # lies alone the second line holds (the background, not confidence x background)
@@ -267,9 +303,13 @@ def _room_raw(world, priors, target, room_id, room_prior, background_scale, wind
         f = mask * obj.confidence
         f_sum[win] += f
         weighted[win] += f * p_to
+        if masses is not None:
+            masses[obj.id] = masses.get(obj.id, 0.0) + float((f * p_to)[support[win]].sum())
     if unknown:
         notices.append(f"no object–object or support prior for {', '.join(sorted(unknown))}: their cells get the background value")
     raw = np.where(f_sum > 0, weighted, background) * support
+    if masses is not None:
+        masses[None] = float(background * (support & ~(f_sum > 0)).sum())
     return raw, f_sum > 0, notices
 
 
@@ -283,6 +323,7 @@ def room_probability(
     background_scale: float = 1.0,
     window: tuple[slice, slice] | None = None,
     calibration: str = "none",
+    adjust: Adjustment | None = None,
 ) -> tuple[np.ndarray, list[str]]:
     """Eq. (2): p(o_τ | P) over the cells of room ``room_id``, summing to 1 over the room.
 
@@ -302,7 +343,8 @@ def room_probability(
     ``"none"`` is the paper's eq. (2) as written. The room's cells
     are R(r) = :meth:`World.searchable`. Returns the map and a list of notices (fallbacks used).
     With ``window`` (:meth:`World.room_box`) the map covers that window only: the same values,
-    at the cost of the room rather than the map.
+    at the cost of the room rather than the map. [beyond] ``adjust``: a house memory's factors
+    (:class:`Adjustment`, (M3)); None is eq. (2) exactly.
 
     Examples
     --------
@@ -313,7 +355,8 @@ def room_probability(
         # computed over the room's box, the same values (the blur stays on the room's cells),
         # then put into a map of zeros that is touched only there
         box = world.room_box(room_id)
-        m, n = room_probability(world, priors, target, room_id, sigma_m, room_prior, background_scale, box, calibration)
+        m, n = room_probability(world, priors, target, room_id, sigma_m, room_prior, background_scale, box, calibration,
+                                adjust)
         out = map_zeros(world.map.data.shape)
         out[box] = m
         return out, n
@@ -323,7 +366,7 @@ def room_probability(
     if room_prior is None:
         room_prior = priors.object_room(target, world.room(room_id).type).probability
     raw, on_objects, notices = _room_raw(world, priors, target, room_id, room_prior, background_scale, window,
-                                         calibration, support)
+                                         calibration, support, adjust)
     return _normalised(world, raw, on_objects, support, sigma_m, room_id, notices), notices
 
 
@@ -352,6 +395,7 @@ def build_probmap(
     background_scale: float = 1.0,
     calibration: str = "none",
     rank: str = "prior",
+    adjust: Adjustment | None = None,
 ) -> tuple[ProbMap, list[str]]:
     """The probability map a search starts from: room r* by eq. (1) unless ``room_id`` is given
     (``rank``: how rooms are ranked, :func:`rank_rooms`).
@@ -361,10 +405,11 @@ def build_probmap(
     normalised over the house, each room's objects spread as in its own map. A room's share is
     thus p(o_τ | r) times what it holds to put the target on, and a small bare room is no hot spot
     (issue #29; before 0.3.0 each room summed to p(o_τ | r) / Σ_r' p(o_τ | r'), whatever its size).
+    [beyond] ``adjust``: a house memory's factors (:class:`Adjustment`, docs/memory.md).
     """
     if not (isinstance(sigma_m, (int, float)) and math.isfinite(sigma_m) and sigma_m >= 0):
         raise InputError(f"sigma_m: must be a non-negative number of metres, got {sigma_m!r}")
-    ranked = rank_rooms(world, priors, target, rank, calibration, background_scale)
+    ranked = rank_rooms(world, priors, target, rank, calibration, background_scale, adjust)
     notices = [f"{r.room_id} ({r.room_type}): no object–room count for the target, {r.fallback}" for r in ranked if r.fallback]
     # each room's map is computed over its own box (the blur stays inside the room), so the house
     # costs the sum of its rooms: linear in cells, not rooms x cells
@@ -378,8 +423,10 @@ def build_probmap(
             if not support.any():
                 notices.append(f"room {r.room_id!r} has no free cell: left out")
                 continue
-            raw, on_objects, n = _room_raw(world, priors, target, r.room_id, r.probability, background_scale, win,
-                                           calibration, support)
+            # eq. (1)'s number before the memory's room factor: the objects and floor carry it here
+            rp = r.probability / adjust.rooms.get(r.room_id, 1.0) if adjust is not None and rank == "prior" else r.probability
+            raw, on_objects, n = _room_raw(world, priors, target, r.room_id, rp, background_scale, win,
+                                           calibration, support, adjust)
             notices.extend(n)
             mass = float(raw[support].sum())
             parts.append((win, mass, _normalised(world, raw, on_objects, support, sigma_m, r.room_id, notices)))
@@ -392,7 +439,8 @@ def build_probmap(
         world.room(room)  # raises for an unknown id
         rp = next(r.probability for r in ranked if r.room_id == room)
         win = world.room_box(room, margin)
-        values[win], n = room_probability(world, priors, target, room, sigma_m, rp, background_scale, win, calibration)
+        values[win], n = room_probability(world, priors, target, room, sigma_m, rp, background_scale, win, calibration,
+                                          adjust)
         notices.extend(n)
     meta = {"sigma_m": sigma_m, "background_scale": background_scale, "calibration": calibration, "room_rank": rank,
             "priors": priors.path, "smoothing_alpha": priors.alpha}

@@ -219,10 +219,13 @@ class SearchLoop:
         # loop.found tells the outcome; every room is covered when it is False
 
     ``planner``: a planner object, or a registered planner's name (its default parameters).
+    ``adjust``: [beyond] a house memory's :class:`~objsearch.probmap.Adjustment` of eq. (1)-(2)
+    (objsearch/memory.py, (M3)); None, the default, is eq. (1)-(2) exactly.
     """
 
     def __init__(self, world, priors, target: str, config: SearchConfig, planner=None, rng=None,
-                 room: str | None = None, robot: RobotModel | None = None, oracle: tuple[float, float] | None = None):
+                 room: str | None = None, robot: RobotModel | None = None, oracle: tuple[float, float] | None = None,
+                 adjust=None):
         if planner is None or isinstance(planner, str):
             from .planners import make_planner
 
@@ -230,6 +233,7 @@ class SearchLoop:
         if getattr(planner, "prior", None) not in PRIORS:
             raise InputError(f"planner {getattr(planner, 'name', planner)!r}: prior: expected one of {', '.join(PRIORS)}")
         self.world, self.priors, self.target, self.config, self.planner = world, priors, target, config, planner
+        self.adjust = adjust
         self.robot = robot or RobotModel()
         self.rng = np.random.default_rng(rng)
         self.found = False
@@ -243,12 +247,12 @@ class SearchLoop:
             order = [room]
         elif self.oracle is not None:  # all mass in the target's room: it comes first
             at = world.room_at(*self.oracle)
-            order = [r.room_id for r in self._ranked(world, priors, target, config)]
+            order = [r.room_id for r in self._ranked(world, priors, target, config, adjust)]
             order = ([at.id] if at else []) + [r for r in order if not at or r != at.id]
             # joint rooms: the mass is in the target's room; the others (uniform maps) only after it
             self._room_p = {r: 1.0 if at and r == at.id else 1e-9 for r in order}
         elif planner.prior == "priors":
-            ranked = self._ranked(world, priors, target, config)
+            ranked = self._ranked(world, priors, target, config, adjust)
             order = [r.room_id for r in ranked]
             # joint rooms weigh each room's map by this: eq. (1), or the room's mass share (room_rank: mass)
             self._room_p = {r.room_id: r.probability if r.mass is None else r.mass for r in ranked}
@@ -268,10 +272,10 @@ class SearchLoop:
                 self.space(r)
 
     @staticmethod
-    def _ranked(world, priors, target, config):
+    def _ranked(world, priors, target, config, adjust=None):
         from .probmap import rank_rooms
 
-        return rank_rooms(world, priors, target, config.room_rank, config.calibration, config.background_scale)
+        return rank_rooms(world, priors, target, config.room_rank, config.calibration, config.background_scale, adjust)
 
     @property
     def plan_cuts(self) -> int:
@@ -307,7 +311,7 @@ class SearchLoop:
             elif self.planner.prior == "priors":
                 prob, _ = room_probability(self.world, self.priors, self.target, room_id, self.config.sigma_m,
                                            background_scale=self.config.background_scale, window=window,
-                                           calibration=self.config.calibration)
+                                           calibration=self.config.calibration, adjust=self.adjust)
             else:
                 m = self.world.searchable(room_id, window)
                 prob = m / m.sum()

@@ -148,17 +148,18 @@ def shortest_success_path(world, sensor, passable, start_cell, tx, ty, opaque) -
     return best
 
 
-def start_room(world, priors, target: str, room: str | None = None, config=None) -> str | None:
+def start_room(world, priors, target: str, room: str | None = None, config=None, adjust=None) -> str | None:
     """The room whose entrance an episode starts at, the same for every strategy: ``room`` (the
     paper's protocol), else eq. (1)'s first room that a robot can stand in (ranked as ``config``'s
     ``room_rank`` says; eq. (1) alone without a config). ``random`` searches its rooms in its own
-    shuffled order, but from this same pose, so that ratios compare like with like."""
+    shuffled order, but from this same pose, so that ratios compare like with like. ``adjust``: a
+    house memory's :class:`~objsearch.probmap.Adjustment` (the ranking it gives)."""
     if room is not None:
         return room
     from .probmap import rank_rooms
 
     ranked = rank_rooms(world, priors, target) if config is None else \
-        rank_rooms(world, priors, target, config.room_rank, config.calibration, config.background_scale)
+        rank_rooms(world, priors, target, config.room_rank, config.calibration, config.background_scale, adjust)
     return next((r.room_id for r in ranked if world.standable(r.room_id).any()), None)
 
 
@@ -245,13 +246,16 @@ class SimulatedBody:
 
 def run_episode(world, priors, placement: Placement, config: SearchConfig, planner=None, seed=0,
                 start="entrance", robot: RobotModel | None = None, trace: list | None = None,
-                in_room: bool = False, camera: ImageCamera | None = None) -> dict:
+                in_room: bool = False, camera: ImageCamera | None = None, adjust=None, learned: dict | None = None) -> dict:
     """One simulated search (:func:`objsearch.episode.run` on a :class:`SimulatedBody`); returns the
     episode's metrics record (and fills ``trace`` with one entry per look if given).
 
     ``planner``: a planner object or a registered name (objsearch/planners.py; default ``utility``).
     ``in_room``: the paper's protocol for Tables I-III: the search is confined to the room that holds
     the target and starts at that room's entrance (``start`` is then ignored unless it is a pose).
+    [beyond] ``adjust``: a house memory's :class:`~objsearch.probmap.Adjustment` of the priors
+    (objsearch/memory.py); ``learned``: a dict filled with what the search tells the memory
+    (:func:`objsearch.memory.learned`). Both None: the paper's search, bit for bit.
     """
     from . import episode
 
@@ -264,8 +268,8 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, plann
             raise InputError(f"placement ({placement.x:g}, {placement.y:g}) of {placement.target} lies in no room")
         room = r.id
     loop = SearchLoop(world, priors, placement.target, config, planner, rng=seed, room=room, robot=robot,
-                      oracle=(placement.x, placement.y))
-    x, y, yaw = start_pose(world, start, start_room(world, priors, placement.target, room, config))
+                      oracle=(placement.x, placement.y), adjust=adjust)
+    x, y, yaw = start_pose(world, start, start_room(world, priors, placement.target, room, config, adjust))
     start_cell = start_cell_of(world, x, y)
     body = SimulatedBody(world, placement, config, robot, (x, y, yaw), rng, camera)
     ell = shortest_success_path(world, config.sensor, body.passable, start_cell, placement.x, placement.y, body.opaque)
@@ -275,7 +279,19 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, plann
         trace.append(plain({"room": step.room, "viewpoint": step.viewpoint.record(), "segment": seg.q, "yaw": seg.yaw,
                             "detected": bool(detected), "x": pose[0], "y": pose[1]}))
 
-    episode.run(loop, body, on_look=on_look if trace is not None else None)
+    found_look = []
+
+    def look_hook(loop_, step, seg, detected, pose):
+        if trace is not None:
+            on_look(loop_, step, seg, detected, pose)
+        if detected:
+            found_look[:] = [(step, seg), pose]
+
+    episode.run(loop, body, on_look=look_hook if (trace is not None or learned is not None) else None)
+    if learned is not None:
+        from .memory import learned as what_was_learned
+
+        learned.update(what_was_learned(loop, *(found_look or [None, None])))
     if loop.s.rooms_searched:  # joint rooms may begin elsewhere than eq. (1)'s first room
         searched_first = loop.s.rooms_searched[0]
     dist = body.distance_m
