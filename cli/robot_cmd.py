@@ -8,7 +8,8 @@ import time
 
 import click
 
-from .options import (_non_negative, _positive, check_url, fail, handle_errors, parse_xy, priors_opt, profile_range,
+from .options import (_non_negative, _positive, check_url, fail, handle_errors, memory_notes, memory_opt, parse_xy,
+                      priors_opt, profile_range,
                       refuse_outputs, seed_type)
 from .search_cmd import _start, profile_from, settings_options
 
@@ -190,12 +191,13 @@ def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
               help="A PNG redrawn after every look: the updated map, the path, the segment looked at (watch it live).")
 @click.option("--seed", type=seed_type, default=0, show_default=True)
+@memory_opt
 @settings_options()
 @topic_options
 @handle_errors
 def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s, class_names_path, state_path, dry_run, from_xy,
                 auth_secret, pose_timeout_s, reconnect_timeout_s, max_reconnects, cafile, insecure, base_frame, plot_path,
-                seed, **kw):
+                seed, memory_path, **kw):
     """Run the search on a ROS 1 robot through rosbridge: one JSON line per event on stdout.
 
     Events: planned, goal_sent, reached, looked, detected, updated, room_covered, found, gave_up
@@ -203,7 +205,9 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
     detection_topic, interrupted, robot_failure). Exit codes: 0 found (also: --state holds a finished
     search), 3 not found after covering every room, 4 robot failure (connection, TLS, authentication,
     no pose, no move_base status, detection topic of the wrong type), 1 bad input, 2 usage,
-    130 interrupted (state saved). docs/robot.md has the details.
+    130 interrupted (state saved). docs/robot.md has the details. With --memory FILE the search
+    starts from what the house's memory knows and appends its outcome when it ends (found or not;
+    a search interrupted and resumed with --state is recorded once, when it ends: docs/memory.md).
 
     \b
     Example:
@@ -221,7 +225,7 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
     inputs = [world_yaml, priors, class_names_path, auth_secret, cafile, kw.get("profile")]
     # the state is read back and rewritten, the plot redrawn at every look: both may exist, neither
     # may be an input or the other one, and their folders must exist
-    refuse_outputs([], inputs, replaced=[state_path, plot_path])
+    refuse_outputs([], inputs, replaced=[state_path, plot_path, memory_path])
     if cafile and insecure:
         raise click.BadParameter("--cafile and --insecure exclude each other", param_hint="--insecure")
     if (cafile or insecure) and scheme != "wss":
@@ -275,6 +279,16 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
         check_loop_state(doc["loop"], SearchLoop(world, p, target, config, profile.make_planner(), rng=seed,
                                                  robot=timing), state_path)
         if doc["loop"].get("found") is True:  # a finished search: say what it found, move nothing
+            if memory_path is not None:  # and make sure the memory has it
+                from objsearch.memory import house_key
+                from objsearch.probmap import Adjustment
+                from objsearch.robot import memory_state, remember_finished
+
+                m = memory_state(doc, state_path)
+                loop = SearchLoop(world, p, target, config, profile.make_planner(), rng=seed, robot=timing,
+                                  adjust=Adjustment(**m["adjust"]) if m and m.get("adjust") else None)
+                loop.restore(doc["loop"])
+                remember_finished(memory_path, house_key(world_yaml), target, doc, loop)
             emit("found", resumed=True, looks=doc["loop"].get("looks"), **(doc.get("found_at") or {}))
             sys.exit(int(Exit.FOUND))
 
@@ -300,9 +314,12 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
             if dry_run:
                 x, y, yaw = robot.pose()
                 return _dry_run(world, p, target, profile, (x, y, yaw), emit, seed)
+            memory_notes(memory_path)
+            from objsearch.memory import house_key
+
             code = serve(world, p, target, config, robot, emit, state_path, look_s, threshold, detect_fn, seed,
                          on_update=_live_plot(world, target, config, plot_path) if plot_path else None, timing=timing,
-                         planner=profile.make_planner())
+                         planner=profile.make_planner(), memory_path=memory_path, house=house_key(world_yaml))
         except RobotError as exc:
             robot_failure(exc)
     finally:

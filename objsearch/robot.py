@@ -868,8 +868,56 @@ class RobotBody:
         return self._clock() - self._t0
 
 
+def memory_state(doc: dict | None, path) -> dict | None:
+    """The ``memory`` of a saved search ({search id, the Adjustment's factors or null}), checked;
+    None when the state has none (saved without --memory)."""
+    m = (doc or {}).get("memory")
+    if m is None:
+        return None
+    bad = lambda why: InputError(f"{path}: memory: {why} (a corrupt search state)")
+    if not isinstance(m, dict) or not isinstance(m.get("search"), str) or not m["search"]:
+        raise bad("expected {search, adjust}")
+    a = m.get("adjust")
+    if a is not None:
+        if not isinstance(a, dict):
+            raise bad("adjust: expected an object or null")
+        for key in ("objects", "floors", "rooms"):
+            d = a.get(key, {})
+            if not isinstance(d, dict) or not all(isinstance(k, str) and isinstance(v, (int, float)) and not
+                                                  isinstance(v, bool) and 0 <= v < float("inf") for k, v in d.items()):
+                raise bad(f"adjust.{key}: expected {{id: factor >= 0}}")
+    return m
+
+
+def remember(memory_path, house, target, search_id, fields) -> bool:
+    """Append a finished search to the house's memory unless it is there already (a resumed
+    search that had been recorded); returns whether it was appended."""
+    from . import memory
+
+    if any(r.search == search_id for r in memory.read(memory_path)[0]):
+        return False
+    memory.append(memory_path, memory.record(house, target, search_id, fields))
+    return True
+
+
+def remember_finished(memory_path, house, target, doc, loop) -> bool:
+    """A state that holds a finished search, given again: make sure the memory has it (a run
+    stopped between saving the state and appending). The finding look is not in the state: the
+    record says where the robot stood, with no support."""
+    m = memory_state(doc, memory_path)
+    if m is None:
+        return False
+    from .memory import learned
+
+    fields = learned(loop)
+    at = doc.get("found_at") or {}
+    fields.update(found=True, shares={}, at={"x": float(at.get("x", 0.0)), "y": float(at.get("y", 0.0)),
+                                             "yaw": float(at.get("yaw", 0.0)), "room": loop.room, "support": None})
+    return remember(memory_path, house, target, m["search"], fields)
+
+
 def serve(world, priors, target, config, bridge, emit, state_path=None, look_s=1.0, threshold=0.5,
-          detect_fn=None, seed=0, on_update=None, timing=None, planner=None) -> Exit:
+          detect_fn=None, seed=0, on_update=None, timing=None, planner=None, memory_path=None, house=None) -> Exit:
     """Run a whole search on a robot; returns the outcome. ``emit(kind, **fields)`` gets every event.
 
     ``bridge`` offers ``pose()``, ``go_to()``, ``detections()``, ``cancel()``, ``publish_map()`` and
@@ -879,16 +927,34 @@ def serve(world, priors, target, config, bridge, emit, state_path=None, look_s=1
     robot's :class:`~objsearch.search.RobotModel` (speeds, time per look) for the rate planners.
     ``planner``: a planner object or name (objsearch/planners.py; default the paper's ``utility``).
     The search itself is :func:`objsearch.episode.run`, the simulator's driver too.
+
+    ``memory_path``: [beyond] the house's memory (objsearch/memory.py; ``house`` its name there):
+    the search starts from the posterior it gives, and its outcome (found or not) is appended when
+    it ends. The search's id and the adjustment it started from are saved in the state, so a
+    resumed search continues from the same map and is recorded once, when it ends.
     """
     from . import episode
-    from .probmap import build_probmap
+    from .probmap import Adjustment, build_probmap
     from .search import SearchLoop
 
-    loop = SearchLoop(world, priors, target, config, planner, rng=seed, robot=timing)
     identity = state_identity(world, target)
+    doc = load_state(state_path, identity) if state_path and os.path.exists(state_path) else None
+    mem = None
+    if memory_path is not None:
+        import uuid
+
+        from . import memory
+
+        mem = memory_state(doc, state_path)
+        if mem is None:  # a new search (or a state saved without --memory): the memory as it is now
+            hm = memory.for_search(world, priors, target, config, memory.read(memory_path)[0], house)
+            a = hm.adjust
+            mem = {"search": uuid.uuid4().hex[:16],
+                   "adjust": None if a is None else {"objects": a.objects, "floors": a.floors, "rooms": a.rooms}}
+    adjust = None if mem is None or mem["adjust"] is None else Adjustment(**mem["adjust"])
+    loop = SearchLoop(world, priors, target, config, planner, rng=seed, robot=timing, adjust=adjust)
     found_at = None
-    if state_path and os.path.exists(state_path):
-        doc = load_state(state_path, identity)
+    if doc is not None:
         check_loop_state(doc["loop"], loop, state_path)
         try:
             loop.restore(doc["loop"])
@@ -896,6 +962,8 @@ def serve(world, priors, target, config, bridge, emit, state_path=None, look_s=1
             raise InputError(f"{state_path}: loop: a corrupt search state ({type(exc).__name__}: {exc})") from None
         if loop.found:  # a finished search: say what it found, move nothing
             found_at = doc.get("found_at") or {}
+            if memory_path is not None:
+                remember_finished(memory_path, house, target, doc, loop)
             emit("found", resumed=True, looks=loop.s.looks, **found_at)
             return Exit.FOUND
         emit("resumed", looks=loop.s.looks, room=loop.room)
@@ -904,7 +972,8 @@ def serve(world, priors, target, config, bridge, emit, state_path=None, look_s=1
         nonlocal found_at
         found_at = at or found_at
         if state_path:
-            save_state(state_path, loop, {**identity, **({"found_at": found_at} if found_at else {})})
+            save_state(state_path, loop, {**identity, **({"found_at": found_at} if found_at else {}),
+                                          **({"memory": mem} if mem is not None else {})})
 
     def handler(signum, frame):
         raise Interrupted(signum)
@@ -915,20 +984,29 @@ def serve(world, priors, target, config, bridge, emit, state_path=None, look_s=1
         bridge.publish_markers(rosmsg.marker_array([step.viewpoint], step.viewpoint.id, step.segments,
                                                   config.sensor.d_max_m))
 
+    found_look = []
+
     def on_look(loop_, step, seg, detected, pose):
+        if detected:
+            found_look[:] = [(step, seg), pose]
         if on_update is not None:
             on_update(loop_, body.path, step.viewpoint, seg, detected)
 
     old = {s: signal.signal(s, handler) for s in (signal.SIGTERM, signal.SIGINT)}
     try:
         try:
-            house, _ = build_probmap(world, priors, target, all_rooms=True, sigma_m=config.sigma_m,
-                                     background_scale=config.background_scale, calibration=config.calibration,
-                                     rank=config.room_rank)
-            bridge.publish_map(rosmsg.occupancy_grid(house.values, world.map.info))
+            house_map, _ = build_probmap(world, priors, target, all_rooms=True, sigma_m=config.sigma_m,
+                                         background_scale=config.background_scale, calibration=config.calibration,
+                                         rank=config.room_rank, adjust=adjust)
+            bridge.publish_map(rosmsg.occupancy_grid(house_map.values, world.map.info))
         except Exception:  # visualisation must never stop a search
             pass
         outcome = episode.run(loop, body, emit, checkpoint, on_look, on_plan)
+        if mem is not None:  # the search is over (found, or every room covered): the memory learns it
+            from .memory import learned
+
+            if remember(memory_path, house, target, mem["search"], learned(loop, *(found_look or [None, None]))):
+                emit("remembered", memory=str(memory_path), search=mem["search"], found=bool(outcome.found))
         return Exit.FOUND if outcome.found else Exit.NOT_FOUND
     except Interrupted as exc:
         bridge.cancel()

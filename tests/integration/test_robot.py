@@ -635,3 +635,40 @@ def test_no_status_and_no_pose_cancels_the_goal():
     r = _still_robot(pose_timeout_s=0.4)
     with pytest.raises(RobotError, match="no pose .* and no status"):
         r.go_to(1.0, 2.0, 0.0)
+
+
+def test_memory_records_a_robot_search_once_also_when_interrupted_and_resumed(sim, tmp_path):
+    """serve-robot --memory: an interrupted search appends nothing, its resumed run appends it
+    once when it ends, and giving the finished state again does not count it twice."""
+    from objsearch import memory
+
+    s = sim()
+    state, mem = tmp_path / "s.json", tmp_path / "house.memory.jsonl"
+    p = subprocess.Popen(CLI + ["serve-robot", str(EXAMPLE), "--target", "cup", "--bridge", s.url, "--profile", "paper",
+                                "--priors", str(robot_priors()), "--state", str(state), "--memory", str(mem)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    for line in p.stdout:
+        if json.loads(line)["event"] == "goal_sent":
+            p.send_signal(signal.SIGTERM)
+            break
+    _, err = p.communicate(timeout=20)
+    assert p.returncode == 130, err
+    assert memory.read(mem) == ([], [])  # interrupted: not over, nothing learned yet
+    search_id = json.loads(state.read_text())["memory"]["search"]
+    code, ev, err = serve(s.url, "--state", str(state), "--memory", str(mem))
+    assert code == 0 and kinds(ev)[0] == "resumed", err
+    assert kinds(ev)[-2:] == ["found", "remembered"]
+    (rec,), warnings = memory.read(mem)
+    assert warnings == [] and rec.search == search_id and rec.found and rec.target == "cup"
+    assert rec.house == "small_house/world" and rec.at["room"] == "dining_room"  # placement 0: the dining table
+    assert rec.shares and abs(sum(rec.shares.values()) - 1) < 1e-3
+    code, ev, err = serve("ws://127.0.0.1:1", "--state", str(state), "--memory", str(mem))  # finished: no robot needed
+    assert code == 0 and ev[-1]["event"] == "found"
+    assert len(memory.read(mem)[0]) == 1
+    # the next search of the cup starts from the memory: the dining room's table gains weight
+    s2 = sim()
+    code, ev, err = serve(s2.url, "--state", str(tmp_path / "s2.json"), "--memory", str(mem))
+    assert code == 0, err
+    saved = json.loads((tmp_path / "s2.json").read_text())["memory"]
+    assert saved["search"] != search_id and saved["adjust"]["rooms"]["dining_room"] > 1
+    assert len(memory.read(mem)[0]) == 2

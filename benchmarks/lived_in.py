@@ -1,0 +1,156 @@
+"""A lived-in house: does the memory of past searches (objsearch/memory.py) shorten the next ones?
+
+Each (house, target) gets a seeded sequence of N placements: the first drawn afresh from the generic
+distribution (a mapped support chosen by ProcTHOR's placement statistics, P(target | on c), a random
+cell of its footprint: ``simulation.sample_placements``), each next one the previous with
+probability p_stay, else drawn afresh. The sequence is searched twice with the default profile:
+with a memory (search n reads what searches 1..n-1 appended, exactly as ``simulate --memory``
+does) and without (the memoryless default). Both arms use seed 0 for every search (the detector's
+draws), so a pair differs only by the memory; a memoryless search of a placement seen before is
+not run again.
+
+Reported: distance of search k with memory / without, for k = 1, 5, 10, 20 and over searches
+6-N, as the ratio of sums over houses with a 95 % house-clustered bootstrap interval.
+
+    python benchmarks/lived_in.py --tune             # the half-life on the tune split's houses
+    python benchmarks/lived_in.py                    # the report: example house + test-split houses
+
+Sizes are small so that it runs on one or two loaded cores (see docs/memory.md for the timings).
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+P_STAY = (0.0, 0.5, 0.8)
+KS = (1, 5, 10, 20)
+
+
+def sequence(world, receptacles, target, n, p_stay, seed):
+    """N placements of ``target``: the first fresh, each next the previous with probability p_stay."""
+    from objsearch.simulation import sample_placements
+
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(n):
+        if out and rng.random() < p_stay:
+            out.append(out[-1])
+        else:
+            out.append(sample_placements(world, receptacles, target, 1, rng)[0])
+    return out
+
+
+def _load(key):
+    from objsearch.corpus import default_cache, load_corpus
+    from objsearch.world import load_world
+
+    if key == "example":
+        return "small_house/world", load_world(ROOT / "examples/small_house/world.yaml")
+    split, name = key.split(":", 1)
+    spec = next(s for s in load_corpus(ROOT / "corpora/default.yaml").worlds(split) if s.key == name)
+    return spec.key, spec.load(default_cache())[0]
+
+
+def run_task(task):
+    """One (house, target, p_stay) sequence: distances with memory for each half-life, and without."""
+    from objsearch import memory
+    from objsearch.housegen import table
+    from objsearch.priors import load_priors
+    from objsearch.profile import load_profile
+    from objsearch.simulation import run_episode
+
+    key, target, p_stay, n, half_lives, seed = task
+    house, world = _load(key)
+    priors, prof = load_priors(None), load_profile("default")
+    seq = sequence(world, table()["receptacles"], target, n, p_stay, [seed, int(p_stay * 100)])
+    base, cache = [], {}
+    for pl in seq:
+        if (pl.x, pl.y) not in cache:
+            cache[(pl.x, pl.y)] = run_episode(world, priors, pl, prof.config, prof.make_planner(), seed=0,
+                                              robot=prof.robot)["distance_m"]
+        base.append(cache[(pl.x, pl.y)])
+    with_memory = {}
+    for h in half_lives:
+        records, dist = [], []
+        for i, pl in enumerate(seq):
+            hm = memory.for_search(world, priors, target, prof.config, records, house, half_life=h)
+            learned = {}
+            r = run_episode(world, priors, pl, prof.config, prof.make_planner(), seed=0, robot=prof.robot,
+                            adjust=hm.adjust, learned=learned)
+            records.append(memory.record(house, target, f"{i}", learned, time="2026-01-01T00:00:00Z"))
+            dist.append(r["distance_m"])
+        with_memory[h] = dist
+    return {"key": key, "target": target, "p_stay": p_stay, "base": base, "memory": with_memory}
+
+
+def ratios(results, h, ks=KS, n_boot=2000, seed=0):
+    """{label: (ratio, lo, hi)} of Σ distance with memory / Σ without, at each search k, houses resampled."""
+    from objsearch.benchmark import cluster_bootstrap
+
+    houses = sorted({r["key"] for r in results})
+    out = {}
+    windows = [(f"search {k}", slice(k - 1, k)) for k in ks] + [("searches 6-20", slice(5, 20))]
+    for label, sl in windows:
+        a = np.array([sum(sum(r["memory"][h][sl]) for r in results if r["key"] == k) for k in houses])
+        b = np.array([sum(sum(r["base"][sl]) for r in results if r["key"] == k) for k in houses])
+        boot = cluster_bootstrap(a, b, n_boot, seed)
+        lo, hi = np.nanpercentile(boot, [2.5, 97.5])
+        out[label] = (a.sum() / b.sum() if b.sum() > 0 else float("nan"), lo, hi)
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tune", action="store_true", help="Set the half-life on the tune split's houses.")
+    ap.add_argument("--houses", type=int, default=3, help="Generated houses of the split.")
+    ap.add_argument("--targets", default="cup,book")
+    ap.add_argument("--searches", type=int, default=20)
+    ap.add_argument("--half-lives", default=None,
+                    help="Comma-separated half-lives to run [default: 1,4 with --tune, memory.DEFAULT_HALF_LIFE without].")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--save", default=None, help="Also write the per-search distances here (JSON).")
+    a = ap.parse_args()
+    from objsearch import memory
+    from objsearch.corpus import load_corpus
+
+    split = "tune" if a.tune else "test"
+    keys = [f"{split}:{s.key}" for s in load_corpus(ROOT / "corpora/default.yaml").worlds(split, a.houses)
+            if s.generated]
+    if not a.tune:
+        keys.append("example")
+    hls = [float(x) for x in (a.half_lives or ("1,4" if a.tune else str(memory.DEFAULT_HALF_LIFE))).split(",")]
+    tasks = [(k, t, p, a.searches, hls, 0) for k in keys for t in a.targets.split(",") for p in P_STAY]
+    t0 = time.time()
+    with mp.get_context("fork").Pool(a.jobs) as pool:
+        results = []
+        for r in pool.imap_unordered(run_task, tasks):
+            results.append(r)
+            print(f"# {len(results)}/{len(tasks)} {r['key']} {r['target']} p_stay {r['p_stay']}: "
+                  f"{time.time() - t0:.0f} s", file=sys.stderr, flush=True)
+    if a.save:
+        import json
+
+        Path(a.save).write_text(json.dumps({"args": vars(a), "results": results}))
+    print(f"{split} split: {len(keys)} houses ({', '.join(k.split(':')[-1] for k in keys)}), targets {a.targets}, "
+          f"{a.searches} searches per sequence, one sequence per (house, target, p_stay); {time.time() - t0:.0f} s "
+          f"with {a.jobs} processes\n")
+    head = ["p_stay", "half-life"] + [f"search {k}" for k in KS] + ["searches 6-20"]
+    print("| " + " | ".join(head) + " |")
+    print("|" + "---|" * len(head))
+    for h in hls:
+        for p in P_STAY:
+            rs = ratios([r for r in results if r["p_stay"] == p], h)
+            print(f"| {p:g} | {h:g} | " + " | ".join(f"{v:.2f} [{lo:.2f}, {hi:.2f}]" for v, lo, hi in rs.values()) + " |")
+    mean_base = {p: np.mean([np.mean(r["base"]) for r in results if r["p_stay"] == p]) for p in P_STAY}
+    print("\nmean memoryless distance per search [m]: " + ", ".join(f"p_stay {p:g}: {v:.1f}" for p, v in mean_base.items()))
+
+
+if __name__ == "__main__":
+    main()
