@@ -69,6 +69,8 @@ SLOW = {
                                                        "it small",
     ("docs/tuning.md", "objsearch tune-beta"): "17 betas x 18 placements x 4 seeds; --betas and --seeds are "
                                               "the fit itself, not its size",
+    ("docs/memory.md", "benchmarks/lived_in.py"): "sequences of 20 searches per house, target and p_stay, with "
+                                                 "and without memory: minutes even at --houses 1",
     # 28 IPA maps take about 5 minutes; one map shows the script runs
     ("docs/world-init.md", "benchmarks/segmentation.py"): {"--maps": "Freiburg52_scan"},
 }
@@ -77,7 +79,7 @@ PLACEHOLDERS = {"COMMAND"}
 #: commands the docs name that cli/main.py may not register yet: checked once it does
 UNREGISTERED: dict = {}
 #: options that take a path the command writes: what follows them need not exist
-OUTPUT_OPTS = {"-o", "--output", "--plot", "--report", "--state", "--summary"}
+OUTPUT_OPTS = {"-o", "--output", "--plot", "--report", "--state", "--summary", "--memory", "--save"}
 #: repository files a block may read
 REPO_PATH = re.compile(r"^(examples|tests|corpora|priors|benchmarks)/\S+\.(py|sh|yaml|json|pgm)$")
 
