@@ -66,28 +66,33 @@ def run_task(task):
     from objsearch.profile import load_profile
     from objsearch.simulation import run_episode
 
-    key, target, p_stay, n, half_lives, seed = task
+    key, target, p_stay, n, arms, seed, known = task
     house, world = _load(key)
     priors, prof = load_priors(None), load_profile("default")
     seq = sequence(world, table()["receptacles"], target, n, p_stay, [seed, int(p_stay * 100)])
     base, cache = [], {}
-    for pl in seq:
+    for pl in seq if known is None else []:
         if (pl.x, pl.y) not in cache:
             cache[(pl.x, pl.y)] = run_episode(world, priors, pl, prof.config, prof.make_planner(), seed=0,
                                               robot=prof.robot)["distance_m"]
         base.append(cache[(pl.x, pl.y)])
+    base = base if known is None else known
     with_memory = {}
-    for h in half_lives:
+    for h, habitual in arms:
         records, dist = [], []
         for i, pl in enumerate(seq):
-            hm = memory.for_search(world, priors, target, prof.config, records, house, half_life=h)
+            hm = memory.for_search(world, priors, target, prof.config, records, house, half_life=h, habitual=habitual)
             learned = {}
             r = run_episode(world, priors, pl, prof.config, prof.make_planner(), seed=0, robot=prof.robot,
                             adjust=hm.adjust, learned=learned)
             records.append(memory.record(house, target, f"{i}", learned, time="2026-01-01T00:00:00Z"))
             dist.append(r["distance_m"])
-        with_memory[h] = dist
+        with_memory[arm_name(h, habitual)] = dist
     return {"key": key, "target": target, "p_stay": p_stay, "base": base, "memory": with_memory}
+
+
+def arm_name(h, habitual) -> str:
+    return f"h={h:g}" + (", habit" if habitual else "")
 
 
 def ratios(results, h, ks=KS, n_boot=2000, seed=0):
@@ -116,7 +121,17 @@ def main():
                     help="Comma-separated half-lives to run [default: 1,4 with --tune, memory.DEFAULT_HALF_LIFE without].")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--save", default=None, help="Also write the per-search distances here (JSON).")
+    ap.add_argument("--habit", default="both", choices=["on", "off", "both"],
+                    help="(M4), learning how habitual the target is: on, off, or both as two arms.")
+    ap.add_argument("--base", default=None,
+                    help="A --save file of an earlier run of the same houses, targets and searches: reuse its "
+                         "memoryless distances (the sequences are seeded, so they are the same searches).")
+    ap.add_argument("--report", nargs="+", default=None, metavar="SAVED",
+                    help="Print the tables of these --save files (merged) and run nothing.")
     a = ap.parse_args()
+    if a.report:
+        report(load_results(a.report))
+        return
     from objsearch import memory
     from objsearch.corpus import load_corpus
 
@@ -126,7 +141,15 @@ def main():
     if not a.tune:
         keys.append("example")
     hls = [float(x) for x in (a.half_lives or ("1,4" if a.tune else str(memory.DEFAULT_HALF_LIFE))).split(",")]
-    tasks = [(k, t, p, a.searches, hls, 0) for k in keys for t in a.targets.split(",") for p in P_STAY]
+    habits = {"on": [True], "off": [False], "both": [False, True]}[a.habit]
+    arms = [(h, b) for h in hls for b in habits]
+    known = {}
+    if a.base:
+        import json
+
+        known = {(r["key"], r["target"], r["p_stay"]): r["base"] for r in json.loads(Path(a.base).read_text())["results"]}
+    tasks = [(k, t, p, a.searches, arms, 0, known.get((k, t, p))) for k in keys for t in a.targets.split(",")
+             for p in P_STAY]
     t0 = time.time()
     with mp.get_context("fork").Pool(a.jobs) as pool:
         results = []
@@ -141,16 +164,42 @@ def main():
     print(f"{split} split: {len(keys)} houses ({', '.join(k.split(':')[-1] for k in keys)}), targets {a.targets}, "
           f"{a.searches} searches per sequence, one sequence per (house, target, p_stay); {time.time() - t0:.0f} s "
           f"with {a.jobs} processes\n")
-    head = ["p_stay", "half-life"] + [f"search {k}" for k in KS] + ["searches 6-20"]
+    report(results)
+
+
+def report(results):
+    """The Markdown table of :func:`ratios` for every arm and p_stay, and the memoryless means."""
+    head = ["p_stay", "memory"] + [f"search {k}" for k in KS] + ["searches 6-20"]
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
-    for h in hls:
+    for arm in dict.fromkeys(k for r in results for k in r["memory"]):
         for p in P_STAY:
-            rs = ratios([r for r in results if r["p_stay"] == p], h)
-            print(f"| {p:g} | {h:g} | " + " | ".join(f"{v:.2f} [{lo:.2f}, {hi:.2f}]" for v, lo, hi in rs.values()) + " |")
+            rs = ratios([r for r in results if r["p_stay"] == p], arm)
+            print(f"| {p:g} | {arm} | " + " | ".join(f"{v:.2f} [{lo:.2f}, {hi:.2f}]" for v, lo, hi in rs.values()) + " |")
     mean_base = {p: np.mean([np.mean(r["base"]) for r in results if r["p_stay"] == p]) for p in P_STAY}
     print("\nmean memoryless distance per search [m]: " + ", ".join(f"p_stay {p:g}: {v:.1f}" for p, v in mean_base.items()))
 
+
+def load_results(paths):
+    """The results of --save files, merged per (house, target, p_stay); arms named as :func:`arm_name`
+    (files of the first version named them by the half-life alone: no habit)."""
+    import json
+
+    merged = {}
+    for path in paths:
+        for r in json.loads(Path(path).read_text())["results"]:
+            mem = {}
+            for k, v in r["memory"].items():
+                try:
+                    mem[arm_name(float(k), False)] = v
+                except ValueError:
+                    mem[k] = v
+            key = (r["key"], r["target"], r["p_stay"])
+            if key in merged:
+                merged[key]["memory"].update(mem)
+            else:
+                merged[key] = {**r, "memory": mem}
+    return list(merged.values())
 
 if __name__ == "__main__":
     main()

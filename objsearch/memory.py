@@ -17,7 +17,10 @@ search of that target in that house starts from a posterior instead of the gener
 (M3) p_k = Π_i μ_ik^w_i · (α_k + n_k) / Z, and the heat map of eq. (1)-(2) is built as before with
      each object's p(o_τ | o_s), and each room's background, multiplied by F_k = p_k / π_k
      (:class:`objsearch.probmap.Adjustment`); ranked by eq. (1) alone, a room's p(o_τ | l_j) is
-     multiplied by Σ_{k in room} p_k / Σ_{k in room} π_k.
+     multiplied by Σ_{k in room} p_k / Σ_{k in room} π_k;
+(M4) how habitual the target is, ŝ (:func:`habit`), learned from consecutive finds: (M3)'s
+     (α_k + n_k) / (A + N) is mixed with the generic π_k as ŝ · … + (1 − ŝ) · π_k, so a target that
+     is put anywhere gets the generic priors back (:data:`DEFAULT_HABIT`).
 
 Without a memory nothing changes: the search is built with ``adjust=None``, which is eq. (1)-(2)
 bit for bit. An empty memory gives F_k = 1 exactly.
@@ -44,6 +47,10 @@ from .errors import InputError
 DEFAULT_HALF_LIFE = 2.0
 #: A of (M1): the generic priors weigh as much as this many finds
 DEFAULT_STRENGTH = 1.0
+#: (M4): learn from the memory how habitual the target is (True), or take it as always habitual (False)
+DEFAULT_HABIT = True
+#: (M4)'s grid of stay probabilities s (uniform prior)
+HABIT_GRID = tuple(i / 20 for i in range(21))
 #: the record format's version (the ``memory`` field)
 VERSION = 1
 FLOOR = "floor:"  # a room's floor category is "floor:ROOM_ID"
@@ -284,10 +291,49 @@ def summary(records: list[Record], half_life: float = DEFAULT_HALF_LIFE) -> list
 # The posterior
 
 
+def habit(generic: dict, records: list[Record], half_life: float = DEFAULT_HALF_LIFE) -> float:
+    """(M4): ŝ, the posterior mean of the probability s that the target stays where it was last found.
+
+    Each pair of consecutive finds (i, j) is a transition whose likelihood is s · L_stay + (1 − s) ·
+    L_fresh, L_stay = Σ_k s_ik s_jk (found again where it was), L_fresh = Σ_k π_k s_jk (placed afresh
+    by the generic priors); its log-likelihood is weighted by w_j of (M2). Uniform prior on s over
+    :data:`HABIT_GRID`. With no transition yet ŝ = 1/2.
+
+    Examples
+    --------
+    π = (0.5, 0.5), finds on a then a, w = 1: L_stay = 1, L_fresh = 1/2, so the posterior is ∝
+    (1 + s) / 2 and ŝ = Σ s(1 + s) / Σ (1 + s) over the grid = 17.675 / 31.5 = 0.5611 (tests/test_memory.py).
+    """
+    import numpy as np
+
+    w = weights(records, half_life)
+    grid = np.array(HABIT_GRID)
+    logp = np.zeros_like(grid)
+    prev, transitions = None, 0
+    for wi, r in zip(w, records):
+        if not r.found or not r.shares:
+            continue
+        if prev is not None:
+            stay = sum(prev.get(k, 0.0) * s for k, s in r.shares.items())
+            fresh = sum(generic.get(k, 0.0) * s for k, s in r.shares.items())
+            with np.errstate(divide="ignore"):
+                logp += wi * np.log(grid * stay + (1 - grid) * fresh)
+            transitions += 1
+        prev = r.shares
+    if not transitions or not np.isfinite(logp).any():
+        return 0.5
+    post = np.exp(logp - logp[np.isfinite(logp)].max())
+    post[~np.isfinite(post)] = 0.0
+    return float((grid * post).sum() / post.sum())
+
+
 def posterior(generic: dict, records: list[Record], half_life: float = DEFAULT_HALF_LIFE,
-              strength: float = DEFAULT_STRENGTH) -> dict:
+              strength: float = DEFAULT_STRENGTH, habitual: bool | None = None) -> dict:
     """(M1)-(M3): p_k = Π_i μ_ik^w_i · (A π_k + n_k) / Z over the categories of ``generic``
     ({category: π_k}, Σ π = 1); ``records``: one house's searches of one target, in order.
+    (M4), with ``habitual`` (default :data:`DEFAULT_HABIT`): p_k = Π_i μ_ik^w_i · [ŝ (A π_k + n_k) /
+    (A + N) + (1 − ŝ) π_k] / Z, N = Σ_k n_k, ŝ = :func:`habit`: a target that is not kept in one
+    place (ŝ → 0) gets the generic priors back.
 
     Categories a record names that ``generic`` lacks (an object since removed from the map) are
     ignored. A find that names none of the house's categories adds nothing.
@@ -299,6 +345,7 @@ def posterior(generic: dict, records: list[Record], half_life: float = DEFAULT_H
     """
     if not (strength > 0):
         raise InputError(f"memory: strength: must be positive, got {strength!r}")
+    habitual = DEFAULT_HABIT if habitual is None else habitual
     w = weights(records, half_life)
     score = {k: strength * p for k, p in generic.items()}
     factor = dict.fromkeys(generic, 1.0)
@@ -311,6 +358,10 @@ def posterior(generic: dict, records: list[Record], half_life: float = DEFAULT_H
             for k, mu in r.looked.items():
                 if k in factor:
                     factor[k] *= max(mu, 1e-12) ** wi
+    if habitual:
+        s = habit(generic, records, half_life)
+        total = sum(score.values())
+        score = {k: s * v / total + (1 - s) * generic[k] for k, v in score.items()}
     raw = {k: factor[k] * score[k] for k in generic}
     z = sum(raw.values())
     return {k: v / z for k, v in raw.items()} if z > 0 else dict(generic)
@@ -359,7 +410,8 @@ class HouseMemory:
 
 
 def for_search(world, priors, target: str, config, records: list[Record], house: str,
-               half_life: float = DEFAULT_HALF_LIFE, strength: float = DEFAULT_STRENGTH) -> HouseMemory:
+               half_life: float = DEFAULT_HALF_LIFE, strength: float = DEFAULT_STRENGTH,
+               habitual: bool | None = None) -> HouseMemory:
     """The memory of ``house`` and ``target`` among ``records`` as a search's priors (M1)-(M3)."""
     from .probmap import Adjustment
 
@@ -367,7 +419,7 @@ def for_search(world, priors, target: str, config, records: list[Record], house:
     generic, room_of = generic_masses(world, priors, target, config)
     if not mine or not generic:
         return HouseMemory(house, target, mine, generic, room_of, dict(generic), None)
-    post = posterior(generic, mine, half_life, strength)
+    post = posterior(generic, mine, half_life, strength, habitual)
     objects, floors, num, den = {}, {}, {}, {}
     for k, pi in generic.items():
         f = post[k] / pi if pi > 0 else 1.0

@@ -33,10 +33,10 @@ def rec(found=True, shares=None, looked=None, target="cup", house="h", search=No
 
 def test_posterior_two_supports_one_find_by_hand():
     # π = (0.25, 0.75), A = 1, one find on a (w = 1): p = ((0.25 + 1) / 2, 0.75 / 2)
-    p = memory.posterior({"a": 0.25, "b": 0.75}, [rec(shares={"a": 1.0})], half_life=2.0, strength=1.0)
+    p = memory.posterior({"a": 0.25, "b": 0.75}, [rec(shares={"a": 1.0})], half_life=2.0, strength=1.0, habitual=False)
     assert p == pytest.approx({"a": 0.625, "b": 0.375}, abs=1e-15)
     # A = 3: ((0.75 + 1) / 4, 2.25 / 4)
-    p = memory.posterior({"a": 0.25, "b": 0.75}, [rec(shares={"a": 1.0})], half_life=2.0, strength=3.0)
+    p = memory.posterior({"a": 0.25, "b": 0.75}, [rec(shares={"a": 1.0})], half_life=2.0, strength=3.0, habitual=False)
     assert p == pytest.approx({"a": 0.4375, "b": 0.5625}, abs=1e-15)
 
 
@@ -45,19 +45,38 @@ def test_forgetting_halves_a_find_after_one_half_life():
     assert memory.weights([rec()] * 3, half_life=2.0) == pytest.approx([0.5, 2 ** -0.5, 1.0], abs=1e-15)
     # a find on a, then h = 2 searches that found on b: the find on a weighs 1/2 of a fresh one
     recs = [rec(shares={"a": 1.0}), rec(shares={"b": 1.0}), rec(shares={"b": 1.0})]
-    p = memory.posterior({"a": 0.5, "b": 0.5}, recs, half_life=2.0, strength=1.0)
+    p = memory.posterior({"a": 0.5, "b": 0.5}, recs, half_life=2.0, strength=1.0, habitual=False)
     na, nb = 0.5, 2 ** -0.5 + 1.0
     assert p["a"] == pytest.approx((0.5 + na) / (1 + na + nb), abs=1e-15)
 
 
 def test_a_search_in_vain_multiplies_by_what_eq10_left():
     # looked at a in vain, eq. (10) left μ = 0.5 of its mass, w = 1: p_a ∝ 0.5 · 0.25, p_b ∝ 0.75
-    p = memory.posterior({"a": 0.25, "b": 0.75}, [rec(found=False, looked={"a": 0.5})], half_life=2.0, strength=1.0)
+    p = memory.posterior({"a": 0.25, "b": 0.75}, [rec(found=False, looked={"a": 0.5})], half_life=2.0, strength=1.0, habitual=False)
     assert p["a"] == pytest.approx(1 / 7, abs=1e-15)
     # one half-life later it counts as μ^(1/2)
     recs = [rec(found=False, looked={"a": 0.5}), rec(found=False), rec(found=False)]
-    p = memory.posterior({"a": 0.25, "b": 0.75}, recs, half_life=2.0, strength=1.0)
+    p = memory.posterior({"a": 0.25, "b": 0.75}, recs, half_life=2.0, strength=1.0, habitual=False)
     assert p["a"] == pytest.approx(0.25 * 0.5 ** 0.5 / (0.25 * 0.5 ** 0.5 + 0.75), abs=1e-15)
+
+
+def test_how_habitual_is_learned_from_consecutive_finds_by_hand():
+    generic = {"a": 0.5, "b": 0.5}
+    # no transition yet: s = 1/2
+    assert memory.habit(generic, [rec(shares={"a": 1.0})]) == 0.5
+    # a then a, w = 1: posterior ∝ (s · 1 + (1 − s) · 1/2) on the grid of 21 values: 17.675 / 31.5
+    two = [rec(shares={"a": 1.0}), rec(shares={"a": 1.0})]
+    s = memory.habit(generic, two, half_life=2.0)
+    assert s == pytest.approx(17.675 / 31.5, abs=1e-12)
+    # (M4): p_a = s · (0.5 + n_a) / (1 + n_a) + (1 − s) · 0.5, n_a = 2^(−1/2) + 1
+    n = 2 ** -0.5 + 1
+    p = memory.posterior(generic, two, half_life=2.0, strength=1.0, habitual=True)
+    assert p["a"] == pytest.approx(s * (0.5 + n) / (1 + n) + (1 - s) * 0.5, abs=1e-12)
+    # finds that never repeat: s drops, the generic priors come back
+    moving = [rec(shares={"a": 1.0}), rec(shares={"b": 1.0})] * 4
+    assert memory.habit(generic, moving, half_life=8.0) < 0.15
+    p = memory.posterior(generic, moving, half_life=8.0, strength=1.0, habitual=True)
+    assert abs(p["a"] - 0.5) < 0.05
 
 
 def hand_world(tmp_path):
@@ -77,7 +96,8 @@ def test_the_adjusted_heat_map_by_hand(tmp_path):
     world, pri = hand_world(tmp_path)
     config = SearchConfig(calibration="none", sigma_m=0.0)
     # eq. (2): 4 table cells 0.5 · 0.6 = 0.3 (mass 1.2), 32 floor cells 0.1 (mass 3.2): π = (3/11, 8/11)
-    hm = memory.for_search(world, pri, "cup", config, [rec(house="h", shares={"t": 1.0})], "h", 2.0, 1.0)
+    hm = memory.for_search(world, pri, "cup", config, [rec(house="h", shares={"t": 1.0})], "h", 2.0, 1.0,
+                           habitual=False)
     assert hm.generic == pytest.approx({"t": 3 / 11, "floor:k": 8 / 11}, abs=1e-15)
     # p = ((3/11 + 1) / 2, (8/11) / 2) = (7/11, 4/11): F_t = 7/3, F_floor = 1/2
     assert hm.adjust.objects["t"] == pytest.approx(7 / 3, abs=1e-14)
