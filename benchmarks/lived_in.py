@@ -9,8 +9,9 @@ does) and without (the memoryless default). Both arms use seed 0 for every searc
 draws), so a pair differs only by the memory; a memoryless search of a placement seen before is
 not run again.
 
-Reported: distance of search k with memory / without, for k = 1, 5, 10, 20 and over searches
-6-N, as the ratio of sums over houses with a 95 % house-clustered bootstrap interval.
+Reported: distance of search k with memory / without, for k = 1, 5, 10, 20, and over searches
+2-5, 6-10 and 11-20, as the ratio of sums over houses with a 95 % house-clustered bootstrap
+interval.
 
     python benchmarks/lived_in.py --tune             # the half-life on the tune split's houses
     python benchmarks/lived_in.py                    # the report: example house + test-split houses
@@ -31,6 +32,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 P_STAY = (0.0, 0.5, 0.8)
 KS = (1, 5, 10, 20)
+#: searches averaged together (first, last; from 1): a single search's ratio swings with its placement
+WINDOWS = ((2, 5), (6, 10), (11, 20))
 
 
 def sequence(world, receptacles, target, n, p_stay, seed):
@@ -101,7 +104,8 @@ def ratios(results, h, ks=KS, n_boot=2000, seed=0):
 
     houses = sorted({r["key"] for r in results})
     out = {}
-    windows = [(f"search {k}", slice(k - 1, k)) for k in ks] + [("searches 6-20", slice(5, 20))]
+    windows = [(f"search {k}", slice(k - 1, k)) for k in ks] + \
+        [(f"searches {a}-{b}", slice(a - 1, b)) for a, b in WINDOWS + ((2, 20),)]
     for label, sl in windows:
         a = np.array([sum(sum(r["memory"][h][sl]) for r in results if r["key"] == k) for k in houses])
         b = np.array([sum(sum(r["base"][sl]) for r in results if r["key"] == k) for k in houses])
@@ -169,13 +173,21 @@ def main():
 
 def report(results):
     """The Markdown table of :func:`ratios` for every arm and p_stay, and the memoryless means."""
-    head = ["p_stay", "memory"] + [f"search {k}" for k in KS] + ["searches 6-20"]
+    head = ["p_stay", "memory"] + [f"search {k}" for k in KS] + [f"searches {a}-{b}" for a, b in WINDOWS + ((2, 20),)]
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     for arm in dict.fromkeys(k for r in results for k in r["memory"]):
         for p in P_STAY:
             rs = ratios([r for r in results if r["p_stay"] == p], arm)
             print(f"| {p:g} | {arm} | " + " | ".join(f"{v:.2f} [{lo:.2f}, {hi:.2f}]" for v, lo, hi in rs.values()) + " |")
+    score = {}
+    for arm in dict.fromkeys(k for r in results for k in r["memory"]):
+        # the tuning objective: the ratio over every search that had a memory (2-20), averaged over p_stay
+        per_p = [ratios([r for r in results if r["p_stay"] == p], arm, ks=(), n_boot=1)["searches 2-20"][0]
+                 for p in P_STAY]
+        score[arm] = float(np.mean(per_p))
+    print("\nmean over p_stay of the ratio over searches 2-20: "
+          + ", ".join(f"{arm}: {v:.3f}" for arm, v in score.items()) + f"; lowest: {min(score, key=score.get)}")
     mean_base = {p: np.mean([np.mean(r["base"]) for r in results if r["p_stay"] == p]) for p in P_STAY}
     print("\nmean memoryless distance per search [m]: " + ", ".join(f"p_stay {p:g}: {v:.1f}" for p, v in mean_base.items()))
 

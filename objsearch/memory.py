@@ -43,11 +43,13 @@ from pathlib import Path
 from .errors import InputError
 
 #: h of (M2), in searches of the same target in the same house: set on the tune split's houses
-#: (benchmarks/lived_in.py --tune, docs/memory.md)
-DEFAULT_HALF_LIFE = 2.0
+#: (benchmarks/lived_in.py --tune, docs/memory.md: 1 and 4 tried, with and without (M4); 1 with (M4)
+#: travelled least, averaged over p_stay 0, 0.5 and 0.8)
+DEFAULT_HALF_LIFE = 1.0
 #: A of (M1): the generic priors weigh as much as this many finds
 DEFAULT_STRENGTH = 1.0
-#: (M4): learn from the memory how habitual the target is (True), or take it as always habitual (False)
+#: (M4): learn from the memory how habitual the target is (True), or take it as always habitual (False);
+#: chosen on the tune split with the half-life (docs/memory.md)
 DEFAULT_HABIT = True
 #: (M4)'s grid of stay probabilities s (uniform prior)
 HABIT_GRID = tuple(i / 20 for i in range(21))

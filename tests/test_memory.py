@@ -246,7 +246,7 @@ def test_memory_show_and_forget_commands(tmp_path):
     row = rows[0]
     assert (row["house"], row["target"], row["searches"], row["found"]) == ("h", "cup", 2, 1)
     assert row["last_found"]["support"] == "t"
-    assert row["finds"] == {"t": round(2 ** -0.5, 4)}  # one search since, half-life 2
+    assert row["finds"] == {"t": 0.5}  # one search since, the half-life of one search
     assert row["looked_in_vain"] == {"t": 0.5}
     assert f"{path}:3: skipped" in r.stderr
     r = invoke("memory", "forget", path, "--before", "tomorrow")
