@@ -8,6 +8,7 @@ LABELS.yaml (metres, map frame; yaw in degrees, ``length`` along yaw)::
 
     rooms:   [{type: kitchen, at: [x, y]}, ...]
     objects: [{class: table, at: [x, y], size: [length, width], yaw: 30}, ...]
+    home:    {at: [x, y], yaw: 90}       # optional: where the robot docks (else one is chosen)
 """
 
 from __future__ import annotations
@@ -45,9 +46,17 @@ class ObjectLabel:
 
 
 @dataclass(frozen=True)
+class HomeLabel:
+    x: float  # [m]
+    y: float  # [m]
+    yaw_deg: float = 0.0  # [deg]
+
+
+@dataclass(frozen=True)
 class Labels:
     rooms: tuple[RoomLabel, ...] = ()
     objects: tuple[ObjectLabel, ...] = ()
+    home: HomeLabel | None = None
 
 
 @dataclass
@@ -83,9 +92,9 @@ def read_labels(path: str | os.PathLike) -> Labels:
     if not path.is_file():
         raise MissingFileError(f"{path}: labels file not found")
     doc = read_yaml_mapping(path, "labels file")
-    extra = sorted(set(doc) - {"rooms", "objects"})
+    extra = sorted(set(doc) - {"rooms", "objects", "home"})
     if extra:
-        raise field_error(path, extra[0], "unknown key (expected rooms and objects)")
+        raise field_error(path, extra[0], "unknown key (expected rooms, objects and home)")
     rooms, objects = [], []
     raw = doc.get("rooms") or []
     if not isinstance(raw, list):
@@ -116,7 +125,19 @@ def read_labels(path: str | os.PathLike) -> Labels:
         if not _number(yaw):
             raise field_error(path, f"{where}.yaw", f"expected degrees, got {yaw!r}")
         objects.append(ObjectLabel(c.strip().lower(), x, y, float(size[0]), float(size[1]), float(yaw)))
-    return Labels(tuple(rooms), tuple(objects))
+    home = None
+    if doc.get("home") is not None:
+        h = doc["home"]
+        if not isinstance(h, dict):
+            raise field_error(path, "home", "expected a mapping {at: [x, y], yaw: degrees}")
+        extra = sorted(set(h) - {"at", "yaw"})
+        if extra:
+            raise field_error(path, f"home.{extra[0]}", "unknown key (expected at and yaw)")
+        yaw = h.get("yaw", 0.0)
+        if not _number(yaw):
+            raise field_error(path, "home.yaw", f"expected degrees, got {yaw!r}")
+        home = HomeLabel(*_xy(h, path, "home"), float(yaw))
+    return Labels(tuple(rooms), tuple(objects), home)
 
 
 def read_rooms_image(path: str | os.PathLike, shape: tuple[int, int]) -> np.ndarray:
@@ -398,10 +419,20 @@ def init_world(map_yaml: str | os.PathLike, labels: Labels | None = None, rooms_
         x, y = cell_to_world(info, rr[i], cc[i])
         entrances.append((round(float(x), 4), round(float(y), 4)))
 
-    # home: the most open standable cell of the room with the most doors (a hall, a corridor)
+    # home: the labelled dock, else the most open standable cell of the room with the most doors
+    # (a hall, a corridor)
     home = None
+    if labels.home is not None:
+        h = labels.home
+        row, col = world_to_cell(info, h.x, h.y)
+        if not (in_bounds(info, row, col) and standable[row, col]):
+            raise field_error(labels_path, "home.at", f"({h.x:g}, {h.y:g}) is not a cell where a robot of radius "
+                              f"{robot_radius_m:g} m can stand (a wall, furniture, unknown space or off the map)")
+        home = {"x": h.x, "y": h.y, "yaw": round(math.radians(h.yaw_deg), 6)}
     ndoors = [sum(1 for d in doors if j + 1 in d.rooms) for j in range(len(rooms))]
     for j in sorted(range(len(rooms)), key=lambda j: (-ndoors[j], -int((seg_final == j + 1).sum()))):
+        if home is not None:
+            break
         cand = standable & (seg_final == j + 1) & (world.room_labels == j)
         if cand.any():
             clear = distance_transform_edt(cand)

@@ -111,6 +111,15 @@ def test_world_init_two_rooms(tmp_path):
     assert r.exit_code == 1 and "world.yaml: exists" in r.output
 
 
+def test_labelled_home_is_the_dock(tmp_path):
+    # the dock the user names, yaw in degrees in the labels, radians in world.yaml
+    m = write_ascii_map(tmp_path, two_rooms(), resolution=0.1)
+    labels = tmp_path / "labels.yaml"
+    labels.write_text(yaml.safe_dump({"home": {"at": [3.0, 0.8], "yaw": 90}}))
+    res = init_world(m, read_labels(labels), labels_path=labels)
+    assert res.doc["home"] == {"x": 3.0, "y": 0.8, "yaw": pytest.approx(np.pi / 2, abs=1e-6)}
+
+
 def test_polygons_give_back_the_segments(tmp_path):
     m = write_ascii_map(tmp_path, two_rooms(), resolution=0.1)
     res = init_world(m)
@@ -153,6 +162,10 @@ def test_rooms_png_round_trip(tmp_path):
     ({"objects": [{"class": "table", "at": [1, 1], "size": [0, 1]}]}, "objects[0].size"),
     ({"objects": [{"class": "table", "at": [1, 1], "size": [1, 1], "yaw": "north"}]}, "objects[0].yaw"),
     ({"objects": [{"at": [1, 1], "size": [1, 1]}]}, "objects[0].class"),
+    ({"home": {"at": [2.15, 0.05]}}, "home.at"),                               # in the wall
+    ({"home": {"at": [1.0, 1.0], "yaw": "north"}}, "home.yaw"),
+    ({"home": {"at": [1.0, 1.0], "theta": 0}}, "home.theta"),
+    ({"home": [1.0, 1.0]}, "home"),
 ])
 def test_bad_labels_name_file_and_field(tmp_path, labels, field):
     m = write_ascii_map(tmp_path, two_rooms(), resolution=0.1)
