@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import click
 
-from .options import echo_json, fail, handle_errors, json_opt, note, output_opt, overwrite_opt, priors_opt, refuse_outputs, seed_opt
+from .options import (_positive, echo_json, fail, handle_errors, json_opt, note, output_opt, overwrite_opt, priors_opt,
+                      profile_of, profile_options, refuse_outputs, seed_opt)
 
 
 @click.group("world")
@@ -50,18 +51,37 @@ def show(world_yaml, as_json):
 @output_opt
 @overwrite_opt
 @click.option("--dpi", type=click.IntRange(min=20), default=150, show_default=True)
+@click.option("--grid-m", type=float, default=None, callback=_positive,
+              help="Spacing of the metric grid on a bare map [m] [default: 10 to 12 lines across its larger side].")
 @handle_errors
-def plot(world_yaml, output, overwrite, dpi):
+def plot(world_yaml, output, overwrite, dpi, grid_m):
     """Draw the map with room outlines and names and the mapped objects, as a PNG.
+
+    Given a map_server map YAML instead of a world, draws the bare map with a metric grid (map
+    frame, metres): read room corners, entrances and furniture off it to write a world.
 
     \b
     Example:
       objsearch world plot examples/small_house/world.yaml -o world.png
+      objsearch world plot examples/small_house/map.yaml -o map.png
     """
-    from objsearch.plotting import plot_world
-    from objsearch.world import load_world
+    from objsearch.fileio import read_yaml_mapping
+    from objsearch.world import is_map_yaml, load_world
 
     refuse_outputs([output], [world_yaml], overwrite)
+    if is_map_yaml(read_yaml_mapping(world_yaml, "world or map file")):
+        from objsearch.mapio import load_map
+        from objsearch.plotting import plot_map
+
+        m = load_map(world_yaml)
+        refuse_outputs([output], [world_yaml, m.yaml_path, m.image_path], overwrite)
+        for msg in m.warnings:
+            note(f"warning: {msg}")
+        info = plot_map(m, output, dpi=dpi, overwrite=overwrite, grid_m=grid_m)
+        note(f"wrote {output} (the bare map, grid every {info['grid_m']:g} m)")
+        return
+    from objsearch.plotting import plot_world
+
     w = load_world(world_yaml)
     refuse_outputs([output], [world_yaml, w.map.yaml_path, w.map.image_path], overwrite)
     plot_world(w, output, dpi=dpi, overwrite=overwrite)
@@ -71,12 +91,18 @@ def plot(world_yaml, output, overwrite, dpi):
 @world_group.command("check")
 @click.argument("world_yaml", type=click.Path(dir_okay=False))
 @priors_opt
+@profile_options("the robot's radius (reachability, rooms too narrow)")
 @handle_errors
-def check(world_yaml, priors):
-    """Validate a world file and list every problem found; exit 0 when valid, 1 otherwise.
+def check(world_yaml, priors, **kwargs):
+    """Validate a world file and list every problem found, one line each; exit 0 when valid, 1 otherwise.
 
-    Room types and object classes the priors do not know are listed as notes (they do not make the
-    world invalid: eq. (1)-(2) fall back for them).
+    An error is what `search`, `simulate` or `serve-robot` would refuse or silently misuse: a home
+    or an entrance on a wall, in unknown space, under furniture, too close to them for the robot
+    or cut off from the rest; a room without an entrance, too narrow for the robot or out of its
+    reach; overlapping rooms; furniture outside the map; misspelt room types and classes (with a
+    did-you-mean). Warnings: free space in no room, furniture reaching across a wall, names not
+    in the vocabulary. Room types and object classes the priors do not know are listed as notes
+    (eq. (1)-(2) fall back for them). The list is in docs/formats.md, "Checks".
 
     \b
     Example:
@@ -86,7 +112,8 @@ def check(world_yaml, priors):
     from objsearch.probmap import prior_gaps
     from objsearch.world import check_world, load_world
 
-    errors, warnings = check_world(world_yaml)
+    radius = profile_of(kwargs).config.robot_radius_m
+    errors, warnings = check_world(world_yaml, robot_radius_m=radius)
     if not errors:
         for line in prior_gaps(load_world(world_yaml, check=False), load_priors(priors)):
             note(f"note: {line}")  # -q silences notes, as everywhere

@@ -504,6 +504,39 @@ def plot_world(world, path, dpi=150, overwrite=True):
                            f"{len(world.objects)} objects", 9, overwrite)
 
 
+def grid_step_m(extent_m: float, most: int = 12) -> float:
+    """The metric grid's spacing [m]: the smallest of 0.1, 0.2, 0.5, 1, 2, 5, ... m that draws at
+    most ``most`` lines across ``extent_m`` metres (20 m: 2 m; 5 m: 0.5 m)."""
+    for e in range(-1, 7):
+        for m in (1, 2, 5):
+            if extent_m / (m * 10.0 ** e) <= most:
+                return m * 10.0**e
+    return 10.0**7
+
+
+def plot_map(omap, path, dpi=150, overwrite=True, grid_m=None):
+    """The bare map (free, occupied, unknown in grey) with a metric grid every ``grid_m`` metres
+    (default :func:`grid_step_m` of its larger side) in the map frame, as a PNG: what a person reads
+    room corners and entrances off before writing a world. Returns :attr:`Plot.info` with
+    ``grid_m`` added."""
+    from matplotlib.ticker import MultipleLocator
+
+    limits = frame_limits(info=omap.info)
+    step = grid_m or grid_step_m(max(limits[1] - limits[0], limits[3] - limits[2]))
+    plot = Plot(limits, dpi)
+    plot.raster(omap)
+    for axis in (plot.ax.xaxis, plot.ax.yaxis):
+        axis.set_major_locator(MultipleLocator(step))
+    plot.ax.set_axisbelow(False)  # the grid over the map
+    plot.ax.grid(True, color="#1f5fa8", linewidth=0.4, alpha=0.5)
+    plot.ax.tick_params(labelsize=6)
+    name = omap.yaml_path.name if omap.yaml_path else "map"
+    info = omap.info
+    plot.info["grid_m"] = step
+    return plot.save(path, f"{name}: {info.width} x {info.height} cells of {info.resolution:g} m, grid {step:g} m",
+                     9, overwrite)
+
+
 def plot_probmap(pm, world, path, overlays=(), sensor=None, dpi=150, overwrite=True, title=None, log=False):
     """Heat map of p(target | cell) over the map, with a colour bar, rooms, objects and overlays
     (:func:`draw_overlays`), as a PNG at ``dpi``. Returns what was drawn (:attr:`Plot.info`:

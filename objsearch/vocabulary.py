@@ -58,6 +58,23 @@ class Vocabulary:
             self.unknown[n] += 1
         return n
 
+    def suggest(self, name: str, n: int = 1, cutoff: float = 0.8) -> list[str]:
+        """Canonical names close to ``name`` (a did-you-mean: ``dinning room`` → ``dining room``),
+        best first: :func:`difflib.get_close_matches` over the canonical names and the aliases
+        (an alias suggests the name it stands for). ``cutoff`` is difflib's similarity ratio; 0.8
+        catches a dropped, doubled or swapped letter (``tabel``: 0.8) without offering ``dining table``
+        for ``dining bench`` (0.75)."""
+        import difflib
+
+        n_ = normalise(name)
+        names = sorted(self.canonical | set(self.aliases))
+        out = []
+        for m in difflib.get_close_matches(n_, names, n=len(names), cutoff=cutoff):
+            c = self.aliases.get(m, m)
+            if c in self.canonical and c not in out:
+                out.append(c)
+        return out[:n]
+
     def report(self) -> list[str]:
         """Human-readable lines about names that were not in the vocabulary or were ignored."""
         lines = []

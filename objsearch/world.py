@@ -417,6 +417,22 @@ class _Problems:
         self.path = path
         self.errors: list[str] = []
         self.warnings: list[str] = []
+        #: the field of each room and object that parsed (``rooms[k]`` of the file, not of the
+        #: World: an entry that did not parse is left out of the World but keeps its number here)
+        self.room_fields: list[str] = []
+        self.object_fields: list[str] = []
+
+    def has(self, fieldname) -> bool:
+        """Whether an error names ``fieldname`` (or a field inside it) already: one line per fault."""
+        head = f"{self.path}: {fieldname}"
+        return any(e.startswith(head + ":") or e.startswith(head + ".") or e.startswith(head + "[")
+                   for e in self.errors)
+
+    def room(self, k) -> str:
+        return self.room_fields[k] if k < len(self.room_fields) else f"rooms[{k}]"
+
+    def object(self, i) -> str:
+        return self.object_fields[i] if i < len(self.object_fields) else f"objects[{i}]"
 
     def error(self, fieldname, msg):
         self.errors.append(f"{self.path}: {fieldname}: {msg}")
@@ -496,9 +512,14 @@ def _entries(doc, key, probs, allowed, required=False):
         yield i, f, entry
 
 
+def is_map_yaml(doc) -> bool:
+    """Whether a YAML mapping is a map_server map's (image, resolution, no world ``map`` key)."""
+    return isinstance(doc, dict) and "image" in doc and "resolution" in doc and "map" not in doc
+
+
 def _parse(path: Path, probs: _Problems):
     doc = read_yaml_mapping(path, "world file")
-    if "image" in doc and "resolution" in doc and "map" not in doc:
+    if is_map_yaml(doc):
         # the most common mix-up: the map_server YAML given where the world that names it is wanted
         probs.error("map", "this is a map_server map YAML (image, resolution, origin), not a world file: give the "
                            "world YAML that names it (docs/formats.md, Worlds)")
@@ -541,6 +562,7 @@ def _parse(path: Path, probs: _Problems):
         if rr.get("entrance") is not None:
             entrance = _point(rr["entrance"], probs, f"{f}.entrance")
         rooms.append(Room(rid, rtype.strip().lower(), poly, entrance))
+        probs.room_fields.append(f)
 
     objects: list[MappedObject] = []
     seen = set()
@@ -583,6 +605,7 @@ def _parse(path: Path, probs: _Problems):
                 continue
         _inside_map(omap.info, poly, probs, f"{f}.footprint")
         objects.append(MappedObject(oid, cls.strip().lower(), float(conf), poly))
+        probs.object_fields.append(f)
 
     home = None
     if doc.get("home") is not None:
@@ -595,13 +618,15 @@ def _parse(path: Path, probs: _Problems):
 
 
 def _semantic_checks(world: World, probs: _Problems) -> None:
-    """Problems that need the rasters: overlapping rooms, empty rooms, stray objects."""
+    """Problems that need the rasters: overlapping rooms, empty rooms, stray objects. Fields are
+    named as in the file (:meth:`_Problems.room`), so it runs on whatever part of a file parsed."""
     counts = np.zeros(world.map.data.shape, dtype=np.int16)
     for fp in world.room_footprints:
         counts[fp.window] += fp.mask
     for k, (room, fp) in enumerate(zip(world.rooms, world.room_footprints)):
+        f = probs.room(k)
         if fp.cells == 0:
-            probs.error(f"rooms[{k}].polygon", f"room {room.id!r} covers no cell of the map")
+            probs.error(f"{f}.polygon", f"room {room.id!r} covers no cell of the map")
             continue
         shared = int((counts[fp.window][fp.mask] > 1).sum())
         if shared:
@@ -614,13 +639,15 @@ def _semantic_checks(world: World, probs: _Problems) -> None:
                     o2[other.window] |= other.mask
                     if (overlap & o2).any():
                         others.add(world.rooms[j].id)
-            probs.error(f"rooms[{k}].polygon", f"room {room.id!r} overlaps {', '.join(sorted(others))} on {shared} cells")
-        if not world.standable(room.id, world.room_box(room.id)).any():  # the room's box: linear in cells
-            probs.error(f"rooms[{k}]", f"room {room.id!r} has no free cell a robot can stand on")
+            probs.error(f"{f}.polygon", f"room {room.id!r} overlaps {', '.join(sorted(others))} on {shared} cells")
+        # by index, not id (a duplicate id is an error of its own), over the room's box: linear in cells
+        win = fp.window
+        if not ((world.room_labels[win] == k) & (world.map.data[win] == FREE) & ~world.object_mask[win]).any():
+            probs.error(f, f"room {room.id!r} has no free cell a robot can stand on")
         if room.entrance is not None:
             r = world.room_at(*room.entrance)
-            if r is None or r.id != room.id:
-                probs.error(f"rooms[{k}].entrance", f"entrance {room.entrance} is not inside room {room.id!r}")
+            if r is None or r is not room:
+                probs.error(f"{f}.entrance", f"entrance {room.entrance} is not inside room {room.id!r}")
     if world.home is not None:
         from .mapio import in_bounds, world_to_cell
 
@@ -634,21 +661,266 @@ def _semantic_checks(world: World, probs: _Problems) -> None:
                                 "under a mapped object): the robot cannot start there")
     for i, (o, fp) in enumerate(zip(world.objects, world.object_footprints)):
         if fp.cells == 0:
-            probs.error(f"objects[{i}].footprint", f"object {o.id!r} covers no cell of the map")
+            probs.error(f"{probs.object(i)}.footprint", f"object {o.id!r} covers no cell of the map")
         elif world.object_room(o) is None:
-            probs.error(f"objects[{i}].footprint", f"object {o.id!r} lies outside every room")
+            probs.error(f"{probs.object(i)}.footprint", f"object {o.id!r} lies outside every room")
 
 
-def check_world(path: str | os.PathLike) -> tuple[list[str], list[str]]:
-    """Validate a world file; returns ``(errors, warnings)``, each a list of one-line messages."""
+def default_robot_radius_m() -> float:
+    """The robot radius [m] of the shipped ``default`` profile (what ``search`` uses)."""
+    from .profile import load_profile
+
+    return float(load_profile("default").config.robot_radius_m)
+
+
+def _at(info, x, y) -> str:
+    return f"({x:.2f}, {y:.2f})"
+
+
+def _robot_checks(world: World, probs: _Problems, radius_m: float) -> None:
+    """What ``search``, ``simulate`` and ``serve-robot`` refuse or misuse for a robot of radius
+    ``radius_m`` [m]: a start pose (home, each room's entrance) on a wall, in unknown space, under
+    furniture, too close to them for the robot or cut off from the others; a room without an
+    entrance (``--start entrance`` refuses it), with no cell the robot fits on (the search refuses
+    it) or whose cells the robot cannot reach. Reachability is
+    :meth:`World.passable`'s grid, 8-connected as :func:`objsearch.paths.geodesic_distance` steps.
+    Each fault is one line; a field already in error is not reported again."""
+    from scipy import ndimage
+
+    from .mapio import cell_to_world, in_bounds, world_to_cell
+
+    info = world.map.info
+    res = info.resolution
+    passable = world.passable(radius_m)
+    comps, _ = ndimage.label(passable, structure=np.ones((3, 3), dtype=bool))
+    robot = f"a robot of radius {radius_m:g} m"
+    nearest = {}
+
+    def nearest_passable(r, c):
+        if "idx" not in nearest:
+            if not passable.any():
+                nearest["idx"] = None
+            else:
+                nearest["idx"] = ndimage.distance_transform_edt(~passable, return_distances=False, return_indices=True)
+        if nearest["idx"] is None:
+            return ""
+        nr, nc = nearest["idx"][0][r, c], nearest["idx"][1][r, c]
+        x, y = cell_to_world(info, nr, nc)
+        return f"; the nearest cell it fits on is {_at(info, float(x), float(y))}"
+
+    # the poses a search starts from: (field, what, x, y)
+    poses = []
+    if world.home is not None and not probs.has("home"):
+        poses.append(("home", "home", world.home.x, world.home.y))
+    for k, room in enumerate(world.rooms):
+        f = probs.room(k)
+        if room.entrance is None:
+            probs.error(f"{f}.entrance", f"room {room.id!r} has no entrance: `--start entrance` (search's, simulate's "
+                                         "and benchmark's) starts at the entrance of the first room searched")
+        elif not probs.has(f"{f}.entrance"):
+            poses.append((f"{f}.entrance", f"the entrance of {room.id!r}", *room.entrance))
+    comp_of = {}
+    for fieldname, what, x, y in poses:
+        r, c = world_to_cell(info, x, y)
+        if not in_bounds(info, r, c):
+            x0, y0, x1, y1 = info.bounds
+            probs.error(fieldname, f"{_at(info, x, y)} lies outside the map [{x0:g}, {x1:g}] x [{y0:g}, {y1:g}]")
+            continue
+        r, c = int(r), int(c)
+        if world.map.occupied[r, c]:
+            why = "lies on a wall or obstacle (an occupied cell of the map)"
+        elif world.map.unknown[r, c]:
+            why = "lies in unknown space (not mapped)"
+        elif world.object_mask[r, c]:
+            ids = [world.objects[j].id for j in world.objects_in((slice(r, r + 1), slice(c, c + 1)))
+                   if world.object_footprints[j].mask[r - world.object_footprints[j].row0,
+                                                      c - world.object_footprints[j].col0]]
+            why = f"lies under mapped object {ids[0]!r}" if ids else "lies under a mapped object"
+        elif not passable[r, c]:
+            why = (f"is within {radius_m:g} m of a wall, unknown space or furniture: {robot} cannot stand there"
+                   + nearest_passable(r, c))
+        else:
+            comp_of[fieldname] = int(comps[r, c])
+            continue
+        if fieldname == "home":
+            probs.error(fieldname, f"{_at(info, x, y)} {why}: the robot cannot start there")
+        else:
+            probs.error(fieldname, f"{_at(info, x, y)} {why}: a search cannot start there")
+
+    # the open area the search drives in: the one holding most start poses (home first on a tie,
+    # then the largest); without any, the largest open area
+    sizes = np.bincount(comps.ravel())
+    sizes[0] = 0
+    if comp_of:
+        votes = {}
+        for fieldname, label in comp_of.items():
+            votes[label] = votes.get(label, 0) + 1
+        ref = max(votes, key=lambda lab: (votes[lab], comp_of.get("home") == lab, sizes[lab]))
+        where = "home" if comp_of.get("home") == ref else "the other start poses (entrances)"
+    elif sizes.any():
+        ref, where = int(sizes.argmax()), "the largest open area of the map"
+    else:
+        ref, where = None, None
+    cut_off = set()
+    for fieldname, what, x, y in poses:
+        if fieldname in comp_of and comp_of[fieldname] != ref:
+            cut_off.add(fieldname)
+            probs.error(fieldname, f"{_at(info, x, y)}: {what} cannot be reached from {where} by {robot} "
+                                   "(no path between them keeps the radius)")
+
+    narrow_clearance = None
+    for k, (room, fp) in enumerate(zip(world.rooms, world.room_footprints)):
+        f = probs.room(k)
+        if fp.cells == 0 or any(e.startswith(f"{probs.path}: {f}: ") for e in probs.errors):
+            continue  # no cell, or no free cell: said already
+        win = fp.window
+        in_room = world.room_labels[win] == k
+        fits = in_room & passable[win]
+        if not fits.any():
+            if narrow_clearance is None:
+                narrow_clearance = world.clearance_m
+            widest = float(narrow_clearance[win][in_room].max(initial=0.0))
+            probs.error(f, f"room {room.id!r} is too narrow for the robot: no cell of it is more than {radius_m:g} m "
+                           f"from walls, unknown space and furniture (the most it has is {widest:.2f} m): the search "
+                           "refuses it")
+            continue
+        if ref is None or f"{f}.entrance" in cut_off:
+            continue
+        reached = fits & (comps[win] == ref)
+        lost = int(fits.sum() - reached.sum())
+        if not reached.any():
+            probs.error(f, f"room {room.id!r} cannot be reached from {where} by {robot}: a target there is never found")
+        elif lost:
+            share = lost / int(fits.sum())
+            probs.warn(f, f"{100 * share:.0f}% of the cells of room {room.id!r} the robot fits on "
+                          f"({lost * res * res:.2f} m²) cannot be reached from {where} by {robot}: "
+                          "the search may plan a look from there")
+
+
+def _coverage_checks(world: World, probs: _Problems) -> None:
+    """What the search tolerates but misuses: free space in no room (no target is ever looked for
+    there; parts narrower than 2 :attr:`World.FOOTPRINT_MARGIN_M` are not counted) and furniture reaching beyond its room by more than :attr:`World.FOOTPRINT_MARGIN_M`
+    (across a wall: eq. (2) puts its prior on the far side)."""
+    from scipy import ndimage
+
+    from .mapio import cell_to_world
+
+    info = world.map.info
+    res = info.resolution
+    free = world.map.free
+    stray = free & (world.room_labels < 0)
+    n_free = int(free.sum())
+    if stray.any() and world.rooms:
+        # slivers (no disc wider than 2 FOOTPRINT_MARGIN_M fits: a polygon stopping a cell or two
+        # short of a wall) are the rasterisation's, not floor left out
+        parts, n = ndimage.label(stray, structure=np.ones((3, 3), dtype=bool))
+        inner = ndimage.distance_transform_edt(stray) * res
+        wide = np.asarray(ndimage.maximum(inner, parts, np.arange(1, n + 1)), dtype=float) > World.FOOTPRINT_MARGIN_M
+        sizes = np.bincount(parts.ravel(), minlength=n + 1)[1:] * wide
+        n_stray = int(sizes.sum())
+        if n_stray:
+            big = int(sizes.argmax()) + 1
+            rows, cols = np.nonzero(parts == big)
+            # the part's cell nearest its centroid: a point inside it, even when it is not convex
+            j = int(np.argmin((rows - rows.mean()) ** 2 + (cols - cols.mean()) ** 2))
+            x, y = cell_to_world(info, rows[j], cols[j])
+            xs, ys = cell_to_world(info, np.array([rows.min(), rows.max()]), np.array([cols.min(), cols.max()]))
+            h = res / 2
+            box = f"[{min(xs) - h:.2f}, {max(xs) + h:.2f}] x [{min(ys) - h:.2f}, {max(ys) + h:.2f}]"
+            probs.warn("rooms", f"{100 * n_stray / n_free:.1f}% of the free space ({n_stray * res * res:.2f} m², "
+                                f"{n_stray} cells) lies in no room: no target is looked for there; the largest part "
+                                f"({int(sizes[big - 1]) * res * res:.2f} m², {int(wide.sum())} part(s) in all) is "
+                                f"around ({float(x):.2f}, {float(y):.2f}), within {box}")
+    margin = int(math.ceil(World.FOOTPRINT_MARGIN_M / res)) + 1
+    H, W = world.map.data.shape
+    index = {r.id: k for k, r in enumerate(world.rooms)}
+    for i, (o, fp) in enumerate(zip(world.objects, world.object_footprints)):
+        f = f"{probs.object(i)}.footprint"
+        if fp.cells == 0 or probs.has(f):
+            continue
+        rid = world.object_room(o)
+        if rid is None:
+            continue
+        k = index[rid]
+        h, w = fp.mask.shape
+        r0, c0 = max(fp.row0 - margin, 0), max(fp.col0 - margin, 0)
+        r1, c1 = min(fp.row0 + h + margin, H), min(fp.col0 + w + margin, W)
+        win = (slice(r0, r1), slice(c0, c1))
+        near = within_distance(world.room_labels[win] == k, res, World.FOOTPRINT_MARGIN_M + 1e-9)
+        mine = np.zeros(near.shape, dtype=bool)
+        mine[fp.row0 - r0 : fp.row0 - r0 + h, fp.col0 - c0 : fp.col0 - c0 + w] = fp.mask
+        out = mine & ~near
+        n_out = int(out.sum())
+        if not n_out:
+            continue
+        labels = world.room_labels[win][out]
+        labels = labels[labels >= 0]
+        into = f"room {world.rooms[int(np.bincount(labels).argmax())].id!r}" if labels.size else "no room"
+        walls = int((out & world.map.occupied[win]).sum())
+        probs.warn(f, f"object {o.id!r} reaches {n_out * res * res:.2f} m² ({100 * n_out / fp.cells:.0f}% of it) "
+                      f"more than {World.FOOTPRINT_MARGIN_M:g} m beyond its room {rid!r}, into {into}"
+                      + (f", over {walls} occupied cell(s): it crosses a wall" if walls else "")
+                      + ": eq. (2) puts its prior there")
+
+
+def _vocabulary_checks(world: World, probs: _Problems, vocabulary) -> None:
+    """Room types and object classes through the vocabulary. The priors are looked up by the name
+    as written: a misspelt name (one the vocabulary does not know, close to one it does) or a
+    name written other than the vocabulary's (an alias, ``living_room``) silently gets a fallback
+    prior, so both are errors; a name far from every known one is a warning (eq. (1) and (2)
+    have documented fallbacks for it); ``unknown`` (``world init``'s unlabelled room) is left to
+    the notes of ``world check`` on the priors, as the annotation page shows no notes."""
+    def one(fieldname, kind, name):
+        canon = vocabulary.map(name)
+        if canon is None:
+            probs.warn(fieldname, f"{kind} {name!r} is a name the vocabulary {vocabulary.path} ignores")
+        elif canon in vocabulary.canonical:
+            if canon != name:
+                probs.error(fieldname, f"{kind} {name!r}: write {canon!r}, the vocabulary's name for it (the priors "
+                                       "are looked up by the name as written)")
+        elif kind == "room type" and name == "unknown":
+            pass  # `world init`'s unlabelled room: it says so, and `world check` notes the fallback
+        else:
+            close = vocabulary.suggest(name)
+            if close:
+                probs.error(fieldname, f"unknown {kind} {name!r}: did you mean {close[0]!r}?")
+            else:
+                probs.warn(fieldname, f"{kind} {name!r} is not in the vocabulary {vocabulary.path}: the priors "
+                                      "fall back for it (`objsearch world check` notes how)")
+
+    for k, room in enumerate(world.rooms):
+        one(f"{probs.room(k)}.type", "room type", room.type)
+    for i, o in enumerate(world.objects):
+        one(f"{probs.object(i)}.class", "object class", o.cls)
+
+
+def check_world(path: str | os.PathLike, robot_radius_m: float | None = None,
+                vocabulary=None) -> tuple[list[str], list[str]]:
+    """Validate a world file; returns ``(errors, warnings)``, each a list of one-line messages
+    ``FILE: field: message``, every problem found in one pass (docs/formats.md, "Checks").
+
+    An error is what ``search``, ``simulate`` or ``serve-robot`` refuse, or would silently misuse;
+    a warning what they tolerate. ``robot_radius_m`` [m]: the robot's (default: the shipped
+    ``default`` profile's); ``vocabulary``: a :class:`~objsearch.vocabulary.Vocabulary` (default:
+    the shipped one).
+    """
     path = Path(path)
     probs = _Problems(path)
     try:
         world = _parse(path, probs)
     except ObjsearchError as exc:
         return [str(exc)], probs.warnings
-    if world is not None and not probs.errors:
+    if world is not None:
+        # on whatever parsed: one run lists every fault it can find
         _semantic_checks(world, probs)
+        if world.rooms:
+            _robot_checks(world, probs, default_robot_radius_m() if robot_radius_m is None else robot_radius_m)
+            _coverage_checks(world, probs)
+        if vocabulary is None:
+            from .vocabulary import load_vocabulary
+
+            vocabulary = load_vocabulary()
+        _vocabulary_checks(world, probs, vocabulary)
     return probs.errors, probs.warnings
 
 
