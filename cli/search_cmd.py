@@ -15,9 +15,17 @@ def _start(ctx, param, value):
     if value is None or value in ("entrance", "home"):
         return value
     try:
-        return parse_xy(ctx, param, value)
+        pose = parse_xy(ctx, param, value)
     except click.BadParameter:
         raise click.BadParameter(f"expected entrance, home or X,Y[,YAW] (metres, yaw in radians), got {value!r}") from None
+    from objsearch.simulation import MAX_YAW_RAD
+
+    if len(pose) == 3 and abs(pose[2]) > MAX_YAW_RAD:
+        import math
+
+        raise click.BadParameter(f"{value!r}: yaw {pose[2]:g} is in radians and must lie within [-2 pi, 2 pi]; "
+                                 f"in degrees? {pose[2]:g} deg is {math.radians(pose[2]):.4f} rad")
+    return pose
 
 
 def _starts(ctx, param, value):
@@ -85,7 +93,17 @@ def settings_options(multiple_planners=False, default_profile="default"):
 
 start_opt = click.option("--start", default="entrance", show_default=True, callback=_start,
                          help="Where the robot starts: entrance (of eq. (1)'s first room, the same for every planner), "
-                              "home, or X,Y[,YAW] (metres, yaw in radians).")
+                              "home, or X,Y[,YAW] (metres in the map frame, yaw in radians, 0 = +x, "
+                              "counter-clockwise).")
+
+#: search's and simulate's --start: home when the world has one (where a real robot waits)
+home_start_opt = click.option(
+    "--start", default=None, callback=_start,
+    help="Where the robot starts: home (the world's home pose), entrance (of eq. (1)'s first room, the same for "
+         "every planner: the paper's protocol), or X,Y[,YAW] (metres in the map frame, yaw in radians, 0 = +x, "
+         "counter-clockwise; |yaw| > 2 pi is refused as degrees). A point off the free space the robot can stand "
+         "on (a wall, unknown space, under furniture, closer than the robot's radius to them) is refused. "
+         "[default: home if the world has one, else entrance, with a note]")
 
 
 def profile_from(kwargs, default_profile="default", planner=None):
@@ -152,16 +170,22 @@ def with_profile(record: dict, profile) -> dict:
     return out
 
 
+#: every file ``search`` writes into its folder: with --overwrite, those an earlier run left and
+#: this run does not write (episode.png/.json of a run with placements) are removed at the end
+SEARCH_OUTPUTS = ("heatmap.png", "goals.yaml", "episode.png", "episode.json")
+
+
 @click.command("search")
 @click.argument("world_yaml", type=click.Path(dir_okay=False))
 @priors_opt
 @click.option("--target", required=True, callback=_one_target, help="Target class (one), e.g. cup.")
 @click.option("--placements", type=click.Path(dir_okay=False), default=None,
-              help="Ground-truth placements [default: targets.yaml beside the world, if any].")
+              help="Ground-truth placements for the simulated search [default: targets.yaml beside the world, if "
+                   "any; without one, no simulated search is run].")
 @click.option("--index", type=click.IntRange(min=0), default=0, show_default=True, help="Which placement of the target (from 0).")
 @click.option("-o", "--output", required=True, type=click.Path(file_okay=False), help="Output folder.")
 @settings_options()
-@start_opt
+@home_start_opt
 @seed_opt
 @overwrite_opt
 @handle_errors
@@ -171,12 +195,22 @@ def search(world_yaml, priors, target, placements, index, output, start, seed, o
     \b
     Writes into OUTPUT:
       TARGET.yaml/.npy   the probability map of the first room (eq. 1-2)
-      heatmap.png        the map with V* and its best segments
-      goals.yaml         the first goal list (rate planner: one pose, the next look;
-                         --profile paper: one pose per best segment of V*)
+      heatmap.png        the map with the start, V* and its best segments
+      goals.yaml         the first goal list for move_base, planned from the start
+                         (rate planner: one pose, the next look; --profile paper:
+                         one pose per best segment of V*; empty: nothing to look at)
       episode.png        the simulated search: path driven, looks, ground truth
       episode.json       its metrics (distance, time, coverage, viewpoints, segments, SPL)
-    and prints the metrics as one JSON line on stdout.
+    and prints the metrics as one JSON line on stdout. The simulated search needs the
+    target's placement (--placements, or targets.yaml beside the world); without one, it
+    writes the map, heat map and goals, says on stderr that no simulated search was run,
+    and prints {target, planner, profile, settings, seed}: the line without the metrics.
+    With --overwrite, episode.png/.json of an earlier run that this run does not write are
+    removed once this run's files are written.
+
+    The robot starts at the world's home pose when it has one (a real robot's dock),
+    else at the entrance of the first room searched; --start entrance is the paper's
+    protocol, --start X,Y[,YAW] a pose in metres and radians (map frame).
 
     \b
     Example:
@@ -184,12 +218,13 @@ def search(world_yaml, priors, target, placements, index, output, start, seed, o
     """
     import yaml
 
+    from objsearch.errors import InputError, MissingFileError
     from objsearch.fileio import atomic_text, dumps_record
     from objsearch.plotting import episode_title, heatmap_title, plot_probmap
     from objsearch.priors import load_priors
     from objsearch.probmap import build_probmap, save_probmap
     from objsearch.search import SearchLoop
-    from objsearch.simulation import load_placements, run_episode, start_pose, start_room
+    from objsearch.simulation import check_start, default_start, load_placements, run_episode, start_pose, start_room
     from objsearch.vocabulary import normalise
     from objsearch.world import load_world
     from .viewpoints_cmd import goal_list
@@ -202,9 +237,10 @@ def search(world_yaml, priors, target, placements, index, output, start, seed, o
     out = Path(output)
     target = normalise(target)
     stem = target.replace(' ', '_')
-    refuse_outputs([out / f for f in (f"{stem}.yaml", f"{stem}.npy", "goals.yaml", "heatmap.png", "episode.png",
-                                      "episode.json")] if str(output) != "-" else ["-"],
+    refuse_outputs([out / f for f in (f"{stem}.yaml", f"{stem}.npy") + SEARCH_OUTPUTS] if str(output) != "-" else ["-"],
                    [world_yaml, priors, placements, profile_path], overwrite, folders=[out])
+    if placements and not Path(placements).is_file():
+        raise MissingFileError(f"{placements}: --placements: file not found")
     p = load_priors(priors)
     world = load_world(world_yaml)
     p.check_target(target)
@@ -212,9 +248,15 @@ def search(world_yaml, priors, target, placements, index, output, start, seed, o
     # Everything is computed before the first file is written: a bad --start or --index (found only
     # against the world and the placements) must leave no output behind; and before the first
     # note: an error is the one line on stderr, not the last after the notes.
+    start_notice = None
+    if start is None:
+        start, start_notice = default_start(world)
+    if isinstance(start, tuple):
+        check_start(world, *start_pose(world, start, None), robot_radius_m=config.robot_radius_m, name="--start")
     pm, notices = build_probmap(world, p, target, sigma_m=config.sigma_m, background_scale=config.background_scale,
                                 calibration=config.calibration, rank=config.room_rank)
-    notes = [f"note: {n}" for n in dict.fromkeys(notices)]
+    notes = [start_notice] if start_notice else []
+    notes += [f"note: {n}" for n in dict.fromkeys(notices)]
     notes.append("p(%s | room): %s" % (target, ", ".join(f"{r.room_id} {r.probability:.3f}" for r in pm.ranked_rooms)))
 
     loop = SearchLoop(world, p, target, config, profile.make_planner(), rng=seed, robot=robot)
@@ -226,12 +268,13 @@ def search(world_yaml, priors, target, placements, index, output, start, seed, o
 
     place_file = Path(placements) if placements else Path(world_yaml).parent / "targets.yaml"
     record = episode = None
-    if place_file.is_file():
+    if not place_file.is_file():
+        notes.append(f"note: no simulated search was run: no {place_file.name} beside {world_yaml} (give --placements "
+                     "FILE for one); the map, heat map and goals are written")
+    else:
         cands = [pl for pl in load_placements(place_file) if pl.target == target]
         if cands:
             if index >= len(cands):
-                from objsearch.errors import InputError
-
                 raise InputError(f"{place_file}: placements: {len(cands)} placement(s) of {target}, so --index "
                                  f"{index} is out of range (0..{len(cands) - 1})")
             pl = cands[index]
@@ -246,26 +289,34 @@ def search(world_yaml, priors, target, placements, index, output, start, seed, o
                                      rank=config.room_rank)
             episode = (house, episode_overlays(record, trace, pl))
         else:
-            notes.append(f"no placement of {target} in {place_file}: no simulated episode")
+            notes.append(f"note: no simulated search was run: no placement of {target} in {place_file}; the map, "
+                         "heat map and goals are written")
 
     for line in notes:
         note(line)
     out.mkdir(parents=True, exist_ok=True)
     save_probmap(pm, out / f"{stem}.yaml", overwrite=overwrite)
-    if sel is not None:
-        with atomic_text(out / "goals.yaml", overwrite=overwrite) as fh:
-            yaml.safe_dump({"goals": goal_list(sel, "map")}, fh, sort_keys=False)
+    with atomic_text(out / "goals.yaml", overwrite=overwrite) as fh:  # empty when there is nothing to look at
+        yaml.safe_dump({"goals": goal_list(sel, "map") if sel is not None else []}, fh, sort_keys=False)
+    written = [f"{stem}.yaml", f"{stem}.npy", "heatmap.png", "goals.yaml"]
     if record is not None:
         plot_probmap(episode[0], world, out / "episode.png", overlays=episode[1], sensor=config.sensor,
                      overwrite=overwrite, title=episode_title(record, target))
         with atomic_text(out / "episode.json", overwrite=overwrite) as fh:
             json.dump(record, fh, indent=1)
+        written += ["episode.png", "episode.json"]
     overlays = ([sel] if sel is not None else []) + [{"start_xy": [x, y], "start_yaw": yaw}]
     plot_probmap(pm, world, out / "heatmap.png", overlays=overlays, sensor=config.sensor, overwrite=overwrite,
                  title=heatmap_title(pm, len(sel["best_segments"]) if sel else 0))
-    note(f"wrote {out}/: {stem}.yaml, heatmap.png, goals.yaml" + (", episode.png, episode.json" if record else ""))
-    if record:
-        sys.stdout.write(dumps_record({k: v for k, v in record.items() if k != "path"}) + "\n")
+    # only once every file of this run is written: a failed run leaves the previous run's files whole
+    stale = [n for n in SEARCH_OUTPUTS if n not in written and (out / n).is_file()] if overwrite else []
+    for name in stale:
+        (out / name).unlink()
+    note(f"wrote {out}/: {', '.join(n for n in written if not n.endswith('.npy'))}"
+         + (f"; removed {', '.join(stale)} of an earlier run" if stale else ""))
+    if record is None:
+        record = with_profile({"target": target, "planner": loop.planner.name, "seed": seed}, profile)
+    sys.stdout.write(dumps_record({k: v for k, v in record.items() if k != "path"}) + "\n")
 
 
 def _note_prior_gaps(worlds, priors):
@@ -314,11 +365,15 @@ def placements_for(world, path, targets, samples, seed):
               help="With --detector-model: IMAGES/TARGET/* show the target, IMAGES/background/* do not.")
 @protocol_opt
 @settings_options(multiple_planners=True)
-@start_opt
+@home_start_opt
 @handle_errors
 def simulate(world_yaml, priors, placements, targets, samples, planners, seeds, jobs, scheduler, keep_path, trace_dir,
              detector_model, images_dir, protocol, start, **kwargs):
     """Simulated searches: one JSON Lines record per episode on stdout.
+
+    Each episode starts at the world's home pose when it has one, else at the entrance of the
+    first room searched (a note says so), as `search`; --start entrance is the paper's protocol
+    (and --protocol room always starts at the target room's entrance unless --start is a pose).
 
     Each record: target, x, y, planner, profile, settings (the digest of the effective settings:
     `objsearch profile show`), seed, found, distance_m, time_s, coverage, viewpoints, segments,
@@ -378,6 +433,16 @@ def simulate(world_yaml, priors, placements, targets, samples, planners, seeds, 
         cameras = {t: ImageCamera.from_folder(det, images_dir, t) for t in sorted({pl.target for pl in pls})}
     client = engine.connect(scheduler)[0] if scheduler else None  # before the first record
     source = engine.WorldSource(str(world_yaml), world=str(world_yaml), inline=tuple(pls))
+    from objsearch.simulation import check_start, default_start
+
+    if start is None:
+        start, start_notice = default_start(world, in_room=protocol == "room")
+        if start_notice:
+            note(start_notice)
+    elif isinstance(start, tuple):
+        sx, sy, *syaw = start
+        check_start(world, sx, sy, syaw[0] if syaw else 0.0, robot_radius_m=profile.config.robot_radius_m,
+                    name="--start")
     start_text = start if isinstance(start, str) else ",".join(map(str, start))
     jobs_list = engine.make_jobs([source], {source.key: pls}, planners, range(seeds), [start_text])
     settings = engine.Settings(priors, profile, in_room=protocol == "room", keep_path=keep_path or bool(trace_dir),

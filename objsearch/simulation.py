@@ -162,8 +162,70 @@ def start_room(world, priors, target: str, room: str | None = None, config=None)
     return next((r.room_id for r in ranked if world.standable(r.room_id).any()), None)
 
 
+def default_start(world, in_room: bool = False) -> tuple[str, str | None]:
+    """The start a command takes when none is given: ``(name, notice)``.
+
+    ``home`` when the world has one (where a real robot waits), else ``entrance`` (of the first
+    room searched) with a one-line notice saying so; with ``in_room`` (the paper's protocol, which
+    starts at the target room's entrance) always ``entrance``, without a notice."""
+    if in_room:
+        return "entrance", None
+    if world.home is not None:
+        return "home", None
+    where = f"{world.path}: " if world.path else ""
+    return "entrance", (f"note: {where}the world has no home pose: the search starts at the entrance of the first "
+                        "room searched (give --start X,Y[,YAW] for the robot's pose)")
+
+
+#: |yaw| above this is refused: a start's yaw is in radians, and 90 is a heading in degrees
+MAX_YAW_RAD = 2 * math.pi
+
+
+def check_start(world, x: float, y: float, yaw: float = 0.0, robot_radius_m: float = 0.0,
+                name: str = "start") -> None:
+    """Raise :class:`InputError` (one line naming ``name`` and the point) unless the robot can stand
+    at (x, y) [m, map frame] with yaw [rad]: on the map, on a free cell, under no mapped object,
+    and ``robot_radius_m`` clear of both (the grid the search drives on, :func:`passable_grid`).
+    A yaw with ``|yaw| > 2 pi`` is refused as degrees given for radians."""
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
+        raise InputError(f"{name} {x:g},{y:g},{yaw:g}: expected finite numbers (metres, yaw in radians)")
+    if abs(yaw) > MAX_YAW_RAD:
+        raise InputError(f"{name} {x:g},{y:g},{yaw:g}: yaw {yaw:g} is in radians and must lie within "
+                         f"[-2 pi, 2 pi]; in degrees? {yaw:g} deg is {math.radians(yaw):.4f} rad")
+    from .mapio import in_bounds
+
+    where = f"{world.path}: " if world.path else ""
+    info = world.map.info
+    r, c = world_to_cell(info, x, y)
+    if not in_bounds(info, r, c):
+        x0, y0, x1, y1 = info.bounds
+        raise InputError(f"{where}{name} {x:g},{y:g} lies outside the map [{x0:g}, {x1:g}] x [{y0:g}, {y1:g}]")
+    r, c = int(r), int(c)
+    if passable_grid(world, robot_radius_m)[r, c]:
+        return
+    if world.map.unknown[r, c]:
+        why = "unknown space"
+    elif not world.map.free[r, c]:
+        why = "not a free cell of the map (a wall)"
+    elif world.object_mask[r, c]:
+        obj = next((o.id for o, fp in zip(world.objects, world.object_footprints)
+                    if fp.cells and _in_footprint(fp, world.map.data.shape, r, c)), None)
+        why = "under a mapped object" + (f" ({obj})" if obj else "")
+    else:
+        why = f"closer than the robot's radius ({robot_radius_m:g} m) to a wall, unknown space or furniture"
+    raise InputError(f"{where}{name} {x:g},{y:g} is not on the free space the robot can stand on: {why}")
+
+
+def _in_footprint(fp, shape, r: int, c: int) -> bool:
+    i, j = r - fp.row0, c - fp.col0
+    return 0 <= i < fp.mask.shape[0] and 0 <= j < fp.mask.shape[1] and bool(fp.mask[i, j])
+
+
 def start_pose(world, spec, first_room: str | None):
-    """``entrance`` (of the first room searched), ``home``, or an (x, y, yaw) tuple."""
+    """``entrance`` (of the first room searched), ``home``, or an (x, y[, yaw]) tuple: (x, y, yaw)
+    in metres and radians, map frame. ``None`` is :func:`default_start`'s choice."""
+    if spec is None:
+        spec = default_start(world)[0]
     if isinstance(spec, tuple):
         return (spec[0], spec[1], spec[2] if len(spec) > 2 else 0.0)
     if spec == "home":

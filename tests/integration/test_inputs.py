@@ -876,7 +876,7 @@ def test_an_object_the_priors_do_not_know_gets_the_background_its_notice_promise
 
 
 @pytest.mark.parametrize("bad, words", [
-    (["--start", "100,100"], ["world.yaml", "the start (100, 100) lies outside the map"]),
+    (["--start", "100,100"], ["world.yaml", "--start 100,100 lies outside the map"]),
     (["--index", "7"], ["targets.yaml", "--index 7 is out of range (0..2)"]),
 ])
 def test_search_with_a_start_or_index_the_data_refuse_writes_nothing(run, tmp_path, bad, words):
