@@ -64,6 +64,7 @@ from .robot_cmd import serve_robot, sim_robot  # noqa: E402
 from .detect_cmd import detect  # noqa: E402
 from .profile_cmd import profile_group  # noqa: E402
 from .doctor_cmd import doctor  # noqa: E402
+from .vocabulary_cmd import vocabulary  # noqa: E402
 
 
 cli.add_command(map_group)
@@ -86,6 +87,7 @@ cli.add_command(serve_robot)
 cli.add_command(detect)
 cli.add_command(profile_group)
 cli.add_command(doctor)
+cli.add_command(vocabulary)
 
 
 if __name__ == "__main__":  # pragma: no cover
