@@ -620,26 +620,23 @@ def _parse(path: Path, probs: _Problems):
 def _semantic_checks(world: World, probs: _Problems) -> None:
     """Problems that need the rasters: overlapping rooms, empty rooms, stray objects. Fields are
     named as in the file (:meth:`_Problems.room`), so it runs on whatever part of a file parsed."""
+    # each overlap once, on the later room of the pair (the earlier one owns the shared cells)
     counts = np.zeros(world.map.data.shape, dtype=np.int16)
-    for fp in world.room_footprints:
-        counts[fp.window] += fp.mask
     for k, (room, fp) in enumerate(zip(world.rooms, world.room_footprints)):
         f = probs.room(k)
         if fp.cells == 0:
             probs.error(f"{f}.polygon", f"room {room.id!r} covers no cell of the map")
             continue
-        shared = int((counts[fp.window][fp.mask] > 1).sum())
+        shared = int((counts[fp.window][fp.mask] > 0).sum())
         if shared:
-            others = set()
-            for j, other in enumerate(world.room_footprints):
-                if j != k and other.cells:
-                    overlap = np.zeros(world.map.data.shape, bool)
-                    overlap[fp.window] |= fp.mask
-                    o2 = np.zeros_like(overlap)
-                    o2[other.window] |= other.mask
-                    if (overlap & o2).any():
-                        others.add(world.rooms[j].id)
-            probs.error(f"{f}.polygon", f"room {room.id!r} overlaps {', '.join(sorted(others))} on {shared} cells")
+            others = []
+            for j, other in enumerate(world.room_footprints[:k]):
+                if other.cells:
+                    (a, b), m = other.within(fp.window)
+                    if (fp.mask[a, b] & m).any():
+                        others.append(world.rooms[j].id)
+            probs.error(f"{f}.polygon", f"room {room.id!r} overlaps {', '.join(sorted(set(others)))} on {shared} cells")
+        counts[fp.window] += fp.mask
         # by index, not id (a duplicate id is an error of its own), over the room's box: linear in cells
         win = fp.window
         if not ((world.room_labels[win] == k) & (world.map.data[win] == FREE) & ~world.object_mask[win]).any():
@@ -679,12 +676,15 @@ def _at(info, x, y) -> str:
 
 def _robot_checks(world: World, probs: _Problems, radius_m: float) -> None:
     """What ``search``, ``simulate`` and ``serve-robot`` refuse or misuse for a robot of radius
-    ``radius_m`` [m]: a start pose (home, each room's entrance) on a wall, in unknown space, under
-    furniture, too close to them for the robot or cut off from the others; a room without an
-    entrance (``--start entrance`` refuses it), with no cell the robot fits on (the search refuses
-    it) or whose cells the robot cannot reach. Reachability is
-    :meth:`World.passable`'s grid, 8-connected as :func:`objsearch.paths.geodesic_distance` steps.
-    Each fault is one line; a field already in error is not reported again."""
+    ``radius_m`` [m]: a room with no cell the robot fits on (the search refuses it), without an
+    entrance (``--start entrance`` refuses it) or out of the robot's reach; a start pose (home,
+    each room's entrance) on a wall, in unknown space, under furniture, too close to them for the
+    robot or cut off from the rest.
+
+    Reachability: the connected parts (8-connected, as :func:`objsearch.paths.geodesic_distance`
+    steps) of :meth:`World.passable`'s grid; the part the search drives in is the one most rooms
+    have most of their passable cells in (home's on a tie, then the largest). Each fault is one
+    line: a field already in error is not reported again, nor a too-narrow room's entrance."""
     from scipy import ndimage
 
     from .mapio import cell_to_world, in_bounds, world_to_cell
@@ -693,19 +693,41 @@ def _robot_checks(world: World, probs: _Problems, radius_m: float) -> None:
     res = info.resolution
     passable = world.passable(radius_m)
     comps, _ = ndimage.label(passable, structure=np.ones((3, 3), dtype=bool))
+    sizes = np.bincount(comps.ravel())
+    sizes[0] = 0
     robot = f"a robot of radius {radius_m:g} m"
+
+    # rooms: the robot must fit somewhere in each; each votes for the part it mostly lies in
+    fits, votes, narrow = {}, {}, set()
+    clearance = None
+    for k, (room, fp) in enumerate(zip(world.rooms, world.room_footprints)):
+        f = probs.room(k)
+        if fp.cells == 0 or any(e.startswith(f"{probs.path}: {f}: ") for e in probs.errors):
+            continue  # no cell, or no free cell: said already
+        in_room = world.room_labels[fp.window] == k
+        fit = in_room & passable[fp.window]
+        if not fit.any():
+            if clearance is None:
+                clearance = world.clearance_m
+            widest = float(clearance[fp.window][in_room].max(initial=0.0))
+            narrow.add(k)
+            probs.error(f, f"room {room.id!r} is too narrow for the robot: no cell of it is more than {radius_m:g} m "
+                           f"from walls, unknown space and furniture (the most it has is {widest:.2f} m): the search "
+                           "refuses it")
+            continue
+        fits[k] = fit
+        lab = int(np.bincount(comps[fp.window][fit]).argmax())
+        votes[lab] = votes.get(lab, 0) + 1
+
     nearest = {}
 
     def nearest_passable(r, c):
         if "idx" not in nearest:
-            if not passable.any():
-                nearest["idx"] = None
-            else:
-                nearest["idx"] = ndimage.distance_transform_edt(~passable, return_distances=False, return_indices=True)
+            nearest["idx"] = ndimage.distance_transform_edt(~passable, return_distances=False, return_indices=True) \
+                if passable.any() else None
         if nearest["idx"] is None:
             return ""
-        nr, nc = nearest["idx"][0][r, c], nearest["idx"][1][r, c]
-        x, y = cell_to_world(info, nr, nc)
+        x, y = cell_to_world(info, nearest["idx"][0][r, c], nearest["idx"][1][r, c])
         return f"; the nearest cell it fits on is {_at(info, float(x), float(y))}"
 
     # the poses a search starts from: (field, what, x, y)
@@ -714,10 +736,12 @@ def _robot_checks(world: World, probs: _Problems, radius_m: float) -> None:
         poses.append(("home", "home", world.home.x, world.home.y))
     for k, room in enumerate(world.rooms):
         f = probs.room(k)
+        if k in narrow or probs.has(f"{f}.entrance"):
+            continue
         if room.entrance is None:
             probs.error(f"{f}.entrance", f"room {room.id!r} has no entrance: `--start entrance` (search's, simulate's "
                                          "and benchmark's) starts at the entrance of the first room searched")
-        elif not probs.has(f"{f}.entrance"):
+        else:
             poses.append((f"{f}.entrance", f"the entrance of {room.id!r}", *room.entrance))
     comp_of = {}
     for fieldname, what, x, y in poses:
@@ -742,65 +766,42 @@ def _robot_checks(world: World, probs: _Problems, radius_m: float) -> None:
         else:
             comp_of[fieldname] = int(comps[r, c])
             continue
-        if fieldname == "home":
-            probs.error(fieldname, f"{_at(info, x, y)} {why}: the robot cannot start there")
-        else:
-            probs.error(fieldname, f"{_at(info, x, y)} {why}: a search cannot start there")
+        probs.error(fieldname, f"{_at(info, x, y)} {why}: "
+                               + ("the robot cannot start there" if fieldname == "home" else "a search cannot start there"))
 
-    # the open area the search drives in: the one holding most start poses (home first on a tie,
-    # then the largest); without any, the largest open area
-    sizes = np.bincount(comps.ravel())
-    sizes[0] = 0
-    if comp_of:
-        votes = {}
-        for fieldname, label in comp_of.items():
-            votes[label] = votes.get(label, 0) + 1
-        ref = max(votes, key=lambda lab: (votes[lab], comp_of.get("home") == lab, sizes[lab]))
-        where = "home" if comp_of.get("home") == ref else "the other start poses (entrances)"
-    elif sizes.any():
-        ref, where = int(sizes.argmax()), "the largest open area of the map"
+    home_lab = comp_of.get("home")
+    if votes:
+        ref = max(votes, key=lambda lab: (votes[lab], lab == home_lab, sizes[lab]))
     else:
-        ref, where = None, None
+        ref = home_lab
+    if ref is None:
+        return
+    where = "home" if home_lab == ref else "the other rooms"
     cut_off = set()
     for fieldname, what, x, y in poses:
         if fieldname in comp_of and comp_of[fieldname] != ref:
             cut_off.add(fieldname)
             probs.error(fieldname, f"{_at(info, x, y)}: {what} cannot be reached from {where} by {robot} "
                                    "(no path between them keeps the radius)")
-
-    narrow_clearance = None
-    for k, (room, fp) in enumerate(zip(world.rooms, world.room_footprints)):
-        f = probs.room(k)
-        if fp.cells == 0 or any(e.startswith(f"{probs.path}: {f}: ") for e in probs.errors):
-            continue  # no cell, or no free cell: said already
-        win = fp.window
-        in_room = world.room_labels[win] == k
-        fits = in_room & passable[win]
-        if not fits.any():
-            if narrow_clearance is None:
-                narrow_clearance = world.clearance_m
-            widest = float(narrow_clearance[win][in_room].max(initial=0.0))
-            probs.error(f, f"room {room.id!r} is too narrow for the robot: no cell of it is more than {radius_m:g} m "
-                           f"from walls, unknown space and furniture (the most it has is {widest:.2f} m): the search "
-                           "refuses it")
-            continue
-        if ref is None or f"{f}.entrance" in cut_off:
-            continue
-        reached = fits & (comps[win] == ref)
-        lost = int(fits.sum() - reached.sum())
-        if not reached.any():
+    for k, fit in fits.items():
+        f, room, win = probs.room(k), world.rooms[k], world.room_footprints[k].window
+        if f"{f}.entrance" in cut_off:
+            continue  # the same fault
+        n_fit = int(fit.sum())
+        lost = n_fit - int((fit & (comps[win] == ref)).sum())
+        if lost == n_fit:
             probs.error(f, f"room {room.id!r} cannot be reached from {where} by {robot}: a target there is never found")
         elif lost:
-            share = lost / int(fits.sum())
-            probs.warn(f, f"{100 * share:.0f}% of the cells of room {room.id!r} the robot fits on "
+            probs.warn(f, f"{100 * lost / n_fit:.0f}% of the cells of room {room.id!r} the robot fits on "
                           f"({lost * res * res:.2f} m²) cannot be reached from {where} by {robot}: "
                           "the search may plan a look from there")
 
 
 def _coverage_checks(world: World, probs: _Problems) -> None:
     """What the search tolerates but misuses: free space in no room (no target is ever looked for
-    there; parts narrower than 2 :attr:`World.FOOTPRINT_MARGIN_M` are not counted) and furniture reaching beyond its room by more than :attr:`World.FOOTPRINT_MARGIN_M`
-    (across a wall: eq. (2) puts its prior on the far side)."""
+    there; parts narrower than 2 :attr:`World.FOOTPRINT_MARGIN_M` are not counted) and furniture
+    reaching beyond its room by more than :attr:`World.FOOTPRINT_MARGIN_M` (across a wall: eq. (2)
+    puts its prior on the far side)."""
     from scipy import ndimage
 
     from .mapio import cell_to_world
@@ -856,7 +857,7 @@ def _coverage_checks(world: World, probs: _Problems) -> None:
         labels = world.room_labels[win][out]
         labels = labels[labels >= 0]
         into = f"room {world.rooms[int(np.bincount(labels).argmax())].id!r}" if labels.size else "no room"
-        walls = int((out & world.map.occupied[win]).sum())
+        walls = int((mine & world.map.occupied[win]).sum())
         probs.warn(f, f"object {o.id!r} reaches {n_out * res * res:.2f} m² ({100 * n_out / fp.cells:.0f}% of it) "
                       f"more than {World.FOOTPRINT_MARGIN_M:g} m beyond its room {rid!r}, into {into}"
                       + (f", over {walls} occupied cell(s): it crosses a wall" if walls else "")
