@@ -29,11 +29,19 @@ def house(request):
     return request.param, load_world(request.param / "world.yaml")
 
 
+#: warnings known and kept: plasys_house's rooms are its source's floor models, which leave a strip
+#: between the kitchen and the hallway (and a smaller part) out of every room
+KNOWN_WARNINGS = {"plasys_house": ["rooms: 3.1% of the free space (3.48 m², 1391 cells) lies in no room"]}
+
+
 def test_world_is_valid(house):
     path, _ = house
     errors, warnings = check_world(path / "world.yaml")
     assert errors == []
-    assert warnings == []
+    prefix = f"{path / 'world.yaml'}: "
+    known = KNOWN_WARNINGS.get(path.name, [])
+    assert len(warnings) == len(known)
+    assert all(w.startswith(prefix + k) for w, k in zip(warnings, known)), warnings
 
 
 def test_house_files(house):
