@@ -792,7 +792,7 @@ def _robot_checks(world: World, probs: _Problems, radius_m: float) -> None:
         if lost == n_fit:
             probs.error(f, f"room {room.id!r} cannot be reached from {where} by {robot}: a target there is never found")
         elif lost:
-            probs.warn(f, f"{100 * lost / n_fit:.0f}% of the cells of room {room.id!r} the robot fits on "
+            probs.warn(f, f"{100 * lost / n_fit:.1f}% of the cells of room {room.id!r} the robot fits on "
                           f"({lost * res * res:.2f} m²) cannot be reached from {where} by {robot}: "
                           "the search may plan a look from there")
 

@@ -332,3 +332,19 @@ def test_plot_a_bare_map(tmp_path):
     r = CliRunner().invoke(cli, ["world", "plot", str(m), "-o", str(out), "--overwrite", "--grid-m", "1"])
     assert r.exit_code == 0, r.output
     assert not [f for f in tmp_path.iterdir() if f.name.startswith(".")]  # no temporary file left
+
+
+def test_part_of_a_room_out_of_reach(tmp_path):
+    """The closet shut inside the living room: its 5 x 5 cells the robot fits on (rows 2-6, cols
+    33-37: 0.25 m²) are out of reach, the rest of the room is not: a warning, not an error."""
+    doc = base_doc()
+    doc["rooms"].pop(2)
+    doc["rooms"][1]["polygon"] = LIVING[:6] + [[3.9, 2.9], [2.0, 2.9]]
+    p = write(tmp_path, doc, closet_door=False)
+    w = load_world(p)
+    fits = int((w.passable(R) & (w.room_labels == 1)).sum())
+    errors, warnings = check_world(p, robot_radius_m=R)
+    assert errors == []
+    assert warnings == [f"{p}: rooms[1]: {100 * 25 / fits:.1f}% of the cells of room 'living' the robot fits on "
+                        "(0.25 m²) cannot be reached from home by a robot of radius 0.18 m: the search may plan a "
+                        "look from there"]
