@@ -47,6 +47,8 @@ NOT_RUN = {
     ("docs/detector.md", "objsearch detect"): "needs a YOLO model file and camera frames (downloads)",
     ("docs/detector.md", "yolo export"): "needs ultralytics and the yolov8n.pt weights (downloads)",
     ("README.md", "--index-url https://download.pytorch.org/whl/cpu"): "downloads torch from PyTorch's index",
+    ("docs/own-house.md", "objsearch serve-robot"): "needs a robot (or sim-robot serving in another terminal) "
+                                                   "behind rosbridge; tests/integration/test_robot.py runs the pair",
 }
 #: (file, a text the block contains): [(words as written, what runs instead, why)]
 REWRITES = {
