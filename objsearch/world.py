@@ -677,7 +677,8 @@ def _at(info, x, y) -> str:
 def _robot_checks(world: World, probs: _Problems, radius_m: float) -> None:
     """What ``search``, ``simulate`` and ``serve-robot`` refuse or misuse for a robot of radius
     ``radius_m`` [m]: a room with no cell the robot fits on (the search refuses it), without an
-    entrance (``--start entrance`` refuses it) or out of the robot's reach; a start pose (home,
+    entrance in a world without a home (the default start is then the first room's entrance; with
+    a home, a warning: ``--start entrance`` refuses it) or out of the robot's reach; a start pose (home,
     each room's entrance) on a wall, in unknown space, under furniture, too close to them for the
     robot or cut off from the rest.
 
@@ -738,9 +739,12 @@ def _robot_checks(world: World, probs: _Problems, radius_m: float) -> None:
         f = probs.room(k)
         if k in narrow or probs.has(f"{f}.entrance"):
             continue
-        if room.entrance is None:
-            probs.error(f"{f}.entrance", f"room {room.id!r} has no entrance: `--start entrance` (search's, simulate's "
-                                         "and benchmark's) starts at the entrance of the first room searched")
+        if room.entrance is None and world.home is None:
+            probs.error(f"{f}.entrance", f"room {room.id!r} has no entrance, and the world no home: search and "
+                                         "simulate start at the entrance of the first room searched")
+        elif room.entrance is None:
+            probs.warn(f"{f}.entrance", f"room {room.id!r} has no entrance: `--start entrance`, `--protocol room` "
+                                        "and benchmark's entrance starts refuse the world when they start in it")
         else:
             poses.append((f"{f}.entrance", f"the entrance of {room.id!r}", *room.entrance))
     comp_of = {}

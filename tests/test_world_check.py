@@ -100,8 +100,10 @@ def changed(edit):
 # (what the world changes, the closet's door open, the errors, the warnings): one fault each
 ENTRANCE_ON_A_WALL = "rooms[0].entrance: (0.55, 2.45) lies on a wall or obstacle (an occupied cell of the map): " \
                      "a search cannot start there"
-NO_ENTRANCE = "rooms[1].entrance: room 'living' has no entrance: `--start entrance` (search's, simulate's and " \
-              "benchmark's) starts at the entrance of the first room searched"
+NO_ENTRANCE = "rooms[1].entrance: room 'living' has no entrance: `--start entrance`, `--protocol room` and " \
+              "benchmark's entrance starts refuse the world when they start in it"
+NO_ENTRANCE_NO_HOME = "rooms[1].entrance: room 'living' has no entrance, and the world no home: search and " \
+                      "simulate start at the entrance of the first room searched"
 CUT_OFF = "rooms[2].entrance: (3.55, 2.55): the entrance of 'bath' cannot be reached from {} by a robot of " \
           "radius 0.18 m (no path between them keeps the radius)"
 NARROW = "rooms[3]: room 'pantry' is too narrow for the robot: no cell of it is more than 0.18 m from walls, " \
@@ -159,7 +161,10 @@ CASES = {
                       "(no path between them keeps the radius)",
                       "rooms[2].entrance: (3.55, 2.55): the entrance of 'bath' cannot be reached from the other rooms "
                       "by a robot of radius 0.18 m (no path between them keeps the radius)"], []),
-    "room without an entrance": (lambda doc: doc["rooms"][1].pop("entrance"), True, [NO_ENTRANCE], []),
+    # with a home the default start is home: only `--start entrance` and the like refuse it
+    "room without an entrance": (lambda doc: doc["rooms"][1].pop("entrance"), True, [], [NO_ENTRANCE]),
+    "room without an entrance, world without a home": (lambda doc: doc["rooms"][1].pop("entrance") and
+                                                       doc.pop("home"), True, [NO_ENTRANCE_NO_HOME], []),
     "room too narrow": (lambda doc: doc["rooms"].append(dict(PANTRY)), True, [NARROW], []),
     # kitchen's cols 18-19 (2 x 28 cells) also in the living room's polygon
     "overlapping rooms": (lambda doc: doc["rooms"][1]["polygon"].__setitem__(0, [1.8, 0.1]) or
@@ -209,9 +214,9 @@ def test_every_fault_in_one_run(tmp_path):
              "largest part (0.68 m², 1 part(s) in all) is around (0.95, 2.75), within [0.10, 1.80] x [2.50, 2.90]")
     # the kitchen now stops at row 4: the living room's polygon shares its cols 18-19 on rows 5-28
     assert sorted(errors) == sorted([OUTSIDE_MAP.format(2), OVERLAP.format(48), HOME_UNDER_TABLE, ENTRANCE_ON_A_WALL,
-                                     NO_ENTRANCE, CUT_OFF.format("the other rooms"), NARROW, TYPO_TYPE, TYPO_CLASS])
-    assert len(errors) == 9
-    assert sorted(warnings) == sorted([stray, CROSSES])
+                                     CUT_OFF.format("the other rooms"), NARROW, TYPO_TYPE, TYPO_CLASS])
+    assert len(errors) == 8
+    assert sorted(warnings) == sorted([stray, CROSSES, NO_ENTRANCE])
 
 
 def test_cli_lists_every_fault_and_fails(tmp_path):
@@ -221,9 +226,9 @@ def test_cli_lists_every_fault_and_fails(tmp_path):
     r = CliRunner().invoke(cli, ["world", "check", str(p), "--set", "robot.radius_m=0.18"])
     assert r.exit_code == 1, r.output
     lines = r.stderr.splitlines()
-    assert sum(line.startswith(f"error: {p}: ") for line in lines) == 9
-    assert sum(line.startswith(f"warning: {p}: ") for line in lines) == 2
-    assert lines[-1] == f"objsearch: error: {p}: 9 problem(s) found"
+    assert sum(line.startswith(f"error: {p}: ") for line in lines) == 8
+    assert sum(line.startswith(f"warning: {p}: ") for line in lines) == 3
+    assert lines[-1] == f"objsearch: error: {p}: 8 problem(s) found"
     assert "Traceback" not in r.output and r.stdout == ""
 
 

@@ -156,7 +156,9 @@ def test_world_types_and_lists(tmp_path):
     assert errors and "rooms[0].type" in errors[0]
     errors, _ = check_world(_world(tmp_path, objects=""))
     assert errors and "objects: expected a list" in errors[0]
-    errors, _ = check_world(_world(tmp_path, objects=None))
+    # an entrance: without one (and without a home) the search has nowhere to start
+    errors, _ = check_world(_world(tmp_path, objects=None,
+                                   rooms=[{"id": "k", "type": "kitchen", "polygon": box(1, 1, 7, 5), "entrance": [5.5, 3.5]}]))
     assert errors == []
 
 
