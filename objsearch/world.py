@@ -421,6 +421,9 @@ class _Problems:
         #: World: an entry that did not parse is left out of the World but keeps its number here)
         self.room_fields: list[str] = []
         self.object_fields: list[str] = []
+        #: whether every room of the file parsed: checks that need them all (an object outside
+        #: every room, free space in no room) would only repeat a bad room's error otherwise
+        self.rooms_complete = True
 
     def has(self, fieldname) -> bool:
         """Whether an error names ``fieldname`` (or a field inside it) already: one line per fault."""
@@ -564,6 +567,7 @@ def _parse(path: Path, probs: _Problems):
         rooms.append(Room(rid, rtype.strip().lower(), poly, entrance))
         probs.room_fields.append(f)
 
+    probs.rooms_complete = isinstance(doc.get("rooms"), list) and len(rooms) == len(doc["rooms"])
     objects: list[MappedObject] = []
     seen = set()
     for i, f, ro in _entries(doc, "objects", probs, OBJECT_KEYS):
@@ -659,7 +663,7 @@ def _semantic_checks(world: World, probs: _Problems) -> None:
     for i, (o, fp) in enumerate(zip(world.objects, world.object_footprints)):
         if fp.cells == 0:
             probs.error(f"{probs.object(i)}.footprint", f"object {o.id!r} covers no cell of the map")
-        elif world.object_room(o) is None:
+        elif world.object_room(o) is None and probs.rooms_complete:
             probs.error(f"{probs.object(i)}.footprint", f"object {o.id!r} lies outside every room")
 
 
@@ -920,7 +924,8 @@ def check_world(path: str | os.PathLike, robot_radius_m: float | None = None,
         _semantic_checks(world, probs)
         if world.rooms:
             _robot_checks(world, probs, default_robot_radius_m() if robot_radius_m is None else robot_radius_m)
-            _coverage_checks(world, probs)
+            if probs.rooms_complete:
+                _coverage_checks(world, probs)
         if vocabulary is None:
             from .vocabulary import load_vocabulary
 

@@ -247,11 +247,12 @@ def test_parse_errors_do_not_hide_the_rest(tmp_path):
     doc = base_doc()
     doc["rooms"][0]["polygon"] = [[0, 0], [1, 1]]
     doc["rooms"][1]["type"] = "dinning room"
-    errors, _ = check(tmp_path, doc)
-    assert errors[0] == "rooms[0].polygon: expected a list of at least 3 [x, y] points"
-    assert TYPO_TYPE in errors
-    # the kitchen's floor is now in no room, and the home (in it) is fine
-    assert not any(e.startswith("home") for e in errors)
+    doc["objects"].append({"id": "t2", "class": "dining tabel", "confidence": 2.0})
+    # what follows from the bad room is not said again: its table outside every room, its floor in
+    # no room; the home (on that floor) is fine
+    assert check(tmp_path, doc) == (["rooms[0].polygon: expected a list of at least 3 [x, y] points",
+                                     "objects[1].confidence: expected a probability in [0, 1], got 2.0",
+                                     TYPO_TYPE], [])
 
 
 def test_suggest():
