@@ -52,7 +52,7 @@ def show(world_yaml, as_json):
 @overwrite_opt
 @click.option("--dpi", type=click.IntRange(min=20), default=150, show_default=True)
 @click.option("--grid-m", type=float, default=None, callback=_positive,
-              help="Spacing of the metric grid on a bare map [m] [default: 10 to 12 lines across its larger side].")
+              help="Spacing of the metric grid on a bare map [m] [default: 0.1, 0.2, 0.5, 1, 2, 5... m, at most 25 lines across its mapped part].")
 @handle_errors
 def plot(world_yaml, output, overwrite, dpi, grid_m):
     """Draw the map with room outlines and names and the mapped objects, as a PNG.

@@ -504,9 +504,13 @@ def plot_world(world, path, dpi=150, overwrite=True):
                            f"{len(world.objects)} objects", 9, overwrite)
 
 
-def grid_step_m(extent_m: float, most: int = 12) -> float:
+#: the most lines a bare map's metric grid draws across its larger side
+MAX_GRID_LINES = 500
+
+
+def grid_step_m(extent_m: float, most: int = 25) -> float:
     """The metric grid's spacing [m]: the smallest of 0.1, 0.2, 0.5, 1, 2, 5, ... m that draws at
-    most ``most`` lines across ``extent_m`` metres (20 m: 2 m; 5 m: 0.5 m)."""
+    most ``most`` lines across ``extent_m`` metres (25 m: 1 m; 4 m: 0.2 m)."""
     for e in range(-1, 7):
         for m in (1, 2, 5):
             if extent_m / (m * 10.0 ** e) <= most:
@@ -514,15 +518,39 @@ def grid_step_m(extent_m: float, most: int = 12) -> float:
     return 10.0**7
 
 
+def mapped_limits(omap, margin_m: float = FRAME_MARGIN_M) -> tuple[float, float, float, float]:
+    """(x0, x1, y0, y1) [m]: the map's mapped cells (free or occupied) plus ``margin_m``, within
+    the map; the whole map when nothing is mapped. SLAM maps are mostly unknown around the house."""
+    from .mapio import cell_to_world
+
+    rows, cols = np.nonzero(~omap.unknown)
+    if not rows.size:
+        return frame_limits(info=omap.info)
+    info = omap.info
+    r = np.array([rows.min(), rows.min(), rows.max(), rows.max()])
+    c = np.array([cols.min(), cols.max(), cols.min(), cols.max()])
+    xs, ys = cell_to_world(info, r, c)
+    h = info.resolution / 2 + margin_m
+    X0, X1, Y0, Y1 = frame_limits(info=info)
+    return (max(float(xs.min()) - h, X0), min(float(xs.max()) + h, X1),
+            max(float(ys.min()) - h, Y0), min(float(ys.max()) + h, Y1))
+
+
 def plot_map(omap, path, dpi=150, overwrite=True, grid_m=None):
     """The bare map (free, occupied, unknown in grey) with a metric grid every ``grid_m`` metres
-    (default :func:`grid_step_m` of its larger side) in the map frame, as a PNG: what a person reads
-    room corners and entrances off before writing a world. Returns :attr:`Plot.info` with
-    ``grid_m`` added."""
+    (default :func:`grid_step_m` of the larger side shown) in the map frame, cut to its mapped
+    part (:func:`mapped_limits`), as a PNG: what a person reads room corners and entrances off
+    before writing a world. Returns :attr:`Plot.info` with ``grid_m`` added."""
     from matplotlib.ticker import MultipleLocator
 
-    limits = frame_limits(info=omap.info)
-    step = grid_m or grid_step_m(max(limits[1] - limits[0], limits[3] - limits[2]))
+    limits = mapped_limits(omap)
+    extent = max(limits[1] - limits[0], limits[3] - limits[2])
+    step = grid_m or grid_step_m(extent)
+    if extent / step > MAX_GRID_LINES:
+        from .errors import InputError
+
+        raise InputError(f"grid_m: {step:g} m draws {extent / step:.0f} lines across the map's {extent:g} m "
+                         f"(at most {MAX_GRID_LINES})")
     plot = Plot(limits, dpi)
     plot.raster(omap)
     for axis in (plot.ax.xaxis, plot.ax.yaxis):
@@ -530,6 +558,7 @@ def plot_map(omap, path, dpi=150, overwrite=True, grid_m=None):
     plot.ax.set_axisbelow(False)  # the grid over the map
     plot.ax.grid(True, color="#1f5fa8", linewidth=0.4, alpha=0.5)
     plot.ax.tick_params(labelsize=6)
+    plot.ax.tick_params(axis="x", labelrotation=90)
     name = omap.yaml_path.name if omap.yaml_path else "map"
     info = omap.info
     plot.info["grid_m"] = step

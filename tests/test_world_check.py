@@ -324,20 +324,23 @@ def test_plot_a_bare_map(tmp_path):
     from objsearch.plotting import grid_step_m, plot_map
     from objsearch_cli.main import cli
 
-    assert (grid_step_m(4.0), grid_step_m(20.0), grid_step_m(25.0), grid_step_m(0.5)) == (0.5, 2.0, 5.0, 0.1)
+    assert (grid_step_m(4.0), grid_step_m(25.0), grid_step_m(30.0), grid_step_m(0.5)) == (0.2, 1.0, 2.0, 0.1)
     m = write_ascii_map(tmp_path, art(), resolution=0.1)
     info = plot_map(load_map(m), tmp_path / "direct.png")
-    assert info["grid_m"] == 0.5 and info["title"] == "map.yaml: 40 x 30 cells of 0.1 m, grid 0.5 m"
+    # every cell is mapped (the border is wall): the whole 4 m x 3 m, 25 lines at most: 0.2 m
+    assert info["grid_m"] == 0.2 and info["title"] == "map.yaml: 40 x 30 cells of 0.1 m, grid 0.2 m"
     out = tmp_path / "map.png"
     r = CliRunner().invoke(cli, ["world", "plot", str(m), "-o", str(out)])
     assert r.exit_code == 0, r.output
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "grid every 0.5 m" in r.stderr
+    assert "grid every 0.2 m" in r.stderr
     r = CliRunner().invoke(cli, ["world", "plot", str(m), "-o", str(out)])
     assert r.exit_code == 1 and "Traceback" not in r.output  # no --overwrite
     r = CliRunner().invoke(cli, ["world", "plot", str(m), "-o", str(out), "--overwrite", "--grid-m", "1"])
     assert r.exit_code == 0, r.output
     assert not [f for f in tmp_path.iterdir() if f.name.startswith(".")]  # no temporary file left
+    r = CliRunner().invoke(cli, ["world", "plot", str(m), "-o", str(out), "--overwrite", "--grid-m", "0.001"])
+    assert r.exit_code == 1 and "grid_m: 0.001 m draws 4000 lines" in r.stderr and "Traceback" not in r.output
 
 
 def test_part_of_a_room_out_of_reach(tmp_path):
