@@ -37,7 +37,7 @@ def probmap(world_yaml, priors, targets, targets_list, room, all_rooms, output, 
       objsearch probmap examples/small_house/world.yaml --targets all --all-rooms -o maps/
     """
     from objsearch.priors import load_priors
-    from objsearch.probmap import build_probmap, save_probmap
+    from objsearch.probmap import build_probmap, ranking_text, save_probmap
     from objsearch.vocabulary import normalise
     from objsearch.world import load_world
 
@@ -74,8 +74,7 @@ def probmap(world_yaml, priors, targets, targets_list, room, all_rooms, output, 
         for n in dict.fromkeys(notices):
             note(f"note: {n}")
         if len(names) == 1:
-            ranking = ", ".join(f"{r.room_id} {r.probability:.3f}" for r in pm.ranked_rooms)
-            note(f"p({target} | room): {ranking}")
+            note(ranking_text(target, pm.ranked_rooms))
             note(f"room: {pm.room or 'all rooms'}")
         dest = dests[i - 1]
         save_probmap(pm, dest, overwrite=overwrite)

@@ -222,7 +222,7 @@ def search(world_yaml, priors, target, placements, index, output, start, seed, o
     from objsearch.fileio import atomic_text, dumps_record
     from objsearch.plotting import episode_title, heatmap_title, plot_probmap
     from objsearch.priors import load_priors
-    from objsearch.probmap import build_probmap, save_probmap
+    from objsearch.probmap import build_probmap, ranking_text, save_probmap
     from objsearch.search import SearchLoop
     from objsearch.simulation import check_start, default_start, load_placements, run_episode, start_pose, start_room
     from objsearch.vocabulary import normalise
@@ -257,7 +257,7 @@ def search(world_yaml, priors, target, placements, index, output, start, seed, o
                                 calibration=config.calibration, rank=config.room_rank)
     notes = [start_notice] if start_notice else []
     notes += [f"note: {n}" for n in dict.fromkeys(notices)]
-    notes.append("p(%s | room): %s" % (target, ", ".join(f"{r.room_id} {r.probability:.3f}" for r in pm.ranked_rooms)))
+    notes.append(ranking_text(target, pm.ranked_rooms))
 
     loop = SearchLoop(world, p, target, config, profile.make_planner(), rng=seed, robot=robot)
     x, y, yaw = start_pose(world, start, start_room(world, p, target, config=config))

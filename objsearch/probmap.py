@@ -33,6 +33,15 @@ class RankedRoom:
     mass: float | None = None
 
 
+def ranking_text(target: str, ranked) -> str:
+    """One line for stderr: the rooms in the order searched, each with eq. (1)'s p(target | room)
+    and, when ranked by mass, the room's share of the house's mass (the order's reason)."""
+    if ranked and all(r.mass is not None for r in ranked):
+        rooms = ", ".join(f"{r.room_id} {r.mass:.3f} (p {r.probability:.3f})" for r in ranked)
+        return f"rooms by their share of the mass for {target} (p({target} | room) of eq. (1) beside): {rooms}"
+    return f"p({target} | room) of eq. (1), highest first: " + ", ".join(f"{r.room_id} {r.probability:.3f}" for r in ranked)
+
+
 @dataclass
 class ProbMap:
     """A probability map over a world's grid, with where it came from."""

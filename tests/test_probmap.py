@@ -233,3 +233,13 @@ def test_support_calibration_by_hand_on_a_two_object_room(tmp_path):
 def test_support_calibration_needs_a_support_source(six_room, tmp_path):
     with pytest.raises(InputError, match="object-support"):
         build_probmap(load_world(six_room), hand_priors(tmp_path), "cup", calibration="support")
+
+
+def test_ranking_text_gives_the_reason_for_the_order():
+    from objsearch.probmap import RankedRoom, ranking_text
+
+    by_mass = [RankedRoom("office", "office", 0.375, mass=0.41), RankedRoom("kitchen", "kitchen", 0.823, mass=0.3)]
+    assert ranking_text("cup", by_mass) == ("rooms by their share of the mass for cup (p(cup | room) of eq. (1) "
+                                            "beside): office 0.410 (p 0.375), kitchen 0.300 (p 0.823)")
+    by_prior = [RankedRoom("kitchen", "kitchen", 0.823), RankedRoom("office", "office", 0.375)]
+    assert ranking_text("cup", by_prior) == "p(cup | room) of eq. (1), highest first: kitchen 0.823, office 0.375"

@@ -250,4 +250,4 @@ def test_search_error_comes_before_any_note(run, tmp_path):
     assert r.stderr.strip().splitlines() == [r.stderr.strip()] and "--index 99" in r.stderr
     assert not (tmp_path / "o").exists()
     r = run("search", EXAMPLE, "--target", "cup", "-o", tmp_path / "o")
-    assert r.exit_code == 0 and "note:" in r.stderr and "p(cup | room)" in r.stderr
+    assert r.exit_code == 0 and "note:" in r.stderr and "p(cup | room)" in r.stderr and "share of the mass" in r.stderr
