@@ -259,8 +259,8 @@ def search(world_yaml, priors, target, placements, index, output, start, seed, o
     notes += [f"note: {n}" for n in dict.fromkeys(notices)]
     notes.append(ranking_text(target, pm.ranked_rooms))
 
-    loop = SearchLoop(world, p, target, config, profile.make_planner(), rng=seed, robot=robot)
     x, y, yaw = start_pose(world, start, start_room(world, p, target, config=config))
+    loop = SearchLoop(world, p, target, config, profile.make_planner(), rng=seed, robot=robot, start=(x, y))
     step = loop.plan(x, y, yaw)
     sel = None
     if step is not None:

@@ -222,7 +222,8 @@ class SearchLoop:
     """
 
     def __init__(self, world, priors, target: str, config: SearchConfig, planner=None, rng=None,
-                 room: str | None = None, robot: RobotModel | None = None, oracle: tuple[float, float] | None = None):
+                 room: str | None = None, robot: RobotModel | None = None, oracle: tuple[float, float] | None = None,
+                 start: tuple[float, float] | None = None):
         if planner is None or isinstance(planner, str):
             from .planners import make_planner
 
@@ -236,6 +237,9 @@ class SearchLoop:
         self._spaces = {}
         self._views = {}
         self._room_p = {}
+        # viewpoints only where the robot can drive from its start (home, else the largest part): a
+        # pocket cut off by furniture is no goal to send
+        self.reachable = world.reachable(config.robot_radius_m, start)
         if planner.prior == "oracle" and oracle is None:
             raise InputError(f"planner {planner.name}: needs the target's true position: it exists only in simulation")
         self.oracle = oracle if planner.prior == "oracle" else None
@@ -257,7 +261,7 @@ class SearchLoop:
             self.rng.shuffle(order)
             # a uniform map over the house: each room weighs what it has of the house's cells
             self._room_p = {r: float(world.searchable(r).sum()) for r in order}
-        order = [r for r in order if world.standable(r).any()]
+        order = [r for r in order if (world.room_mask(r, world.room_box(r)) & self.reachable[world.room_box(r)]).any()]
         self.s = SearchState(room_order=order)
         #: when the current decision began (the lookahead's deadline counts from here)
         self.decision_t0 = None
@@ -311,7 +315,8 @@ class SearchLoop:
             else:
                 m = self.world.searchable(room_id, window)
                 prob = m / m.sum()
-            sp = search_space(self.world, prob, room_id, self.config.sensor, self.config.robot_radius_m, window)
+            sp = search_space(self.world, prob, room_id, self.config.sensor, self.config.robot_radius_m, window,
+                              self.reachable)
             self.planner.check_room(sp, room_id)
             self._spaces[room_id] = sp
         sp = self._spaces[room_id]

@@ -325,9 +325,9 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, plann
         if r is None:
             raise InputError(f"placement ({placement.x:g}, {placement.y:g}) of {placement.target} lies in no room")
         room = r.id
-    loop = SearchLoop(world, priors, placement.target, config, planner, rng=seed, room=room, robot=robot,
-                      oracle=(placement.x, placement.y))
     x, y, yaw = start_pose(world, start, start_room(world, priors, placement.target, room, config))
+    loop = SearchLoop(world, priors, placement.target, config, planner, rng=seed, room=room, robot=robot,
+                      oracle=(placement.x, placement.y), start=(x, y))
     start_cell = start_cell_of(world, x, y)
     body = SimulatedBody(world, placement, config, robot, (x, y, yaw), rng, camera)
     ell = shortest_success_path(world, config.sensor, body.passable, start_cell, placement.x, placement.y, body.opaque)

@@ -111,17 +111,20 @@ def space_window(world, room_id: str | None, sensor: SensorModel) -> tuple[slice
 
 
 def search_space(world, prob: np.ndarray, room_id: str | None, sensor: SensorModel,
-                 robot_radius_m: float = DEFAULT_ROBOT_RADIUS_M, window: tuple[slice, slice] | None = None) -> SearchSpace:
+                 robot_radius_m: float = DEFAULT_ROBOT_RADIUS_M, window: tuple[slice, slice] | None = None,
+                 reachable: np.ndarray | None = None) -> SearchSpace:
     """The search space of ``room_id`` (None: every room) on a world, cut to :func:`space_window`.
 
     ``prob`` covers the whole map, or ``window`` when that is given (it must be the room's
-    :func:`space_window`).
+    :func:`space_window`). ``reachable``: the map-sized cells the robot can drive to
+    (:meth:`~objsearch.world.World.reachable`); viewpoints stand there only. None: every passable cell.
     """
     omap = world.map
     if window is None:
         window = space_window(world, room_id, sensor)
         prob = prob[window]
-    standable = world.room_mask(room_id, window) & world.passable(robot_radius_m)[window]
+    drivable = world.passable(robot_radius_m) if reachable is None else reachable
+    standable = world.room_mask(room_id, window) & drivable[window]
     searchable = world.searchable(room_id, window)
     if not standable.any():
         where = f"room {room_id!r}" if room_id else "the world"

@@ -228,6 +228,54 @@ class World:
             cache[key] = grid
         return cache[key]
 
+    def passable_parts(self, robot_radius_m: float) -> tuple[np.ndarray, np.ndarray]:
+        """The connected parts of :meth:`passable`'s grid: ``(labels, sizes)``, labels (H, W) int
+        (0 off the grid, 8-connected as :func:`objsearch.paths.geodesic_distance` steps) and each
+        label's cell count (``sizes[0] = 0``). Kept per radius."""
+        cache = self.__dict__.setdefault("_parts", {})
+        key = float(robot_radius_m)
+        if key not in cache:
+            from scipy import ndimage
+
+            labels, _ = ndimage.label(self.passable(key), structure=np.ones((3, 3), dtype=bool))
+            sizes = np.bincount(labels.ravel())
+            sizes[0] = 0
+            cache[key] = (labels, sizes)
+        return cache[key]
+
+    def reachable(self, robot_radius_m: float, start: tuple[float, float] | None = None) -> np.ndarray:
+        """(H, W) bool, read-only: the passable cells a robot of radius ``robot_radius_m`` [m] can
+        drive to from ``start`` (x, y) [m] (a start off the grid counts from the nearest cell on
+        it); without a start, from home, else the largest part. A viewpoint elsewhere would be a goal
+        no path reaches: the search draws its viewpoints from here only."""
+        from .mapio import in_bounds, world_to_cell
+
+        labels, sizes = self.passable_parts(robot_radius_m)
+        if not sizes.any():
+            return self.passable(robot_radius_m)
+        if start is None and self.home is not None:
+            start = (self.home.x, self.home.y)
+        lab = 0
+        if start is not None:
+            r, c = world_to_cell(self.map.info, *start)
+            if in_bounds(self.map.info, r, c):
+                r, c = int(r), int(c)
+                if not labels[r, c]:
+                    from scipy.ndimage import distance_transform_edt
+
+                    idx = distance_transform_edt(labels == 0, return_distances=False, return_indices=True)
+                    r, c = int(idx[0][r, c]), int(idx[1][r, c])
+                lab = int(labels[r, c])
+        if not lab:
+            lab = int(np.argmax(sizes))
+        cache = self.__dict__.setdefault("_reachable", {})
+        key = (float(robot_radius_m), lab)
+        if key not in cache:
+            grid = labels == lab
+            grid.flags.writeable = False
+            cache[key] = grid
+        return cache[key]
+
     def room_at(self, x: float, y: float) -> Room | None:
         from .mapio import in_bounds, world_to_cell
 
@@ -697,9 +745,7 @@ def _robot_checks(world: World, probs: _Problems, radius_m: float) -> None:
     info = world.map.info
     res = info.resolution
     passable = world.passable(radius_m)
-    comps, _ = ndimage.label(passable, structure=np.ones((3, 3), dtype=bool))
-    sizes = np.bincount(comps.ravel())
-    sizes[0] = 0
+    comps, sizes = world.passable_parts(radius_m)
     robot = f"a robot of radius {radius_m:g} m"
 
     # rooms: the robot must fit somewhere in each; each votes for the part it mostly lies in

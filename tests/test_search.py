@@ -526,3 +526,30 @@ def test_no_plan_once_the_robot_time_reaches_the_budget_exactly(hall):
     loop = SearchLoop(world, pri, "cup", replace(cfg, max_time_s=30.0), "utility", rng=0)
     assert loop.plan(1.0, 1.5, 0.0, elapsed_s=29.999) is not None
     assert loop.plan(1.0, 1.5, 0.0, elapsed_s=30.0) is None
+
+
+POCKET = "\n".join(["#" * 41] + ["#" + "." * 20 + "#" + "." * 7 + "#" + "." * 10 + "#"] * 15 + ["#" * 41])
+
+
+def test_viewpoints_stand_only_where_the_robot_can_drive(tmp_path):
+    # 0.1 m cells: the kitchen's floor (columns 1-28) is cut by a wall at column 21 with no door, so
+    # its right part (x 2.2-2.9 m) is a pocket the robot never reaches; the bedroom (x 3.0-4.0 m)
+    # has no door at all. Before, a viewpoint in either was a goal the simulator "reached" by a
+    # straight line through the wall.
+    m = write_ascii_map(tmp_path, POCKET, resolution=0.1)
+    rooms = [{"id": "kitchen", "type": "kitchen", "polygon": box(0.1, 0.1, 2.9, 1.6)},
+             {"id": "bedroom", "type": "bedroom", "polygon": box(3.0, 0.1, 4.0, 1.6)}]
+    world = load_world(write_world(tmp_path, m, rooms, home={"x": 1.0, "y": 0.85, "yaw": 0.0}), check=False)
+    reach = world.reachable(0.18)
+    # the part home is in: free columns 1-20 less the cells whose centre is within 0.18 m of a wall
+    # cell's centre (one cell, 0.1 m, on each side): columns 2-19, rows 2-14
+    rows, cols = np.nonzero(reach)
+    assert (cols.min(), cols.max(), rows.min(), rows.max()) == (2, 19, 2, 14) and reach.sum() == 18 * 13
+    assert world.reachable(0.18, start=(3.5, 0.8)).sum() == 8 * 13  # from inside the bedroom: its own part
+    pri = load_priors(write_priors(tmp_path / "p.json", room_pairs={("cup", "kitchen"): 1, ("cup", "bedroom"): 9},
+                                   room_givens={"kitchen": 10, "bedroom": 10}, obj_pairs={}, obj_givens={},
+                                   classes_room={"cup"}, classes_obj={"cup"}))
+    cfg = SearchConfig(sensor=SensorModel(0.6, 2.0, 58.0, 8), robot_radius_m=0.18, rho=0.85)
+    looks, loop = never_firing(world, pri, cfg, (1.0, 0.85, 0.0), 3)
+    assert loop.s.room_order == ["kitchen"]  # the likelier bedroom cannot be reached
+    assert looks and all(reach[r, c] for _, r, c, _ in looks)
