@@ -339,7 +339,8 @@ def init_world(map_yaml: str | os.PathLike, labels: Labels | None = None, rooms_
     objects = []
     for i, o in enumerate(labels.objects):
         objects.append(MappedObject(f"{_slug(o.cls)}_{i + 1}", o.cls, 1.0, tuple(box_corners(o))))
-    standable = World(omap, [], objects).passable(robot_radius_m)
+    floor = World(omap, [], objects)  # the map and the labelled furniture, no rooms yet
+    standable = floor.passable(robot_radius_m)
     seg = _absorb_unstandable(seg, free, standable, info, notices)
     area = _one_piece(_claim_furniture(fill_holes(seg), objects, info))
 
@@ -363,11 +364,23 @@ def init_world(map_yaml: str | os.PathLike, labels: Labels | None = None, rooms_
                               f"rooms[{types[k][1]}] ({types[k][0]}) labels: split the room in rooms.png")
         types[k] = (r.type, i)
 
+    # the part of the floor the robot drives in: the labelled dock's, else the largest; a segment
+    # with no cell in it is a room the search could never look into (a door too narrow for the
+    # radius, or closed when the map was made)
+    main = floor.reachable(robot_radius_m, (labels.home.x, labels.home.y) if labels.home else None)
     rooms, ious, keep = [], [], []
     used: dict[str, int] = {}
     for k in range(1, int(area.max()) + 1):
         mask = area == k
         if not mask.any():
+            continue
+        if not (mask & main).any():
+            row, col = np.argwhere(mask)[len(np.argwhere(mask)) // 2]
+            x, y = cell_to_world(info, row, col)
+            what = f"the {types[k][0]} of rooms[{types[k][1]}]" if k in types else "a segment"
+            notices.append(f"{what} around ({float(x):.2f}, {float(y):.2f}), {mask.sum() * info.resolution ** 2:.1f} m², "
+                           f"cannot be reached by a robot of radius {robot_radius_m:g} m from the rest: left out of "
+                           "every room (open its door in the map, or paint it into a neighbour in rooms.png)")
             continue
         # a small room loses more to simplifying: fewer vertices dropped until it gives its cells back
         for eps in (0.5, 0.25, 0.0):
@@ -400,9 +413,9 @@ def init_world(map_yaml: str | os.PathLike, labels: Labels | None = None, rooms_
     for j, room in enumerate(rooms):
         # inside the room both by its segment and by the world's rasterisation of its polygon (the
         # latter alone where simplifying the outline cut off the segment's few standable cells)
-        cand = standable & (seg_final == j + 1) & (world.room_labels == j)
+        cand = main & (seg_final == j + 1) & (world.room_labels == j)
         if not cand.any():
-            cand = standable & (world.room_labels == j)
+            cand = main & (world.room_labels == j)
         if not cand.any():
             notices.append(f"room {room.id}: no cell where a robot of radius {robot_radius_m:g} m can stand: "
                            "no entrance")
@@ -433,7 +446,7 @@ def init_world(map_yaml: str | os.PathLike, labels: Labels | None = None, rooms_
     for j in sorted(range(len(rooms)), key=lambda j: (-ndoors[j], -int((seg_final == j + 1).sum()))):
         if home is not None:
             break
-        cand = standable & (seg_final == j + 1) & (world.room_labels == j)
+        cand = main & (seg_final == j + 1) & (world.room_labels == j)
         if cand.any():
             clear = distance_transform_edt(cand)
             r0, c0 = np.unravel_index(int(np.argmax(clear)), clear.shape)

@@ -273,3 +273,17 @@ def test_furniture_against_a_wall_is_in_its_room(tmp_path):
     assert check_world(out / "world.yaml")[0] == []
     w = load_world(out / "world.yaml")
     assert w.object_room(w.objects[0]) == w.room_at(1.0, 1.0).id
+
+
+def test_a_room_the_robot_cannot_reach_is_left_out_with_a_notice(tmp_path):
+    # no door between the two rooms: from the dock in the left one the right one is out of reach,
+    # so it is no room of the world (its search could never look there) and world check passes
+    m = write_ascii_map(tmp_path, two_rooms(door_cells=0), resolution=0.1)
+    labels = tmp_path / "labels.yaml"
+    labels.write_text(yaml.safe_dump({"rooms": [{"type": "kitchen", "at": [1.0, 1.0]}, {"type": "bedroom", "at": [3.2, 1.0]}],
+                                      "home": {"at": [1.0, 1.0]}}))
+    res = init_world(m, read_labels(labels), labels_path=labels)
+    assert [r["type"] for r in res.doc["rooms"]] == ["kitchen"]
+    assert any("the bedroom of rooms[1]" in n and "cannot be reached" in n for n in res.notices), res.notices
+    w = write_world_init(res, tmp_path)[0]
+    assert check_world(w)[0] == []
