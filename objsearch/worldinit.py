@@ -480,14 +480,25 @@ def init_world(map_yaml: str | os.PathLike, labels: Labels | None = None, rooms_
     return InitResult(doc, seg_final, ious, doors, notices)
 
 
+#: furniture this far [m] from every room (in a nook no robot fits into) still joins the nearest
+CLAIM_REACH_M = 1.0
+
+
 def _claim_furniture(area: np.ndarray, objects, info: MapInfo) -> np.ndarray:
     """Each labelled piece of furniture's cells that lie in no room (a cabinet against a wall is
-    occupied on the map) given to the room that borders it most: world check refuses an object
-    outside every room."""
+    occupied on the map) given to the room that borders it most, else (a counter in a nook whose
+    floor joined no room) to the nearest room within :data:`CLAIM_REACH_M`, with the cells on a
+    line to that room's nearest cell, so that the room stays one piece: world check refuses an
+    object outside every room."""
     import cv2
+    from scipy.ndimage import distance_transform_edt
 
     from .world import rasterise_polygon
 
+    if not (area > 0).any():
+        return area
+    # the rooms as segmented (before any claim): where a piece's bridge goes
+    dist, (ir, ic) = distance_transform_edt(area == 0, return_indices=True)
     area = area.copy()
     kernel = np.ones((3, 3), np.uint8)
     for o in objects:
@@ -496,14 +507,26 @@ def _claim_furniture(area: np.ndarray, objects, info: MapInfo) -> np.ndarray:
             continue
         cells = np.zeros(area.shape, bool)
         cells[fp.window] = fp.mask
-        near = cells.copy()
+        if (area[cells] > 0).all():
+            continue
+        rr, cc = np.nonzero(cells)
+        i = int(np.argmin(dist[rr, cc]))
+        r0, c0, r1, c1 = int(rr[i]), int(cc[i]), int(ir[rr[i], cc[i]]), int(ic[rr[i], cc[i]])
+        k, near = 0, cells.copy()
         for _ in range(3):  # up to 3 cells off: a scan's outline of furniture is a little off
             inside = area[near]
             inside = inside[inside > 0]
             if inside.size:
-                area[cells & (area == 0)] = int(np.bincount(inside).argmax())
+                k = int(np.bincount(inside).argmax())
                 break
             near = cv2.dilate(near.astype(np.uint8), kernel) > 0
+        if not k and dist[r0, c0] * info.resolution <= CLAIM_REACH_M:
+            k = int(area[r1, c1])
+        if not k:
+            continue
+        bridge = np.zeros(area.shape, np.uint8)
+        cv2.line(bridge, (c0, r0), (c1, r1), 1, 1, lineType=4)  # 4-connected, as _one_piece counts pieces
+        area[(cells | (bridge > 0)) & (area == 0)] = k
     return area
 
 

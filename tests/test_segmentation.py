@@ -287,3 +287,29 @@ def test_a_room_the_robot_cannot_reach_is_left_out_with_a_notice(tmp_path):
     assert any("the bedroom of rooms[1]" in n and "cannot be reached" in n for n in res.notices), res.notices
     w = write_world_init(res, tmp_path)[0]
     assert check_world(w)[0] == []
+
+
+@pytest.mark.parametrize("gap_cells, joined", [(1, True), (8, True), (10, False)])
+def test_furniture_off_its_room_joins_it_in_one_piece(gap_cells, joined):
+    # 0.1 m cells, 10 rows: a room in columns 0-9, then a gap of no room (a wall, a strip no robot
+    # fits in), then a 0.4 m x 0.4 m cabinet. A gap of 1 cell: the cabinet borders the room within
+    # 3 cells; 8 cells: its nearest room cell is 0.9 m off, within CLAIM_REACH_M (1.0 m); 10
+    # cells: 1.1 m, too far. A claimed cabinet and the gap between (a room is one polygon) are
+    # the room's, in one 4-connected piece.
+    import cv2
+
+    from objsearch.mapio import MapInfo
+    from objsearch.world import MappedObject
+    from objsearch.worldinit import _claim_furniture, _one_piece
+
+    c0 = 10 + gap_cells
+    info = MapInfo(width=c0 + 6, height=10, resolution=0.1, origin_x=0.0, origin_y=0.0)
+    area = np.zeros((10, c0 + 6), np.int32)
+    area[:, :10] = 1
+    # columns c0..c0+3, rows 3-6 (row 0 is the top, y 0.9-1.0 m): y from 0.3 to 0.7 m
+    cabinet = MappedObject("c", "cabinet", 1.0, ((c0 * 0.1, 0.3), (c0 * 0.1 + 0.4, 0.3),
+                                                  (c0 * 0.1 + 0.4, 0.7), (c0 * 0.1, 0.7)))
+    out = _one_piece(_claim_furniture(area, [cabinet], info))
+    assert (out[3:7, c0:c0 + 4] == (1 if joined else 0)).all()
+    assert (out[:, :10] == 1).all() and out[:, c0 + 4:].max() == 0
+    assert cv2.connectedComponents((out == 1).astype(np.uint8), connectivity=4)[0] == 2  # background + one piece
