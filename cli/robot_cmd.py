@@ -125,11 +125,11 @@ def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth
         pose = start_pose(world, "entrance", room.id if room else world.rooms[0].id)
     else:
         pose = start_pose(world, start, None)
-    from objsearch.mapio import in_bounds, world_to_cell
+    # where its drive model (objsearch/simrobot.py, the TurtleBot's radius) can stand, as search's --start
+    from objsearch.simulation import check_start
+    from objsearch.viewpoints import DEFAULT_ROBOT_RADIUS_M
 
-    r, c = world_to_cell(world.map.info, pose[0], pose[1])
-    if not in_bounds(world.map.info, r, c) or not world.map.free[int(r), int(c)]:
-        raise InputError(f"{world_yaml}: --start {pose[0]:g},{pose[1]:g} is not on the free space of the world's map")
+    check_start(world, pose[0], pose[1], pose[2], robot_radius_m=DEFAULT_ROBOT_RADIUS_M, name="--start")
     f = Faults()
     for spec in faults:
         name, _, n = spec.partition(":")

@@ -24,6 +24,7 @@ import numpy as np
 
 from . import rosmsg
 from .mapio import world_to_cell
+from .viewpoints import DEFAULT_ROBOT_RADIUS_M
 from .search import passable_grid
 from .simulation import Placement, RobotModel, descend, target_visible
 from .paths import geodesic_distance
@@ -89,7 +90,7 @@ class SimState:
 
 class SimRobot:
     def __init__(self, world, placement: Placement, start, sensor: SensorModel | None = None,
-                 robot: RobotModel | None = None, robot_radius_m=0.18, time_scale=1.0, topics=None,
+                 robot: RobotModel | None = None, robot_radius_m=DEFAULT_ROBOT_RADIUS_M, time_scale=1.0, topics=None,
                  auth_secret: str | None = None, faults: Faults | None = None, seed=0, log=None, camera=False,
                  class_names=None):
         self.world, self.placement = world, placement

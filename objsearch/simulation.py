@@ -200,25 +200,9 @@ def check_start(world, x: float, y: float, yaw: float = 0.0, robot_radius_m: flo
     if not in_bounds(info, r, c):
         x0, y0, x1, y1 = info.bounds
         raise InputError(f"{where}{name} {x:g},{y:g} lies outside the map [{x0:g}, {x1:g}] x [{y0:g}, {y1:g}]")
-    r, c = int(r), int(c)
-    if passable_grid(world, robot_radius_m)[r, c]:
-        return
-    if world.map.unknown[r, c]:
-        why = "unknown space"
-    elif not world.map.free[r, c]:
-        why = "not a free cell of the map (a wall)"
-    elif world.object_mask[r, c]:
-        obj = next((o.id for o, fp in zip(world.objects, world.object_footprints)
-                    if fp.cells and _in_footprint(fp, world.map.data.shape, r, c)), None)
-        why = "under a mapped object" + (f" ({obj})" if obj else "")
-    else:
-        why = f"closer than the robot's radius ({robot_radius_m:g} m) to a wall, unknown space or furniture"
-    raise InputError(f"{where}{name} {x:g},{y:g} is not on the free space the robot can stand on: {why}")
-
-
-def _in_footprint(fp, shape, r: int, c: int) -> bool:
-    i, j = r - fp.row0, c - fp.col0
-    return 0 <= i < fp.mask.shape[0] and 0 <= j < fp.mask.shape[1] and bool(fp.mask[i, j])
+    why = world.standing_fault(int(r), int(c), robot_radius_m)
+    if why is not None:
+        raise InputError(f"{where}{name} {x:g},{y:g} is not on the free space the robot can stand on: it {why}")
 
 
 def start_pose(world, spec, first_room: str | None):

@@ -276,6 +276,24 @@ class World:
             cache[key] = grid
         return cache[key]
 
+    def standing_fault(self, row: int, col: int, robot_radius_m: float) -> str | None:
+        """Why a robot of radius ``robot_radius_m`` [m] cannot stand on cell (row, col), as a phrase
+        ("lies on a wall ..."); None when it can (:meth:`passable`). The one wording of world check,
+        ``--start`` and the robot's pose checks."""
+        if self.passable(robot_radius_m)[row, col]:
+            return None
+        if self.map.occupied[row, col]:
+            return "lies on a wall or obstacle (an occupied cell of the map)"
+        if self.map.unknown[row, col]:
+            return "lies in unknown space (not mapped)"
+        if self.object_mask[row, col]:
+            ids = [self.objects[j].id for j in self.objects_in((slice(row, row + 1), slice(col, col + 1)))
+                   if self.object_footprints[j].mask[row - self.object_footprints[j].row0,
+                                                     col - self.object_footprints[j].col0]]
+            return f"lies under mapped object {ids[0]!r}" if ids else "lies under a mapped object"
+        return (f"is within {robot_radius_m:g} m of a wall, unknown space or furniture: a robot of radius "
+                f"{robot_radius_m:g} m cannot stand there")
+
     def room_at(self, x: float, y: float) -> Room | None:
         from .mapio import in_bounds, world_to_cell
 
@@ -805,21 +823,12 @@ def _robot_checks(world: World, probs: _Problems, radius_m: float) -> None:
             probs.error(fieldname, f"{_at(info, x, y)} lies outside the map [{x0:g}, {x1:g}] x [{y0:g}, {y1:g}]")
             continue
         r, c = int(r), int(c)
-        if world.map.occupied[r, c]:
-            why = "lies on a wall or obstacle (an occupied cell of the map)"
-        elif world.map.unknown[r, c]:
-            why = "lies in unknown space (not mapped)"
-        elif world.object_mask[r, c]:
-            ids = [world.objects[j].id for j in world.objects_in((slice(r, r + 1), slice(c, c + 1)))
-                   if world.object_footprints[j].mask[r - world.object_footprints[j].row0,
-                                                      c - world.object_footprints[j].col0]]
-            why = f"lies under mapped object {ids[0]!r}" if ids else "lies under a mapped object"
-        elif not passable[r, c]:
-            why = (f"is within {radius_m:g} m of a wall, unknown space or furniture: {robot} cannot stand there"
-                   + nearest_passable(r, c))
-        else:
+        why = world.standing_fault(r, c, radius_m)
+        if why is None:
             comp_of[fieldname] = int(comps[r, c])
             continue
+        if world.map.free[r, c] and not world.object_mask[r, c]:  # only the radius: say where it fits
+            why += nearest_passable(r, c)
         probs.error(fieldname, f"{_at(info, x, y)} {why}: "
                                + ("the robot cannot start there" if fieldname == "home" else "a search cannot start there"))
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import pytest
 import yaml
@@ -92,10 +93,10 @@ def test_simulate_starts_at_home_too_and_says_which(house):
 
 
 @pytest.mark.parametrize("xy, why", [
-    ((0.25, 1.25), "not a free cell of the map (a wall)"),
+    ((0.25, 1.25), "lies on a wall or obstacle"),
     ((6.25, 2.25), "unknown space"),
-    ((2.5, 1.5), "under a mapped object (table_1)"),
-    ((0.75, 0.75), "closer than the robot's radius (0.6 m)"),
+    ((2.5, 1.5), "lies under mapped object 'table_1'"),
+    ((0.75, 0.75), "is within 0.6 m of a wall, unknown space or furniture"),
     ((9.0, 1.0), "lies outside the map"),
 ])
 def test_a_start_off_the_free_space_is_refused_naming_why(house, xy, why):
@@ -186,3 +187,11 @@ def test_start_help_states_the_units(house):
         text = " ".join(r.output.split())
         assert "yaw in radians" in text and "default: home if the world has one, else entrance" in text, command
     assert math.isclose(2 * math.pi, __import__("objsearch.simulation").simulation.MAX_YAW_RAD)
+
+
+def test_sim_robot_refuses_a_start_its_robot_cannot_stand_on():
+    # (-9.325, 2.525) is an occupied cell of the example house's outer wall
+    ex = Path(__file__).resolve().parents[1] / "examples" / "small_house"
+    r = CliRunner().invoke(cli, ["sim-robot", str(ex / "world.yaml"), "--placements", str(ex / "targets.yaml"),
+                                 "--index", "0", "--start", "-9.325,2.525", "--port", "0"])
+    assert r.exit_code == 1 and "--start -9.325,2.525" in r.output and "lies on a wall" in r.output, r.output
