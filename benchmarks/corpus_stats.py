@@ -73,7 +73,7 @@ def column(s) -> dict[str, str]:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--houses", type=int, default=0, help="generated houses per style (0: the real houses only)")
+    ap.add_argument("--houses", type=int, default=40, help="generated houses per style (0: the real houses only)")
     ap.add_argument("--seed", type=int, default=1001)
     a = ap.parse_args(argv)
     cols = {name: column(measure([pair])) for name, pair in tune_houses().items()}

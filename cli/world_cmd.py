@@ -139,15 +139,19 @@ def check(world_yaml, priors, **kwargs):
               help="Comma-separated target classes to place (each on ProcTHOR receptacles) "
                    "[default: objsearch.housegen.DEFAULT_TARGETS: cup, laptop, bowl, book, remote, bottle].")
 @click.option("--per-target", type=click.IntRange(min=1), default=3, show_default=True, help="Placements per target class.")
+@click.option("--style", type=click.Choice(["home", "procthor"]), default="home", show_default=True,
+              help="home: calibrated to real homes (more room types, corridors, larger rooms, targets out of "
+                   "the door's view as often as in real houses); procthor: the old corpus's houses, byte for byte.")
 @seed_opt
 @overwrite_opt
 @handle_errors
-def generate(output, count, start, rooms, size, density, targets, per_target, seed, overwrite):
+def generate(output, count, start, rooms, size, density, targets, per_target, style, seed, overwrite):
     """Procedural houses from ProcTHOR's data: map_server PGM/YAML, world.yaml and targets.yaml each.
 
-    Rooms of ProcTHOR's four types split a rectangle, joined by 0.9 m doors; furniture of real
-    sizes along walls and in the open, none overlapping and all reachable by a robot of radius
-    0.18 m; targets on receptacles by receptacles.json (docs/corpus.md). Same seed, same bytes.
+    Rooms split a rectangle, joined by 0.9 m doors (home: seven room types, corridors, partition
+    walls; procthor: ProcTHOR's four); furniture of real sizes along walls and in the open, none
+    overlapping and all reachable by a robot of radius 0.18 m; targets on receptacles by
+    receptacles.json (docs/corpus.md). Same seed, same bytes.
 
     \b
     Example:
@@ -163,7 +167,8 @@ def generate(output, count, start, rooms, size, density, targets, per_target, se
 
     vocab = load_vocabulary()
     names = tuple(vocab.map(t) or t.strip() for t in targets.split(",") if t.strip())
-    opts = HouseOptions(rooms=parse_rooms(rooms), size=size, density=density, targets=names, per_target=per_target)
+    opts = HouseOptions(rooms=parse_rooms(rooms), size=size, density=density, targets=names, per_target=per_target,
+                        style=style)
     paths = generate_houses(output, count, seed, opts, overwrite=overwrite, start=start,
                             progress=lambda i, h: note(f"{h.name}: {len(h.rooms)} rooms, {len(h.items)} objects, "
                                                        f"{len(h.placements)} placements"))

@@ -3,7 +3,7 @@
 A manifest is YAML (corpora/default.yaml, docs/corpus.md)::
 
     name: default
-    generator: {rooms: 1-8, size: 1.0, density: 1.0, targets: cup,laptop, per_target: 3}
+    generator: {style: procthor, rooms: 1-8, size: 1.0, density: 1.0, targets: cup,laptop, per_target: 3}
     splits:
       tune:
         - generate: {seed: 1001, count: 200}
@@ -12,7 +12,9 @@ A manifest is YAML (corpora/default.yaml, docs/corpus.md)::
         - {name: small_house, world: ../examples/small_house/world.yaml}
 
 Generated houses are not files of the corpus: each is built from its seed and index when needed
-(``objsearch.housegen``), so the manifest stays a few lines. A world's key (``s1001/house_007``,
+(``objsearch.housegen``), so the manifest stays a few lines. ``generator.style`` names the
+generator's style (``home``, the calibrated default, when it is left out; ``procthor``, the corpus
+of docs/results.md): a manifest that states it builds the same houses whatever the default. A world's key (``s1001/house_007``,
 ``small_house``) names it in episode records, in reports and in a tuned profile's
 ``meta.tuned_on``, so that a benchmark can tell a world a profile was tuned on.
 """
@@ -25,11 +27,11 @@ from pathlib import Path
 
 from .errors import InputError
 from .fileio import is_whole, read_yaml_mapping
-from .housegen import DEFAULT_TARGETS, HouseOptions, parse_rooms
+from .housegen import DEFAULT_STYLE, DEFAULT_TARGETS, HouseOptions, parse_rooms
 
 SPLITS = ("tune", "test")
 CORPUS_KEYS = {"name", "description", "generator", "splits"}
-GENERATOR_KEYS = {"rooms", "size", "density", "targets", "per_target"}
+GENERATOR_KEYS = {"style", "rooms", "size", "density", "targets", "per_target"}
 GENERATE_KEYS = {"seed", "count", "start"}
 WORLD_ENTRY_KEYS = {"world", "placements", "name"}
 MAX_HOUSES = 100_000  #: generated houses of one entry (a house takes ~20 ms to build: half an hour)
@@ -149,7 +151,7 @@ def _options(doc, path) -> HouseOptions:
             raise InputError(f"{path}: generator.targets: expected names (a comma-separated string or a list of strings)")
         opts = HouseOptions(rooms=parse_rooms(g.get("rooms", "1-8")), size=float(g.get("size", 1.0)),
                             density=float(g.get("density", 1.0)), targets=tuple(t.strip() for t in targets),
-                            per_target=int(g.get("per_target", 3)))
+                            per_target=int(g.get("per_target", 3)), style=str(g.get("style", DEFAULT_STYLE)))
     except (TypeError, ValueError) as exc:
         raise InputError(f"{path}: generator: {exc}") from None
     try:
