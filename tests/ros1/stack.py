@@ -143,19 +143,37 @@ class Stack:
         return self
 
     def start_bridge(self, authenticate=False, port=None):
-        self.bridge_port = port or self.bridge_port or free_port()
-        argv = [ROS_PYTHON, str(HERE / "rosbridge_loopback.py"), str(self.bridge_port)]
-        if authenticate:
-            argv.append("--authenticate")
+        # a fresh port may be taken by another test's process between free_port() and the bridge's
+        # bind (parallel workers): then the bridge exits, and a first start tries another port; a
+        # restart keeps its port, which its clients reconnect to
+        fresh = port is None and self.bridge_port is None
+        for attempt in range(3 if fresh else 1):
+            self.bridge_port = port or self.bridge_port or free_port()
+            argv = [ROS_PYTHON, str(HERE / "rosbridge_loopback.py"), str(self.bridge_port)]
+            if authenticate:
+                argv.append("--authenticate")
+            # ready when *this* process says it listens (the log is appended to across restarts)
+            # and the port answers: a connect alone may reach another process on a reused port
+            marker = f"rosbridge ready ws://127.0.0.1:{self.bridge_port}"
+            before = self.log("rosbridge").count(marker)
 
-        def listening():
+            def ready():
+                if self.log("rosbridge").count(marker) <= before:
+                    return False
+                try:
+                    with socket.create_connection(("127.0.0.1", self.bridge_port), timeout=0.2):
+                        return True
+                except OSError:
+                    return False
+
             try:
-                with socket.create_connection(("127.0.0.1", self.bridge_port), timeout=0.2):
-                    return True
-            except OSError:
-                return False
-
-        self.start("rosbridge", argv, ready=listening)
+                self.start("rosbridge", argv, ready=ready)
+                return
+            except RuntimeError:
+                self.kill("rosbridge")
+                if attempt == (2 if fresh else 0):
+                    raise
+                self.bridge_port = None
 
     @property
     def url(self):
