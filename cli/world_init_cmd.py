@@ -66,7 +66,8 @@ def init(map_yaml, output, labels_path, rooms_png, robot_radius_m, overwrite):
 @handle_errors
 def edit(world_yaml, port):
     """Serve a page that edits a world: the map with its rooms and furniture; click a room to set
-    its type, add furniture boxes; Save validates as `world check` does, then writes world.yaml.
+    its type, entrance or merge it; add, move, turn, resize and delete furniture; Save validates
+    as `world check` does, then writes world.yaml (docs/world-init.md lists the page's controls).
 
     Listens on 127.0.0.1 only, under a random token; prints the page's URL on stdout and serves
     until Ctrl-C.

@@ -646,9 +646,12 @@ EDITOR_DIR = Path(__file__).parent / "editor"
 
 
 def editor_data(world_path: str | os.PathLike) -> dict:
-    """What the page needs: the world document as written (plain data), the map's geometry and
-    the vocabulary's names (for search as you type)."""
+    """What the page needs: the world document as written (plain data), the map's geometry, the
+    vocabulary's names and, of them, the room types the shipped priors know (``objsearch
+    vocabulary``), which the page suggests first for a room's type (search as you type)."""
     from .fileio import read_yaml_mapping
+    from .names import known_names
+    from .priors import load_priors
     from .vocabulary import load_vocabulary
     from .world import load_world
 
@@ -656,9 +659,11 @@ def editor_data(world_path: str | os.PathLike) -> dict:
     w = load_world(world_path, check=False)
     doc = read_yaml_mapping(world_path, "world file")
     i = w.map.info
+    vocab = load_vocabulary()
+    room_types = [n.name for n in known_names(load_priors(), vocab)["room_types"] if n.name in vocab.canonical]
     return {"world": doc, "map": {"width": i.width, "height": i.height, "resolution": i.resolution,
                                   "origin": [i.origin_x, i.origin_y, i.origin_yaw]},
-            "vocabulary": sorted(load_vocabulary().canonical)}
+            "vocabulary": sorted(vocab.canonical), "room_types": room_types}
 
 
 def map_png(world_path: str | os.PathLike) -> bytes:

@@ -62,6 +62,9 @@ def test_serves_on_localhost_under_a_token(served):
     assert get(url + "map.png")[1][:8] == b"\x89PNG\r\n\x1a\n"
     data = json.loads(get(url + "data")[1])
     assert data["map"]["width"] == 43 and len(data["world"]["rooms"]) == 2 and "kitchen" in data["vocabulary"]
+    # the room types the priors know, suggested first for a room's type: no furniture among them
+    assert "kitchen" in data["room_types"] and "chair" not in data["room_types"]
+    assert set(data["room_types"]) <= set(data["vocabulary"])
     root = url.split("/", 3)[:3]
     with pytest.raises(urllib.error.HTTPError) as exc:
         get("/".join(root) + "/wrong-token/data")
@@ -129,15 +132,28 @@ def _browser():
 
 
 def test_page_in_a_headless_browser(served):
+    """Open, label a room, draw a table, drag it, turn it, drag a footprint, delete another, save,
+    reload; the saved file against numbers worked out here from the drags' pixel offsets."""
+    import math
+
     paths, why = _browser()
     if paths is None:
         pytest.skip(why)
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
+    from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
     from selenium.webdriver.support.ui import WebDriverWait
 
     world, url = served
+    # two footprint objects in the right room: one to drag, one to delete
+    doc = yaml.safe_load(world.read_text())
+    chair = [[2.6, 0.4], [3.0, 0.4], [3.0, 0.8], [2.6, 0.8]]
+    doc["objects"] = [{"id": "chair_1", "class": "chair", "confidence": 1.0, "footprint": chair},
+                      {"id": "bin_1", "class": "trash can", "confidence": 1.0,
+                       "footprint": [[3.6, 1.6], [3.9, 1.6], [3.9, 1.9], [3.6, 1.9]]}]
+    world.write_text(yaml.safe_dump(doc, sort_keys=False))
     opts = webdriver.ChromeOptions()
     opts.binary_location = paths[0]
     for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--window-size=1400,900"):
@@ -149,6 +165,9 @@ def test_page_in_a_headless_browser(served):
         wait.until(lambda d: d.find_element(By.ID, "status").text == "loaded")
         rooms = driver.find_elements(By.CSS_SELECTOR, "polygon.room")
         assert len(rooms) == 2
+        svg = driver.find_element(By.ID, "map")
+        # metres per screen pixel, from the map's size (43 cells of 0.1 m) and the drawing's width
+        m_per_px = 4.3 / driver.execute_script("return arguments[0].getBoundingClientRect().width", svg)
         # label the first room
         driver.execute_script("arguments[0].dispatchEvent(new MouseEvent('click', {bubbles: true}))", rooms[0])
         box = driver.find_element(By.ID, "room-type")
@@ -160,12 +179,35 @@ def test_page_in_a_headless_browser(served):
         cls.clear()
         cls.send_keys("dining table")
         driver.find_element(By.ID, "add-object").click()
-        svg = driver.find_element(By.ID, "map")
-        # the click lands a quarter across and half-way down: in the left room
+        # the click lands a quarter across and half-way down: in the left room, at (1.075, 1.1)
         driver.execute_script(
             "const r = arguments[0].getBoundingClientRect();"
             "arguments[0].dispatchEvent(new MouseEvent('click', {bubbles: true,"
             " clientX: r.left + 0.25 * r.width, clientY: r.top + 0.5 * r.height}))", svg)
+        assert driver.find_element(By.ID, "obj-id").text == "dining_table_3"  # the new object is selected
+
+        def obj(object_id):
+            return driver.find_element(By.CSS_SELECTOR, f'polygon.object[data-id="{object_id}"]')
+
+        # drag it 40 px right and 30 px down: +x, -y in the map frame
+        ActionChains(driver).click_and_hold(obj("dining_table_3")).move_by_offset(40, 30).release().perform()
+        wait.until(lambda d: d.find_element(By.ID, "status").text.startswith("moved dining_table_3"))
+        # turn it: yaw 30 degrees in the field; then R and Shift+R (+15, -15) leave it there
+        yaw = driver.find_element(By.ID, "obj-yaw")
+        yaw.clear()
+        yaw.send_keys("30", Keys.ENTER)
+        ActionChains(driver).click(obj("dining_table_3")).send_keys("r").perform()
+        assert yaw.get_attribute("value") == "45"
+        ActionChains(driver).key_down(Keys.SHIFT).send_keys("r").key_up(Keys.SHIFT).perform()
+        assert yaw.get_attribute("value") == "30"
+        assert "selected" in obj("dining_table_3").get_attribute("class")
+        # a footprint: dragged (every point moves), then another deleted with the Delete key
+        ActionChains(driver).click_and_hold(obj("chair_1")).move_by_offset(40, 40).release().perform()
+        wait.until(lambda d: d.find_element(By.ID, "status").text.startswith("moved chair_1"))
+        ActionChains(driver).click(obj("bin_1")).perform()
+        assert driver.find_element(By.ID, "obj-yaw").get_attribute("disabled")  # a footprint is not turned
+        ActionChains(driver).send_keys(Keys.DELETE).perform()
+        assert not driver.find_elements(By.CSS_SELECTOR, 'polygon.object[data-id="bin_1"]')
         # the home, by a click in the right room
         driver.find_element(By.ID, "set-home").click()
         driver.execute_script(
@@ -173,18 +215,31 @@ def test_page_in_a_headless_browser(served):
             "arguments[0].dispatchEvent(new MouseEvent('click', {bubbles: true,"
             " clientX: r.left + 0.75 * r.width, clientY: r.top + 0.5 * r.height}))", svg)
         wait.until(lambda d: d.find_element(By.ID, "findings").text == "no problems")
+        # a footprint's box, on the user's word: a 1 x 0.5 m rectangle turned by 30 degrees
+        c, s_ = math.cos(math.radians(30)), math.sin(math.radians(30))
+        rect = [[2 + c * u - s_ * v, 1 + s_ * u + c * v] for u, v in ((-.5, -.25), (.5, -.25), (.5, .25), (-.5, .25))]
+        b = driver.execute_script("return footprintBox(arguments[0])", rect)
+        assert b == pytest.approx({"x": 2, "y": 1, "yaw": math.radians(30), "length": 1, "width": 0.5}, abs=1e-3)
         driver.find_element(By.ID, "save").click()
         wait.until(lambda d: d.find_element(By.ID, "status").text.startswith(("saved", "not saved")))
         assert driver.find_element(By.ID, "status").text == "saved"
         driver.refresh()
         wait.until(lambda d: d.find_element(By.ID, "status").text == "loaded")
         assert "1 kitchen" in driver.find_element(By.ID, "map").text
+        assert len(driver.find_elements(By.CSS_SELECTOR, "polygon.object")) == 2
     finally:
         driver.quit()
     doc = yaml.safe_load(world.read_text())
     assert doc["rooms"][0]["type"] == "kitchen"
-    (obj,) = doc["objects"]
-    assert obj["class"] == "dining table" and obj["box"]["length"] == 1.2 and obj["box"]["width"] == 0.6
+    tol = 0.005  # one screen pixel is 0.005 m here (20 px per 0.1 m cell); the page rounds to mm
+    moved_chair, table = doc["objects"]
+    assert moved_chair["id"] == "chair_1" and "box" not in moved_chair
+    assert moved_chair["footprint"] == [[pytest.approx(x + 40 * m_per_px, abs=tol),
+                                         pytest.approx(y - 40 * m_per_px, abs=tol)] for x, y in chair]
+    assert table["class"] == "dining table" and table["box"]["length"] == 1.2 and table["box"]["width"] == 0.6
+    assert table["box"]["x"] == pytest.approx(0.25 * 4.3 + 40 * m_per_px, abs=tol)
+    assert table["box"]["y"] == pytest.approx(0.5 * 2.2 - 30 * m_per_px, abs=tol)
+    assert table["box"]["yaw"] == pytest.approx(0.5236, abs=1e-4)  # 30 degrees
     assert doc["home"]["x"] == pytest.approx(0.75 * 4.3, abs=0.05) and doc["home"]["y"] == pytest.approx(1.1, abs=0.05)
     w = load_world(world)
-    assert w.object_room(w.objects[0]) == w.rooms[0].id
+    assert w.object_room(w.objects[1]) == w.rooms[0].id and w.object_room(w.objects[0]) == w.rooms[1].id
