@@ -231,7 +231,7 @@ def test_page_in_a_headless_browser(served):
         driver.quit()
     doc = yaml.safe_load(world.read_text())
     assert doc["rooms"][0]["type"] == "kitchen"
-    tol = 0.005  # one screen pixel is 0.005 m here (20 px per 0.1 m cell); the page rounds to mm
+    tol = 0.005  # about a screen pixel here (900 px for 4.3 m); the page rounds to mm
     moved_chair, table = doc["objects"]
     assert moved_chair["id"] == "chair_1" and "box" not in moved_chair
     assert moved_chair["footprint"] == [[pytest.approx(x + 40 * m_per_px, abs=tol),

@@ -49,12 +49,12 @@ function drawGrid(svg) {  // a line every metre; a label every 1, 2, 5, ... m, a
   for (let v = Math.ceil(m.origin[0]); v <= m.origin[0] + m.width * m.resolution; v++) {
     const [x] = toScreen(v, 0);
     svg.appendChild(el("line", {class: "grid", x1: x, y1: 0, x2: x, y2: H}));
-    if (v % every === 0) label(v, x + 2, 10);
+    if (v % every === 0 && x > 20) label(v, x + 2, 10);  // clear of the y labels
   }
   for (let v = Math.ceil(m.origin[1]); v <= m.origin[1] + m.height * m.resolution; v++) {
     const [, y] = toScreen(0, v);
     svg.appendChild(el("line", {class: "grid", x1: 0, y1: y, x2: W, y2: y}));
-    if (v % every === 0) label(v, 2, y - 2);
+    if (v % every === 0 && y > 20) label(v, 2, y - 2);  // clear of the x labels
   }
 }
 
@@ -235,7 +235,7 @@ async function load() {
   const r = await fetch("data", {cache: "no-store"});
   state = await r.json();
   const img = $("mapimg");
-  scale = Math.max(1, Math.floor(900 / state.map.width));
+  scale = Math.max(1, 900 / state.map.width);  // the map about 900 px wide, a cell at least a pixel
   img.width = state.map.width * scale;
   img.height = state.map.height * scale;
   const rooms = state.room_types || [], others = state.vocabulary.filter((v) => !rooms.includes(v));
