@@ -85,7 +85,7 @@ function draw() {
     title.textContent = `${o.id}: ${o.class}`;
     p.appendChild(title);
     p.addEventListener("pointerdown", (ev) => {
-      if (mode !== null) return;  // placing something: the click is for the map
+      if (mode !== null || ev.button !== 0) return;  // placing something: the click is for the map
       ev.preventDefault();
       document.activeElement.blur();  // a field being edited applies to the object it was for
       pick(i);
@@ -236,8 +236,8 @@ async function load() {
   state = await r.json();
   const img = $("mapimg");
   scale = Math.max(1, 900 / state.map.width);  // the map about 900 px wide, a cell at least a pixel
-  img.width = state.map.width * scale;
-  img.height = state.map.height * scale;
+  img.style.width = `${state.map.width * scale}px`;  // exactly the drawing's size (the scale may be fractional)
+  img.style.height = `${state.map.height * scale}px`;
   const rooms = state.room_types || [], others = state.vocabulary.filter((v) => !rooms.includes(v));
   options("room-types", rooms.concat(others));  // the room types the priors know first
   options("classes", others);
