@@ -163,8 +163,54 @@ def start_room(world, priors, target: str, room: str | None = None, config=None,
     return next((r.room_id for r in ranked if world.standable(r.room_id).any()), None)
 
 
+def default_start(world, in_room: bool = False) -> tuple[str, str | None]:
+    """The start a command takes when none is given: ``(name, notice)``.
+
+    ``home`` when the world has one (where a real robot waits), else ``entrance`` (of the first
+    room searched) with a one-line notice saying so; with ``in_room`` (the paper's protocol, which
+    starts at the target room's entrance) always ``entrance``, without a notice."""
+    if in_room:
+        return "entrance", None
+    if world.home is not None:
+        return "home", None
+    where = f"{world.path}: " if world.path else ""
+    return "entrance", (f"note: {where}the world has no home pose: the search starts at the entrance of the first "
+                        "room searched (give --start X,Y[,YAW] for the robot's pose)")
+
+
+#: |yaw| above this is refused: a start's yaw is in radians, and 90 is a heading in degrees
+MAX_YAW_RAD = 2 * math.pi
+
+
+def check_start(world, x: float, y: float, yaw: float = 0.0, robot_radius_m: float = 0.0,
+                name: str = "start") -> None:
+    """Raise :class:`InputError` (one line naming ``name`` and the point) unless the robot can stand
+    at (x, y) [m, map frame] with yaw [rad]: on the map, on a free cell, under no mapped object,
+    and ``robot_radius_m`` clear of both (the grid the search drives on, :func:`passable_grid`).
+    A yaw with ``|yaw| > 2 pi`` is refused as degrees given for radians."""
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
+        raise InputError(f"{name} {x:g},{y:g},{yaw:g}: expected finite numbers (metres, yaw in radians)")
+    if abs(yaw) > MAX_YAW_RAD:
+        raise InputError(f"{name} {x:g},{y:g},{yaw:g}: yaw {yaw:g} is in radians and must lie within "
+                         f"[-2 pi, 2 pi]; in degrees? {yaw:g} deg is {math.radians(yaw):.4f} rad")
+    from .mapio import in_bounds
+
+    where = f"{world.path}: " if world.path else ""
+    info = world.map.info
+    r, c = world_to_cell(info, x, y)
+    if not in_bounds(info, r, c):
+        x0, y0, x1, y1 = info.bounds
+        raise InputError(f"{where}{name} {x:g},{y:g} lies outside the map [{x0:g}, {x1:g}] x [{y0:g}, {y1:g}]")
+    why = world.standing_fault(int(r), int(c), robot_radius_m)
+    if why is not None:
+        raise InputError(f"{where}{name} {x:g},{y:g} is not on the free space the robot can stand on: it {why}")
+
+
 def start_pose(world, spec, first_room: str | None):
-    """``entrance`` (of the first room searched), ``home``, or an (x, y, yaw) tuple."""
+    """``entrance`` (of the first room searched), ``home``, or an (x, y[, yaw]) tuple: (x, y, yaw)
+    in metres and radians, map frame. ``None`` is :func:`default_start`'s choice."""
+    if spec is None:
+        spec = default_start(world)[0]
     if isinstance(spec, tuple):
         return (spec[0], spec[1], spec[2] if len(spec) > 2 else 0.0)
     if spec == "home":
@@ -267,9 +313,9 @@ def run_episode(world, priors, placement: Placement, config: SearchConfig, plann
         if r is None:
             raise InputError(f"placement ({placement.x:g}, {placement.y:g}) of {placement.target} lies in no room")
         room = r.id
-    loop = SearchLoop(world, priors, placement.target, config, planner, rng=seed, room=room, robot=robot,
-                      oracle=(placement.x, placement.y), adjust=adjust)
     x, y, yaw = start_pose(world, start, start_room(world, priors, placement.target, room, config, adjust))
+    loop = SearchLoop(world, priors, placement.target, config, planner, rng=seed, room=room, robot=robot,
+                      oracle=(placement.x, placement.y), start=(x, y), adjust=adjust)
     start_cell = start_cell_of(world, x, y)
     body = SimulatedBody(world, placement, config, robot, (x, y, yaw), rng, camera)
     ell = shortest_success_path(world, config.sensor, body.passable, start_cell, placement.x, placement.y, body.opaque)

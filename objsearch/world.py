@@ -228,6 +228,72 @@ class World:
             cache[key] = grid
         return cache[key]
 
+    def passable_parts(self, robot_radius_m: float) -> tuple[np.ndarray, np.ndarray]:
+        """The connected parts of :meth:`passable`'s grid: ``(labels, sizes)``, labels (H, W) int
+        (0 off the grid, 8-connected as :func:`objsearch.paths.geodesic_distance` steps) and each
+        label's cell count (``sizes[0] = 0``). Kept per radius."""
+        cache = self.__dict__.setdefault("_parts", {})
+        key = float(robot_radius_m)
+        if key not in cache:
+            from scipy import ndimage
+
+            labels, _ = ndimage.label(self.passable(key), structure=np.ones((3, 3), dtype=bool))
+            sizes = np.bincount(labels.ravel())
+            sizes[0] = 0
+            cache[key] = (labels, sizes)
+        return cache[key]
+
+    def reachable(self, robot_radius_m: float, start: tuple[float, float] | None = None) -> np.ndarray:
+        """(H, W) bool, read-only: the passable cells a robot of radius ``robot_radius_m`` [m] can
+        drive to from ``start`` (x, y) [m] (a start off the grid counts from the nearest cell on
+        it); without a start, from home, else the largest part. A viewpoint elsewhere would be a goal
+        no path reaches: the search draws its viewpoints from here only."""
+        from .mapio import in_bounds, world_to_cell
+
+        labels, sizes = self.passable_parts(robot_radius_m)
+        if not sizes.any():
+            return self.passable(robot_radius_m)
+        if start is None and self.home is not None:
+            start = (self.home.x, self.home.y)
+        lab = 0
+        if start is not None:
+            r, c = world_to_cell(self.map.info, *start)
+            if in_bounds(self.map.info, r, c):
+                r, c = int(r), int(c)
+                if not labels[r, c]:
+                    from scipy.ndimage import distance_transform_edt
+
+                    idx = distance_transform_edt(labels == 0, return_distances=False, return_indices=True)
+                    r, c = int(idx[0][r, c]), int(idx[1][r, c])
+                lab = int(labels[r, c])
+        if not lab:
+            lab = int(np.argmax(sizes))
+        cache = self.__dict__.setdefault("_reachable", {})
+        key = (float(robot_radius_m), lab)
+        if key not in cache:
+            grid = labels == lab
+            grid.flags.writeable = False
+            cache[key] = grid
+        return cache[key]
+
+    def standing_fault(self, row: int, col: int, robot_radius_m: float) -> str | None:
+        """Why a robot of radius ``robot_radius_m`` [m] cannot stand on cell (row, col), as a phrase
+        ("lies on a wall ..."); None when it can (:meth:`passable`). The one wording of world check,
+        ``--start`` and the robot's pose checks."""
+        if self.passable(robot_radius_m)[row, col]:
+            return None
+        if self.map.occupied[row, col]:
+            return "lies on a wall or obstacle (an occupied cell of the map)"
+        if self.map.unknown[row, col]:
+            return "lies in unknown space (not mapped)"
+        if self.object_mask[row, col]:
+            ids = [self.objects[j].id for j in self.objects_in((slice(row, row + 1), slice(col, col + 1)))
+                   if self.object_footprints[j].mask[row - self.object_footprints[j].row0,
+                                                     col - self.object_footprints[j].col0]]
+            return f"lies under mapped object {ids[0]!r}" if ids else "lies under a mapped object"
+        return (f"is within {robot_radius_m:g} m of a wall, unknown space or furniture: a robot of radius "
+                f"{robot_radius_m:g} m cannot stand there")
+
     def room_at(self, x: float, y: float) -> Room | None:
         from .mapio import in_bounds, world_to_cell
 
@@ -417,6 +483,25 @@ class _Problems:
         self.path = path
         self.errors: list[str] = []
         self.warnings: list[str] = []
+        #: the field of each room and object that parsed (``rooms[k]`` of the file, not of the
+        #: World: an entry that did not parse is left out of the World but keeps its number here)
+        self.room_fields: list[str] = []
+        self.object_fields: list[str] = []
+        #: whether every room of the file parsed: checks that need them all (an object outside
+        #: every room, free space in no room) would only repeat a bad room's error otherwise
+        self.rooms_complete = True
+
+    def has(self, fieldname) -> bool:
+        """Whether an error names ``fieldname`` (or a field inside it) already: one line per fault."""
+        head = f"{self.path}: {fieldname}"
+        return any(e.startswith(head + ":") or e.startswith(head + ".") or e.startswith(head + "[")
+                   for e in self.errors)
+
+    def room(self, k) -> str:
+        return self.room_fields[k] if k < len(self.room_fields) else f"rooms[{k}]"
+
+    def object(self, i) -> str:
+        return self.object_fields[i] if i < len(self.object_fields) else f"objects[{i}]"
 
     def error(self, fieldname, msg):
         self.errors.append(f"{self.path}: {fieldname}: {msg}")
@@ -496,9 +581,14 @@ def _entries(doc, key, probs, allowed, required=False):
         yield i, f, entry
 
 
+def is_map_yaml(doc) -> bool:
+    """Whether a YAML mapping is a map_server map's (image, resolution, no world ``map`` key)."""
+    return isinstance(doc, dict) and "image" in doc and "resolution" in doc and "map" not in doc
+
+
 def _parse(path: Path, probs: _Problems):
     doc = read_yaml_mapping(path, "world file")
-    if "image" in doc and "resolution" in doc and "map" not in doc:
+    if is_map_yaml(doc):
         # the most common mix-up: the map_server YAML given where the world that names it is wanted
         probs.error("map", "this is a map_server map YAML (image, resolution, origin), not a world file: give the "
                            "world YAML that names it (docs/formats.md, Worlds)")
@@ -541,7 +631,9 @@ def _parse(path: Path, probs: _Problems):
         if rr.get("entrance") is not None:
             entrance = _point(rr["entrance"], probs, f"{f}.entrance")
         rooms.append(Room(rid, rtype.strip().lower(), poly, entrance))
+        probs.room_fields.append(f)
 
+    probs.rooms_complete = isinstance(doc.get("rooms"), list) and len(rooms) == len(doc["rooms"])
     objects: list[MappedObject] = []
     seen = set()
     for i, f, ro in _entries(doc, "objects", probs, OBJECT_KEYS):
@@ -583,6 +675,7 @@ def _parse(path: Path, probs: _Problems):
                 continue
         _inside_map(omap.info, poly, probs, f"{f}.footprint")
         objects.append(MappedObject(oid, cls.strip().lower(), float(conf), poly))
+        probs.object_fields.append(f)
 
     home = None
     if doc.get("home") is not None:
@@ -595,32 +688,33 @@ def _parse(path: Path, probs: _Problems):
 
 
 def _semantic_checks(world: World, probs: _Problems) -> None:
-    """Problems that need the rasters: overlapping rooms, empty rooms, stray objects."""
+    """Problems that need the rasters: overlapping rooms, empty rooms, stray objects. Fields are
+    named as in the file (:meth:`_Problems.room`), so it runs on whatever part of a file parsed."""
+    # each overlap once, on the later room of the pair (the earlier one owns the shared cells)
     counts = np.zeros(world.map.data.shape, dtype=np.int16)
-    for fp in world.room_footprints:
-        counts[fp.window] += fp.mask
     for k, (room, fp) in enumerate(zip(world.rooms, world.room_footprints)):
+        f = probs.room(k)
         if fp.cells == 0:
-            probs.error(f"rooms[{k}].polygon", f"room {room.id!r} covers no cell of the map")
+            probs.error(f"{f}.polygon", f"room {room.id!r} covers no cell of the map")
             continue
-        shared = int((counts[fp.window][fp.mask] > 1).sum())
+        shared = int((counts[fp.window][fp.mask] > 0).sum())
         if shared:
-            others = set()
-            for j, other in enumerate(world.room_footprints):
-                if j != k and other.cells:
-                    overlap = np.zeros(world.map.data.shape, bool)
-                    overlap[fp.window] |= fp.mask
-                    o2 = np.zeros_like(overlap)
-                    o2[other.window] |= other.mask
-                    if (overlap & o2).any():
-                        others.add(world.rooms[j].id)
-            probs.error(f"rooms[{k}].polygon", f"room {room.id!r} overlaps {', '.join(sorted(others))} on {shared} cells")
-        if not world.standable(room.id, world.room_box(room.id)).any():  # the room's box: linear in cells
-            probs.error(f"rooms[{k}]", f"room {room.id!r} has no free cell a robot can stand on")
+            others = []
+            for j, other in enumerate(world.room_footprints[:k]):
+                if other.cells:
+                    (a, b), m = other.within(fp.window)
+                    if (fp.mask[a, b] & m).any():
+                        others.append(world.rooms[j].id)
+            probs.error(f"{f}.polygon", f"room {room.id!r} overlaps {', '.join(sorted(set(others)))} on {shared} cells")
+        counts[fp.window] += fp.mask
+        # by index, not id (a duplicate id is an error of its own), over the room's box: linear in cells
+        win = fp.window
+        if not ((world.room_labels[win] == k) & (world.map.data[win] == FREE) & ~world.object_mask[win]).any():
+            probs.error(f, f"room {room.id!r} has no free cell a robot can stand on")
         if room.entrance is not None:
             r = world.room_at(*room.entrance)
-            if r is None or r.id != room.id:
-                probs.error(f"rooms[{k}].entrance", f"entrance {room.entrance} is not inside room {room.id!r}")
+            if r is None or r is not room:
+                probs.error(f"{f}.entrance", f"entrance {room.entrance} is not inside room {room.id!r}")
     if world.home is not None:
         from .mapio import in_bounds, world_to_cell
 
@@ -634,21 +728,264 @@ def _semantic_checks(world: World, probs: _Problems) -> None:
                                 "under a mapped object): the robot cannot start there")
     for i, (o, fp) in enumerate(zip(world.objects, world.object_footprints)):
         if fp.cells == 0:
-            probs.error(f"objects[{i}].footprint", f"object {o.id!r} covers no cell of the map")
-        elif world.object_room(o) is None:
-            probs.error(f"objects[{i}].footprint", f"object {o.id!r} lies outside every room")
+            probs.error(f"{probs.object(i)}.footprint", f"object {o.id!r} covers no cell of the map")
+        elif world.object_room(o) is None and probs.rooms_complete:
+            probs.error(f"{probs.object(i)}.footprint", f"object {o.id!r} lies outside every room")
 
 
-def check_world(path: str | os.PathLike) -> tuple[list[str], list[str]]:
-    """Validate a world file; returns ``(errors, warnings)``, each a list of one-line messages."""
+def default_robot_radius_m() -> float:
+    """The robot radius [m] of the shipped ``default`` profile (what ``search`` uses)."""
+    from .profile import load_profile
+
+    return float(load_profile("default").config.robot_radius_m)
+
+
+def _at(info, x, y) -> str:
+    return f"({x:.2f}, {y:.2f})"
+
+
+def _robot_checks(world: World, probs: _Problems, radius_m: float) -> None:
+    """What ``search``, ``simulate`` and ``serve-robot`` refuse or misuse for a robot of radius
+    ``radius_m`` [m]: a room with no cell the robot fits on (the search refuses it), without an
+    entrance in a world without a home (the default start is then the first room's entrance; with
+    a home, a warning: ``--start entrance`` refuses it) or out of the robot's reach; a start pose (home,
+    each room's entrance) on a wall, in unknown space, under furniture, too close to them for the
+    robot or cut off from the rest.
+
+    Reachability: the connected parts (8-connected, as :func:`objsearch.paths.geodesic_distance`
+    steps) of :meth:`World.passable`'s grid; the part the search drives in is the one most rooms
+    have most of their passable cells in (home's on a tie, then the largest). Each fault is one
+    line: a field already in error is not reported again, nor a too-narrow room's entrance."""
+    from scipy import ndimage
+
+    from .mapio import cell_to_world, in_bounds, world_to_cell
+
+    info = world.map.info
+    res = info.resolution
+    passable = world.passable(radius_m)
+    comps, sizes = world.passable_parts(radius_m)
+    robot = f"a robot of radius {radius_m:g} m"
+
+    # rooms: the robot must fit somewhere in each; each votes for the part it mostly lies in
+    fits, votes, narrow = {}, {}, set()
+    clearance = None
+    for k, (room, fp) in enumerate(zip(world.rooms, world.room_footprints)):
+        f = probs.room(k)
+        if fp.cells == 0 or any(e.startswith(f"{probs.path}: {f}: ") for e in probs.errors):
+            continue  # no cell, or no free cell: said already
+        in_room = world.room_labels[fp.window] == k
+        fit = in_room & passable[fp.window]
+        if not fit.any():
+            if clearance is None:
+                clearance = world.clearance_m
+            widest = float(clearance[fp.window][in_room].max(initial=0.0))
+            narrow.add(k)
+            probs.error(f, f"room {room.id!r} is too narrow for the robot: no cell of it is more than {radius_m:g} m "
+                           f"from walls, unknown space and furniture (the most it has is {widest:.2f} m): the search "
+                           "refuses it")
+            continue
+        fits[k] = fit
+        lab = int(np.bincount(comps[fp.window][fit]).argmax())
+        votes[lab] = votes.get(lab, 0) + 1
+
+    nearest = {}
+
+    def nearest_passable(r, c):
+        if "idx" not in nearest:
+            nearest["idx"] = ndimage.distance_transform_edt(~passable, return_distances=False, return_indices=True) \
+                if passable.any() else None
+        if nearest["idx"] is None:
+            return ""
+        x, y = cell_to_world(info, nearest["idx"][0][r, c], nearest["idx"][1][r, c])
+        return f"; the nearest cell it fits on is {_at(info, float(x), float(y))}"
+
+    # the poses a search starts from: (field, what, x, y)
+    poses = []
+    if world.home is not None and not probs.has("home"):
+        poses.append(("home", "home", world.home.x, world.home.y))
+    for k, room in enumerate(world.rooms):
+        f = probs.room(k)
+        if k in narrow or probs.has(f"{f}.entrance"):
+            continue
+        if room.entrance is None and world.home is None:
+            probs.error(f"{f}.entrance", f"room {room.id!r} has no entrance, and the world no home: search and "
+                                         "simulate start at the entrance of the first room searched")
+        elif room.entrance is None:
+            probs.warn(f"{f}.entrance", f"room {room.id!r} has no entrance: `--start entrance`, `--protocol room` "
+                                        "and benchmark's entrance starts refuse the world when they start in it")
+        else:
+            poses.append((f"{f}.entrance", f"the entrance of {room.id!r}", *room.entrance))
+    comp_of = {}
+    for fieldname, what, x, y in poses:
+        r, c = world_to_cell(info, x, y)
+        if not in_bounds(info, r, c):
+            x0, y0, x1, y1 = info.bounds
+            probs.error(fieldname, f"{_at(info, x, y)} lies outside the map [{x0:g}, {x1:g}] x [{y0:g}, {y1:g}]")
+            continue
+        r, c = int(r), int(c)
+        why = world.standing_fault(r, c, radius_m)
+        if why is None:
+            comp_of[fieldname] = int(comps[r, c])
+            continue
+        if world.map.free[r, c] and not world.object_mask[r, c]:  # only the radius: say where it fits
+            why += nearest_passable(r, c)
+        probs.error(fieldname, f"{_at(info, x, y)} {why}: "
+                               + ("the robot cannot start there" if fieldname == "home" else "a search cannot start there"))
+
+    home_lab = comp_of.get("home")
+    if votes:
+        ref = max(votes, key=lambda lab: (votes[lab], lab == home_lab, sizes[lab]))
+    else:
+        ref = home_lab
+    if ref is None:
+        return
+    where = "home" if home_lab == ref else "the other rooms"
+    cut_off = set()
+    for fieldname, what, x, y in poses:
+        if fieldname in comp_of and comp_of[fieldname] != ref:
+            cut_off.add(fieldname)
+            probs.error(fieldname, f"{_at(info, x, y)}: {what} cannot be reached from {where} by {robot} "
+                                   "(no path between them keeps the radius)")
+    for k, fit in fits.items():
+        f, room, win = probs.room(k), world.rooms[k], world.room_footprints[k].window
+        if f"{f}.entrance" in cut_off:
+            continue  # the same fault
+        n_fit = int(fit.sum())
+        lost = n_fit - int((fit & (comps[win] == ref)).sum())
+        if lost == n_fit:
+            probs.error(f, f"room {room.id!r} cannot be reached from {where} by {robot}: a target there is never found")
+        elif lost:
+            probs.warn(f, f"{100 * lost / n_fit:.1f}% of the cells of room {room.id!r} the robot fits on "
+                          f"({lost * res * res:.2f} m²) cannot be reached from {where} by {robot}: "
+                          "the search may plan a look from there")
+
+
+def _coverage_checks(world: World, probs: _Problems) -> None:
+    """What the search tolerates but misuses: free space in no room (no target is ever looked for
+    there; parts narrower than 2 :attr:`World.FOOTPRINT_MARGIN_M` are not counted) and furniture
+    reaching beyond its room by more than :attr:`World.FOOTPRINT_MARGIN_M` (across a wall: eq. (2)
+    puts its prior on the far side)."""
+    from scipy import ndimage
+
+    from .mapio import cell_to_world
+
+    info = world.map.info
+    res = info.resolution
+    free = world.map.free
+    stray = free & (world.room_labels < 0)
+    n_free = int(free.sum())
+    if stray.any() and world.rooms:
+        # slivers (no disc wider than 2 FOOTPRINT_MARGIN_M fits: a polygon stopping a cell or two
+        # short of a wall) are the rasterisation's, not floor left out
+        parts, n = ndimage.label(stray, structure=np.ones((3, 3), dtype=bool))
+        inner = ndimage.distance_transform_edt(stray) * res
+        wide = np.asarray(ndimage.maximum(inner, parts, np.arange(1, n + 1)), dtype=float) > World.FOOTPRINT_MARGIN_M
+        sizes = np.bincount(parts.ravel(), minlength=n + 1)[1:] * wide
+        n_stray = int(sizes.sum())
+        if n_stray:
+            big = int(sizes.argmax()) + 1
+            rows, cols = np.nonzero(parts == big)
+            # the part's cell nearest its centroid: a point inside it, even when it is not convex
+            j = int(np.argmin((rows - rows.mean()) ** 2 + (cols - cols.mean()) ** 2))
+            x, y = cell_to_world(info, rows[j], cols[j])
+            xs, ys = cell_to_world(info, np.array([rows.min(), rows.max()]), np.array([cols.min(), cols.max()]))
+            h = res / 2
+            box = f"[{min(xs) - h:.2f}, {max(xs) + h:.2f}] x [{min(ys) - h:.2f}, {max(ys) + h:.2f}]"
+            probs.warn("rooms", f"{100 * n_stray / n_free:.1f}% of the free space ({n_stray * res * res:.2f} m², "
+                                f"{n_stray} cells) lies in no room: no target is looked for there; the largest part "
+                                f"({int(sizes[big - 1]) * res * res:.2f} m², {int(wide.sum())} part(s) in all) is "
+                                f"around ({float(x):.2f}, {float(y):.2f}), within {box}")
+    margin = int(math.ceil(World.FOOTPRINT_MARGIN_M / res)) + 1
+    H, W = world.map.data.shape
+    index = {r.id: k for k, r in enumerate(world.rooms)}
+    for i, (o, fp) in enumerate(zip(world.objects, world.object_footprints)):
+        f = f"{probs.object(i)}.footprint"
+        if fp.cells == 0 or probs.has(f):
+            continue
+        rid = world.object_room(o)
+        if rid is None:
+            continue
+        k = index[rid]
+        h, w = fp.mask.shape
+        r0, c0 = max(fp.row0 - margin, 0), max(fp.col0 - margin, 0)
+        r1, c1 = min(fp.row0 + h + margin, H), min(fp.col0 + w + margin, W)
+        win = (slice(r0, r1), slice(c0, c1))
+        near = within_distance(world.room_labels[win] == k, res, World.FOOTPRINT_MARGIN_M + 1e-9)
+        mine = np.zeros(near.shape, dtype=bool)
+        mine[fp.row0 - r0 : fp.row0 - r0 + h, fp.col0 - c0 : fp.col0 - c0 + w] = fp.mask
+        out = mine & ~near
+        n_out = int(out.sum())
+        if not n_out:
+            continue
+        labels = world.room_labels[win][out]
+        labels = labels[labels >= 0]
+        into = f"room {world.rooms[int(np.bincount(labels).argmax())].id!r}" if labels.size else "no room"
+        walls = int((mine & world.map.occupied[win]).sum())
+        probs.warn(f, f"object {o.id!r} reaches {n_out * res * res:.2f} m² ({100 * n_out / fp.cells:.0f}% of it) "
+                      f"more than {World.FOOTPRINT_MARGIN_M:g} m beyond its room {rid!r}, into {into}"
+                      + (f", over {walls} occupied cell(s): it crosses a wall" if walls else "")
+                      + ": eq. (2) puts its prior there")
+
+
+def _vocabulary_checks(world: World, probs: _Problems, vocabulary) -> None:
+    """Room types and object classes through the vocabulary. The priors are looked up by the name
+    as written: a misspelt name (one the vocabulary does not know, close to one it does) or a
+    name written other than the vocabulary's (an alias, ``living_room``) silently gets a fallback
+    prior, so both are errors; a name far from every known one is a warning (eq. (1) and (2)
+    have documented fallbacks for it); ``unknown`` (``world init``'s unlabelled room) is left to
+    the notes of ``world check`` on the priors, as the annotation page shows no notes."""
+    def one(fieldname, kind, name):
+        canon = vocabulary.map(name)
+        if canon is None:
+            probs.warn(fieldname, f"{kind} {name!r} is a name the vocabulary {vocabulary.path} ignores")
+        elif canon in vocabulary.canonical:
+            if canon != name:
+                probs.error(fieldname, f"{kind} {name!r}: write {canon!r}, the vocabulary's name for it (the priors "
+                                       "are looked up by the name as written)")
+        elif kind == "room type" and name == "unknown":
+            pass  # `world init`'s unlabelled room: it says so, and `world check` notes the fallback
+        else:
+            close = vocabulary.suggest(name)
+            if close:
+                probs.error(fieldname, f"unknown {kind} {name!r}: did you mean {close[0]!r}?")
+            else:
+                probs.warn(fieldname, f"{kind} {name!r} is not in the vocabulary {vocabulary.path}: the priors "
+                                      "fall back for it (`objsearch world check` notes how)")
+
+    for k, room in enumerate(world.rooms):
+        one(f"{probs.room(k)}.type", "room type", room.type)
+    for i, o in enumerate(world.objects):
+        one(f"{probs.object(i)}.class", "object class", o.cls)
+
+
+def check_world(path: str | os.PathLike, robot_radius_m: float | None = None,
+                vocabulary=None) -> tuple[list[str], list[str]]:
+    """Validate a world file; returns ``(errors, warnings)``, each a list of one-line messages
+    ``FILE: field: message``, every problem found in one pass (docs/formats.md, "Checks").
+
+    An error is what ``search``, ``simulate`` or ``serve-robot`` refuse, or would silently misuse;
+    a warning what they tolerate. ``robot_radius_m`` [m]: the robot's (default: the shipped
+    ``default`` profile's); ``vocabulary``: a :class:`~objsearch.vocabulary.Vocabulary` (default:
+    the shipped one).
+    """
     path = Path(path)
     probs = _Problems(path)
     try:
         world = _parse(path, probs)
     except ObjsearchError as exc:
         return [str(exc)], probs.warnings
-    if world is not None and not probs.errors:
+    if world is not None:
+        # on whatever parsed: one run lists every fault it can find
         _semantic_checks(world, probs)
+        if world.rooms:
+            _robot_checks(world, probs, default_robot_radius_m() if robot_radius_m is None else robot_radius_m)
+            if probs.rooms_complete:
+                _coverage_checks(world, probs)
+        if vocabulary is None:
+            from .vocabulary import load_vocabulary
+
+            vocabulary = load_vocabulary()
+        _vocabulary_checks(world, probs, vocabulary)
     return probs.errors, probs.warnings
 
 

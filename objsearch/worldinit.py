@@ -8,6 +8,7 @@ LABELS.yaml (metres, map frame; yaw in degrees, ``length`` along yaw)::
 
     rooms:   [{type: kitchen, at: [x, y]}, ...]
     objects: [{class: table, at: [x, y], size: [length, width], yaw: 30}, ...]
+    home:    {at: [x, y], yaw: 90}       # optional: where the robot docks (else one is chosen)
 """
 
 from __future__ import annotations
@@ -45,9 +46,17 @@ class ObjectLabel:
 
 
 @dataclass(frozen=True)
+class HomeLabel:
+    x: float  # [m]
+    y: float  # [m]
+    yaw_deg: float = 0.0  # [deg]
+
+
+@dataclass(frozen=True)
 class Labels:
     rooms: tuple[RoomLabel, ...] = ()
     objects: tuple[ObjectLabel, ...] = ()
+    home: HomeLabel | None = None
 
 
 @dataclass
@@ -83,9 +92,9 @@ def read_labels(path: str | os.PathLike) -> Labels:
     if not path.is_file():
         raise MissingFileError(f"{path}: labels file not found")
     doc = read_yaml_mapping(path, "labels file")
-    extra = sorted(set(doc) - {"rooms", "objects"})
+    extra = sorted(set(doc) - {"rooms", "objects", "home"})
     if extra:
-        raise field_error(path, extra[0], "unknown key (expected rooms and objects)")
+        raise field_error(path, extra[0], "unknown key (expected rooms, objects and home)")
     rooms, objects = [], []
     raw = doc.get("rooms") or []
     if not isinstance(raw, list):
@@ -116,7 +125,19 @@ def read_labels(path: str | os.PathLike) -> Labels:
         if not _number(yaw):
             raise field_error(path, f"{where}.yaw", f"expected degrees, got {yaw!r}")
         objects.append(ObjectLabel(c.strip().lower(), x, y, float(size[0]), float(size[1]), float(yaw)))
-    return Labels(tuple(rooms), tuple(objects))
+    home = None
+    if doc.get("home") is not None:
+        h = doc["home"]
+        if not isinstance(h, dict):
+            raise field_error(path, "home", "expected a mapping {at: [x, y], yaw: degrees}")
+        extra = sorted(set(h) - {"at", "yaw"})
+        if extra:
+            raise field_error(path, f"home.{extra[0]}", "unknown key (expected at and yaw)")
+        yaw = h.get("yaw", 0.0)
+        if not _number(yaw):
+            raise field_error(path, "home.yaw", f"expected degrees, got {yaw!r}")
+        home = HomeLabel(*_xy(h, path, "home"), float(yaw))
+    return Labels(tuple(rooms), tuple(objects), home)
 
 
 def read_rooms_image(path: str | os.PathLike, shape: tuple[int, int]) -> np.ndarray:
@@ -318,7 +339,8 @@ def init_world(map_yaml: str | os.PathLike, labels: Labels | None = None, rooms_
     objects = []
     for i, o in enumerate(labels.objects):
         objects.append(MappedObject(f"{_slug(o.cls)}_{i + 1}", o.cls, 1.0, tuple(box_corners(o))))
-    standable = World(omap, [], objects).passable(robot_radius_m)
+    floor = World(omap, [], objects)  # the map and the labelled furniture, no rooms yet
+    standable = floor.passable(robot_radius_m)
     seg = _absorb_unstandable(seg, free, standable, info, notices)
     area = _one_piece(_claim_furniture(fill_holes(seg), objects, info))
 
@@ -342,11 +364,23 @@ def init_world(map_yaml: str | os.PathLike, labels: Labels | None = None, rooms_
                               f"rooms[{types[k][1]}] ({types[k][0]}) labels: split the room in rooms.png")
         types[k] = (r.type, i)
 
+    # the part of the floor the robot drives in: the labelled dock's, else the largest; a segment
+    # with no cell in it is a room the search could never look into (a door too narrow for the
+    # radius, or closed when the map was made)
+    main = floor.reachable(robot_radius_m, (labels.home.x, labels.home.y) if labels.home else None)
     rooms, ious, keep = [], [], []
     used: dict[str, int] = {}
     for k in range(1, int(area.max()) + 1):
         mask = area == k
         if not mask.any():
+            continue
+        if not (mask & main).any():
+            row, col = np.argwhere(mask)[len(np.argwhere(mask)) // 2]
+            x, y = cell_to_world(info, row, col)
+            what = f"the {types[k][0]} of rooms[{types[k][1]}]" if k in types else "a segment"
+            notices.append(f"{what} around ({float(x):.2f}, {float(y):.2f}), {mask.sum() * info.resolution ** 2:.1f} m², "
+                           f"cannot be reached by a robot of radius {robot_radius_m:g} m from the rest: left out of "
+                           "every room (open its door in the map, or paint it into a neighbour in rooms.png)")
             continue
         # a small room loses more to simplifying: fewer vertices dropped until it gives its cells back
         for eps in (0.5, 0.25, 0.0):
@@ -379,9 +413,9 @@ def init_world(map_yaml: str | os.PathLike, labels: Labels | None = None, rooms_
     for j, room in enumerate(rooms):
         # inside the room both by its segment and by the world's rasterisation of its polygon (the
         # latter alone where simplifying the outline cut off the segment's few standable cells)
-        cand = standable & (seg_final == j + 1) & (world.room_labels == j)
+        cand = main & (seg_final == j + 1) & (world.room_labels == j)
         if not cand.any():
-            cand = standable & (world.room_labels == j)
+            cand = main & (world.room_labels == j)
         if not cand.any():
             notices.append(f"room {room.id}: no cell where a robot of radius {robot_radius_m:g} m can stand: "
                            "no entrance")
@@ -398,11 +432,21 @@ def init_world(map_yaml: str | os.PathLike, labels: Labels | None = None, rooms_
         x, y = cell_to_world(info, rr[i], cc[i])
         entrances.append((round(float(x), 4), round(float(y), 4)))
 
-    # home: the most open standable cell of the room with the most doors (a hall, a corridor)
+    # home: the labelled dock, else the most open standable cell of the room with the most doors
+    # (a hall, a corridor)
     home = None
+    if labels.home is not None:
+        h = labels.home
+        row, col = world_to_cell(info, h.x, h.y)
+        if not (in_bounds(info, row, col) and standable[row, col]):
+            raise field_error(labels_path, "home.at", f"({h.x:g}, {h.y:g}) is not a cell where a robot of radius "
+                              f"{robot_radius_m:g} m can stand (a wall, furniture, unknown space or off the map)")
+        home = {"x": h.x, "y": h.y, "yaw": round(math.radians(h.yaw_deg), 6)}
     ndoors = [sum(1 for d in doors if j + 1 in d.rooms) for j in range(len(rooms))]
     for j in sorted(range(len(rooms)), key=lambda j: (-ndoors[j], -int((seg_final == j + 1).sum()))):
-        cand = standable & (seg_final == j + 1) & (world.room_labels == j)
+        if home is not None:
+            break
+        cand = main & (seg_final == j + 1) & (world.room_labels == j)
         if cand.any():
             clear = distance_transform_edt(cand)
             r0, c0 = np.unravel_index(int(np.argmax(clear)), clear.shape)
@@ -436,14 +480,25 @@ def init_world(map_yaml: str | os.PathLike, labels: Labels | None = None, rooms_
     return InitResult(doc, seg_final, ious, doors, notices)
 
 
+#: furniture this far [m] from every room (in a nook no robot fits into) still joins the nearest
+CLAIM_REACH_M = 1.0
+
+
 def _claim_furniture(area: np.ndarray, objects, info: MapInfo) -> np.ndarray:
     """Each labelled piece of furniture's cells that lie in no room (a cabinet against a wall is
-    occupied on the map) given to the room that borders it most: world check refuses an object
-    outside every room."""
+    occupied on the map) given to the room that borders it most, else (a counter in a nook whose
+    floor joined no room) to the nearest room within :data:`CLAIM_REACH_M`, with the cells on a
+    line to that room's nearest cell, so that the room stays one piece: world check refuses an
+    object outside every room."""
     import cv2
+    from scipy.ndimage import distance_transform_edt
 
     from .world import rasterise_polygon
 
+    if not (area > 0).any():
+        return area
+    # the rooms as segmented (before any claim): where a piece's bridge goes
+    dist, (ir, ic) = distance_transform_edt(area == 0, return_indices=True)
     area = area.copy()
     kernel = np.ones((3, 3), np.uint8)
     for o in objects:
@@ -452,14 +507,26 @@ def _claim_furniture(area: np.ndarray, objects, info: MapInfo) -> np.ndarray:
             continue
         cells = np.zeros(area.shape, bool)
         cells[fp.window] = fp.mask
-        near = cells.copy()
+        if (area[cells] > 0).all():
+            continue
+        rr, cc = np.nonzero(cells)
+        i = int(np.argmin(dist[rr, cc]))
+        r0, c0, r1, c1 = int(rr[i]), int(cc[i]), int(ir[rr[i], cc[i]]), int(ic[rr[i], cc[i]])
+        k, near = 0, cells.copy()
         for _ in range(3):  # up to 3 cells off: a scan's outline of furniture is a little off
             inside = area[near]
             inside = inside[inside > 0]
             if inside.size:
-                area[cells & (area == 0)] = int(np.bincount(inside).argmax())
+                k = int(np.bincount(inside).argmax())
                 break
             near = cv2.dilate(near.astype(np.uint8), kernel) > 0
+        if not k and dist[r0, c0] * info.resolution <= CLAIM_REACH_M:
+            k = int(area[r1, c1])
+        if not k:
+            continue
+        bridge = np.zeros(area.shape, np.uint8)
+        cv2.line(bridge, (c0, r0), (c1, r1), 1, 1, lineType=4)  # 4-connected, as _one_piece counts pieces
+        area[(cells | (bridge > 0)) & (area == 0)] = k
     return area
 
 
@@ -579,9 +646,12 @@ EDITOR_DIR = Path(__file__).parent / "editor"
 
 
 def editor_data(world_path: str | os.PathLike) -> dict:
-    """What the page needs: the world document as written (plain data), the map's geometry and
-    the vocabulary's names (for search as you type)."""
+    """What the page needs: the world document as written (plain data), the map's geometry, the
+    vocabulary's names and, of them, the room types the shipped priors know (``objsearch
+    vocabulary``), which the page suggests first for a room's type (search as you type)."""
     from .fileio import read_yaml_mapping
+    from .names import known_names
+    from .priors import load_priors
     from .vocabulary import load_vocabulary
     from .world import load_world
 
@@ -589,9 +659,11 @@ def editor_data(world_path: str | os.PathLike) -> dict:
     w = load_world(world_path, check=False)
     doc = read_yaml_mapping(world_path, "world file")
     i = w.map.info
+    vocab = load_vocabulary()
+    room_types = [n.name for n in known_names(load_priors(), vocab)["room_types"] if n.name in vocab.canonical]
     return {"world": doc, "map": {"width": i.width, "height": i.height, "resolution": i.resolution,
                                   "origin": [i.origin_x, i.origin_y, i.origin_yaw]},
-            "vocabulary": sorted(load_vocabulary().canonical)}
+            "vocabulary": sorted(vocab.canonical), "room_types": room_types}
 
 
 def map_png(world_path: str | os.PathLike) -> bytes:

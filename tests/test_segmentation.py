@@ -111,6 +111,15 @@ def test_world_init_two_rooms(tmp_path):
     assert r.exit_code == 1 and "world.yaml: exists" in r.output
 
 
+def test_labelled_home_is_the_dock(tmp_path):
+    # the dock the user names, yaw in degrees in the labels, radians in world.yaml
+    m = write_ascii_map(tmp_path, two_rooms(), resolution=0.1)
+    labels = tmp_path / "labels.yaml"
+    labels.write_text(yaml.safe_dump({"home": {"at": [3.0, 0.8], "yaw": 90}}))
+    res = init_world(m, read_labels(labels), labels_path=labels)
+    assert res.doc["home"] == {"x": 3.0, "y": 0.8, "yaw": pytest.approx(np.pi / 2, abs=1e-6)}
+
+
 def test_polygons_give_back_the_segments(tmp_path):
     m = write_ascii_map(tmp_path, two_rooms(), resolution=0.1)
     res = init_world(m)
@@ -153,6 +162,10 @@ def test_rooms_png_round_trip(tmp_path):
     ({"objects": [{"class": "table", "at": [1, 1], "size": [0, 1]}]}, "objects[0].size"),
     ({"objects": [{"class": "table", "at": [1, 1], "size": [1, 1], "yaw": "north"}]}, "objects[0].yaw"),
     ({"objects": [{"at": [1, 1], "size": [1, 1]}]}, "objects[0].class"),
+    ({"home": {"at": [2.15, 0.05]}}, "home.at"),                               # in the wall
+    ({"home": {"at": [1.0, 1.0], "yaw": "north"}}, "home.yaw"),
+    ({"home": {"at": [1.0, 1.0], "theta": 0}}, "home.theta"),
+    ({"home": [1.0, 1.0]}, "home"),
 ])
 def test_bad_labels_name_file_and_field(tmp_path, labels, field):
     m = write_ascii_map(tmp_path, two_rooms(), resolution=0.1)
@@ -260,3 +273,43 @@ def test_furniture_against_a_wall_is_in_its_room(tmp_path):
     assert check_world(out / "world.yaml")[0] == []
     w = load_world(out / "world.yaml")
     assert w.object_room(w.objects[0]) == w.room_at(1.0, 1.0).id
+
+
+def test_a_room_the_robot_cannot_reach_is_left_out_with_a_notice(tmp_path):
+    # no door between the two rooms: from the dock in the left one the right one is out of reach,
+    # so it is no room of the world (its search could never look there) and world check passes
+    m = write_ascii_map(tmp_path, two_rooms(door_cells=0), resolution=0.1)
+    labels = tmp_path / "labels.yaml"
+    labels.write_text(yaml.safe_dump({"rooms": [{"type": "kitchen", "at": [1.0, 1.0]}, {"type": "bedroom", "at": [3.2, 1.0]}],
+                                      "home": {"at": [1.0, 1.0]}}))
+    res = init_world(m, read_labels(labels), labels_path=labels)
+    assert [r["type"] for r in res.doc["rooms"]] == ["kitchen"]
+    assert any("the bedroom of rooms[1]" in n and "cannot be reached" in n for n in res.notices), res.notices
+    w = write_world_init(res, tmp_path)[0]
+    assert check_world(w)[0] == []
+
+
+@pytest.mark.parametrize("gap_cells, joined", [(1, True), (8, True), (10, False)])
+def test_furniture_off_its_room_joins_it_in_one_piece(gap_cells, joined):
+    # 0.1 m cells, 10 rows: a room in columns 0-9, then a gap of no room (a wall, a strip no robot
+    # fits in), then a 0.4 m x 0.4 m cabinet. A gap of 1 cell: the cabinet borders the room within
+    # 3 cells; 8 cells: its nearest room cell is 0.9 m off, within CLAIM_REACH_M (1.0 m); 10
+    # cells: 1.1 m, too far. A claimed cabinet and the gap between (a room is one polygon) are
+    # the room's, in one 4-connected piece.
+    import cv2
+
+    from objsearch.mapio import MapInfo
+    from objsearch.world import MappedObject
+    from objsearch.worldinit import _claim_furniture, _one_piece
+
+    c0 = 10 + gap_cells
+    info = MapInfo(width=c0 + 6, height=10, resolution=0.1, origin_x=0.0, origin_y=0.0)
+    area = np.zeros((10, c0 + 6), np.int32)
+    area[:, :10] = 1
+    # columns c0..c0+3, rows 3-6 (row 0 is the top, y 0.9-1.0 m): y from 0.3 to 0.7 m
+    cabinet = MappedObject("c", "cabinet", 1.0, ((c0 * 0.1, 0.3), (c0 * 0.1 + 0.4, 0.3),
+                                                  (c0 * 0.1 + 0.4, 0.7), (c0 * 0.1, 0.7)))
+    out = _one_piece(_claim_furniture(area, [cabinet], info))
+    assert (out[3:7, c0:c0 + 4] == (1 if joined else 0)).all()
+    assert (out[:, :10] == 1).all() and out[:, c0 + 4:].max() == 0
+    assert cv2.connectedComponents((out == 1).astype(np.uint8), connectivity=4)[0] == 2  # background + one piece

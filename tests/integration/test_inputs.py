@@ -156,7 +156,9 @@ def test_world_types_and_lists(tmp_path):
     assert errors and "rooms[0].type" in errors[0]
     errors, _ = check_world(_world(tmp_path, objects=""))
     assert errors and "objects: expected a list" in errors[0]
-    errors, _ = check_world(_world(tmp_path, objects=None))
+    # an entrance: without one (and without a home) the search has nowhere to start
+    errors, _ = check_world(_world(tmp_path, objects=None,
+                                   rooms=[{"id": "k", "type": "kitchen", "polygon": box(1, 1, 7, 5), "entrance": [5.5, 3.5]}]))
     assert errors == []
 
 
@@ -876,7 +878,7 @@ def test_an_object_the_priors_do_not_know_gets_the_background_its_notice_promise
 
 
 @pytest.mark.parametrize("bad, words", [
-    (["--start", "100,100"], ["world.yaml", "the start (100, 100) lies outside the map"]),
+    (["--start", "100,100"], ["world.yaml", "--start 100,100 lies outside the map"]),
     (["--index", "7"], ["targets.yaml", "--index 7 is out of range (0..2)"]),
 ])
 def test_search_with_a_start_or_index_the_data_refuse_writes_nothing(run, tmp_path, bad, words):
