@@ -58,6 +58,11 @@ REWRITES = {
         ("pip install torch==2.13.0 -e '.[test,detect]' && pytest -W error", ":",
          "the whole suite, of which this test is a part"),
     ],
+    ("README.md", "--planner rate --planner random"): [
+        ("--planner rate --planner random --seeds 1", "--planner rate --seeds 1",
+         "random, from home, drives the whole house for each of the 18 placements: minutes on one core; "
+         "the command as written is checked, and rate runs it"),
+    ],
 }
 #: (file, a text the block contains): the block's own flags that make it small, or why it is only
 #: checked (each reduced run costs 10-25 s on one core; the file stays within about 2 minutes)

@@ -126,7 +126,12 @@ def test_outputs_never_create_folders_and_never_have_empty_names(house, tmp_path
 def bench(tmp_path_factory):
     """A small finished benchmark run: its folder and its episode log's lines."""
     d = tmp_path_factory.mktemp("bench")
-    args = ["benchmark", str(EXAMPLE), "--planner", "rate", "--seeds", "1", "--starts", "entrance", "--jobs", "1"]
+    # three placements: a run's identity, not its size, is what these tests resume against
+    doc = yaml.safe_load((HOUSE / "targets.yaml").read_text())
+    key = next(k for k, v in doc.items() if isinstance(v, list))
+    (d / "targets.yaml").write_text(yaml.safe_dump({**doc, key: doc[key][:3]}, sort_keys=False))
+    args = ["benchmark", str(EXAMPLE), "--placements", str(d / "targets.yaml"), "--planner", "rate", "--seeds", "1",
+            "--starts", "entrance", "--jobs", "1"]
     r = run(*args, "-o", d / "run")
     assert r.exit_code == 0, r.output
     return args, (d / "run" / "episodes.jsonl").read_text().splitlines(keepends=True)
