@@ -264,7 +264,7 @@ class SearchLoop:
             self.rng.shuffle(order)
             # a uniform map over the house: each room weighs what it has of the house's cells
             self._room_p = {r: float(world.searchable(r).sum()) for r in order}
-        order = [r for r in order if (world.room_mask(r, world.room_box(r)) & self.reachable[world.room_box(r)]).any()]
+        order = [r for r in order if self._reaches(r)]
         self.s = SearchState(room_order=order)
         #: when the current decision began (the lookahead's deadline counts from here)
         self.decision_t0 = None
@@ -273,6 +273,11 @@ class SearchLoop:
             # setup, like loading the map) so that no decision pays for all rooms at once
             for r in order:
                 self.space(r)
+
+    def _reaches(self, room_id) -> bool:
+        """Whether the robot can drive to a cell of room ``room_id`` (its box only: linear in its cells)."""
+        box = self.world.room_box(room_id)
+        return bool((self.world.room_mask(room_id, box) & self.reachable[box]).any())
 
     @staticmethod
     def _ranked(world, priors, target, config, adjust=None):

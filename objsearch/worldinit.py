@@ -375,8 +375,7 @@ def init_world(map_yaml: str | os.PathLike, labels: Labels | None = None, rooms_
         if not mask.any():
             continue
         if not (mask & main).any():
-            row, col = np.argwhere(mask)[len(np.argwhere(mask)) // 2]
-            x, y = cell_to_world(info, row, col)
+            x, y = _a_cell_of(mask, info)
             what = f"the {types[k][0]} of rooms[{types[k][1]}]" if k in types else "a segment"
             notices.append(f"{what} around ({float(x):.2f}, {float(y):.2f}), {mask.sum() * info.resolution ** 2:.1f} m², "
                            f"cannot be reached by a robot of radius {robot_radius_m:g} m from the rest: left out of "
@@ -395,8 +394,7 @@ def init_world(map_yaml: str | os.PathLike, labels: Labels | None = None, rooms_
         used[base] = used.get(base, 0) + 1
         rid = base if rtype != "unknown" and used[base] == 1 else f"{base}_{used[base]}"
         if rtype == "unknown":
-            row, col = np.argwhere(mask)[len(np.argwhere(mask)) // 2]
-            x, y = cell_to_world(info, row, col)
+            x, y = _a_cell_of(mask, info)
             notices.append(f"room {rid} (around {float(x):.2f}, {float(y):.2f}) has no label: type unknown "
                            f"(add {{type: ..., at: [x, y]}} to the labels file)")
         rooms.append(Room(rid, rtype, tuple(poly)))
@@ -478,6 +476,13 @@ def init_world(map_yaml: str | os.PathLike, labels: Labels | None = None, rooms_
                                "box": {"x": ol.x, "y": ol.y, "yaw": round(math.radians(ol.yaw_deg), 6),
                                        "length": ol.length, "width": ol.width}})
     return InitResult(doc, seg_final, ious, doors, notices)
+
+
+def _a_cell_of(mask: np.ndarray, info: MapInfo) -> tuple[float, float]:
+    """(x, y) [m] of one cell of ``mask`` (the middle one in row-major order): where a notice points."""
+    cells = np.argwhere(mask)
+    row, col = cells[len(cells) // 2]
+    return cell_to_world(info, row, col)
 
 
 #: furniture this far [m] from every room (in a nook no robot fits into) still joins the nearest
