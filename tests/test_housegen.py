@@ -207,7 +207,12 @@ def test_targets_go_only_to_rooms_procthor_puts_them_in(style):
 
 def test_procthor_style_is_the_old_generator_byte_for_byte(tmp_path):
     """Houses 0-2 of series 1001 (corpora/default.yaml's tune split): the digest of their files as the
-    generator before styles wrote them (taken from that code, commit 5bc807d's objsearch/housegen.py)."""
+    generator before styles wrote them (taken from that code, commit 5bc807d's objsearch/housegen.py).
+
+    Bytes may be compared here, unlike the search's floats: the generator lays out whole 5 cm cells
+    (integers drawn from numpy's seeded Generator), writes every coordinate as cells × 0.05 m rounded
+    to the millimetre and the map as that grid, so no library's summation order reaches the files;
+    a differing digest is a changed house."""
     import hashlib
 
     h = hashlib.sha256()

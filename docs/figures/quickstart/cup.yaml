@@ -11,7 +11,7 @@ objsearch:
   kind: probability-map
   target: cup
   room: kitchen
-  world: ../../../examples/small_house/world.yaml
+  world: ../../work/main/examples/small_house/world.yaml
   rooms_ranked:
   - id: kitchen
     type: kitchen
