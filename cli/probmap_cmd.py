@@ -121,6 +121,8 @@ def evaluate(worlds, priors_files, placement_files, corpus_path, split, houses, 
     \b
     Columns: priors, world, target, x, y, room, room_mass_0.5m, house_mass_0.5m, room_hotter,
     house_hotter (0 = the target's cell is the hottest, 1 = the coldest), room_rank (eq. 1).
+    --summary adds "first room right" (room_rank 1) and "first room, best any ranking": the most
+    that a ranking of rooms by house and target could get right on these placements.
 
     \b
     The maps are those of `objsearch probmap` and `objsearch search` (the same --profile default).
@@ -137,6 +139,7 @@ def evaluate(worlds, priors_files, placement_files, corpus_path, split, houses, 
 
     from objsearch.fileio import atomic_text
     from objsearch.heatmap_eval import evaluate as evaluate_maps
+    from objsearch.heatmap_eval import first_room_ceiling
     from objsearch.priors import load_priors
     from objsearch.world import check_placements
 
@@ -174,6 +177,11 @@ def evaluate(worlds, priors_files, placement_files, corpus_path, split, houses, 
         by_p = g[cols].mean()
         by_p.insert(0, "placements", g.size())
         by_p["first room right"] = g["room_rank"].apply(lambda s: float((s == 1).mean()))
+        # what any ranking by house and target could reach on these placements (heatmap_eval)
+        ceiling = {k: first_room_ceiling((w, t, r if isinstance(r, str) else None)
+                                         for w, t, r in zip(d["world"], d["target"], d["room"]))
+                   for k, d in g}
+        by_p["first room, best any ranking"] = [ceiling[k] for k in by_p.index]
         g2 = df.groupby(["priors", "target"], sort=False)
         by_t = g2[cols].mean()
         by_t.insert(0, "placements", g2.size())

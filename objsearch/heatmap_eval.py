@@ -12,6 +12,9 @@ For a target placed at P in room r:
 * ``room_rank``: r's place in the ranking of rooms (1 = searched first; eq. (1), or by mass with
   ``rank="mass"``).
 
+:func:`first_room_ceiling` says how often *any* ranking of rooms could put the target's room first
+on a set of placements: the bound that a "first room right" share is to be read against.
+
 So priors can be compared in seconds: a better prior puts more mass near the targets and fewer
 cells above them.
 """
@@ -66,6 +69,30 @@ def evaluate(world, priors, placements, sigma_m=0.3, background_scale=1.0, calib
             "room_rank": ranked.index(room.id) + 1,
         })
     return out
+
+
+def first_room_ceiling(placed) -> float:
+    """[beyond] The largest share of ``placed`` whose room a ranking of rooms can put first when the
+    ranking depends on the house and the target alone, as eq. (1) and every room ranking here do:
+    for each (house, target) the room that holds most of its placements, summed over the pairs,
+    over the number of placements.
+
+    ``placed``: ``(house, target, room)`` triples, one per placement (a ``None`` room counts as a
+    placement no ranking gets right). A target placed three times in three rooms of a house caps
+    that house's share for it at 1/3, however good the priors: a "first room right" share near the
+    ceiling is as good as rankings get on those placements. NaN for no placements.
+    """
+    from collections import Counter
+
+    by_pair: dict = {}
+    n = 0
+    for house, target, room in placed:
+        n += 1
+        if room is not None:
+            by_pair.setdefault((house, target), Counter())[room] += 1
+    if not n:
+        return float("nan")
+    return sum(c.most_common(1)[0][1] for c in by_pair.values()) / n
 
 
 def _share(values, mask) -> float:

@@ -67,3 +67,41 @@ def test_two_rooms_by_hand(two_rooms):
     assert k["room_hotter"] == 0.0 == b["room_hotter"]
     assert k["house_hotter"] == 0.0 and b["house_hotter"] == pytest.approx(225 / 450)
     assert (k["room_rank"], b["room_rank"]) == (1, 2)
+
+
+def test_first_room_ceiling_by_hand():
+    """House A: cup in k, k, b (best room k: 2 of 3); laptop in b (1 of 1). House B: cup in k and b
+    (1 of 2: a tie is still one placement). A placement in no room is one no ranking gets right.
+    (2 + 1 + 1) / 7 placements = 4/7."""
+    from objsearch.heatmap_eval import first_room_ceiling
+
+    placed = [("A", "cup", "k"), ("A", "cup", "k"), ("A", "cup", "b"), ("A", "laptop", "b"),
+              ("B", "cup", "k"), ("B", "cup", "b"), ("B", "cup", None)]
+    assert first_room_ceiling(placed) == pytest.approx(4 / 7)
+    # the same room names in another house are another pair: not pooled across houses
+    assert first_room_ceiling([("A", "cup", "k"), ("B", "cup", "b")]) == 1.0
+    assert np.isnan(first_room_ceiling([]))
+
+
+def test_summary_reports_the_ceiling_beside_the_share(two_rooms, tmp_path):
+    """Two cups in the kitchen, one in the bedroom of one house: the ranking puts the kitchen first
+    (p 0.6 against 0.2), so 2 of 3 are right, and no ranking can do better than 2 of 3."""
+    import yaml
+    from click.testing import CliRunner
+
+    from objsearch_cli.main import cli
+
+    world, _ = two_rooms
+    (tmp_path / "targets.yaml").write_text(yaml.safe_dump({"placements": [
+        {"target": "cup", "x": 0.85, "y": 0.85}, {"target": "cup", "x": 0.55, "y": 0.55},
+        {"target": "cup", "x": 2.45, "y": 0.85}]}))
+    res = CliRunner().invoke(cli, ["-q", "probmap", "evaluate", str(tmp_path / "world.yaml"), "--priors",
+                                   str(tmp_path / "p.json"), "--profile", "paper", "-o", str(tmp_path / "q.csv"),
+                                   "--summary", str(tmp_path / "q.md")])
+    assert res.exit_code == 0, res.output
+    text = (tmp_path / "q.md").read_text()
+    header = next(line for line in text.splitlines() if "first room right" in line)
+    row = text.splitlines()[text.splitlines().index(header) + 2]
+    cells = dict(zip([c.strip() for c in header.split("|")], [c.strip() for c in row.split("|")]))
+    assert float(cells["first room right"]) == pytest.approx(2 / 3, abs=0.005)
+    assert float(cells["first room, best any ranking"]) == pytest.approx(2 / 3, abs=0.005)
