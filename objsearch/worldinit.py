@@ -668,7 +668,15 @@ def editor_data(world_path: str | os.PathLike) -> dict:
     room_types = [n.name for n in known_names(load_priors(), vocab)["room_types"] if n.name in vocab.canonical]
     return {"world": doc, "map": {"width": i.width, "height": i.height, "resolution": i.resolution,
                                   "origin": [i.origin_x, i.origin_y, i.origin_yaw]},
-            "vocabulary": sorted(vocab.canonical), "room_types": room_types}
+            "vocabulary": sorted(vocab.canonical), "room_types": room_types, "version": file_version(world_path)}
+
+
+def file_version(path: str | os.PathLike) -> str:
+    """The digest of a file's bytes that the page saves against: a world.yaml another editor, a
+    text editor or ``world init --overwrite`` rewrote since the page loaded it has another one."""
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
 
 
 def map_png(world_path: str | os.PathLike) -> bytes:
@@ -757,6 +765,7 @@ def editor_server(world_path: str | os.PathLike, port: int = 0, token: str | Non
     runs ``server.serve_forever()`` and ``server.server_close()``."""
     import json
     import secrets
+    import threading
     from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
     world_path = Path(world_path)
@@ -765,6 +774,8 @@ def editor_server(world_path: str | os.PathLike, port: int = 0, token: str | Non
     prefix = f"/{token}/"
     static = {"": ("index.html", "text/html; charset=utf-8"), "index.html": ("index.html", "text/html; charset=utf-8"),
               "editor.js": ("editor.js", "text/javascript; charset=utf-8")}
+
+    save_lock = threading.Lock()
 
     class Handler(BaseHTTPRequestHandler):
         def log_message(self, *args):  # stdout carries the URL only; requests are not news
@@ -812,10 +823,18 @@ def editor_server(world_path: str | os.PathLike, port: int = 0, token: str | Non
                     return self._json(200, {"errors": errors, "warnings": warnings})
                 if action == "merge":
                     return self._json(200, {"world": merge_rooms_doc(world_path, doc, int(body["a"]), int(body["b"]))})
-                errors = save_world_doc(world_path, doc)
+                with save_lock:  # two saves at once: the second compares against the first's file
+                    # a page that says which file it loaded saves over that file only (409 otherwise:
+                    # the page asks before it overwrites); a request without a version saves as before
+                    now = file_version(world_path)
+                    if body.get("version") not in (None, now):
+                        return self._json(409, {"saved": False, "version": now, "errors": [
+                            f"{world_path}: changed on disk since the page loaded it"]})
+                    errors = save_world_doc(world_path, doc)
+                    version = file_version(world_path)
             except Exception as exc:
                 return self._json(400, {"errors": [f"{type(exc).__name__}: {exc}"]})
-            return self._json(200 if not errors else 422, {"saved": not errors, "errors": errors})
+            return self._json(200 if not errors else 422, {"saved": not errors, "errors": errors, "version": version})
 
     server = ThreadingHTTPServer(("127.0.0.1", port), Handler)
     server.daemon_threads = True

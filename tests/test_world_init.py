@@ -13,7 +13,7 @@ import yaml
 from click.testing import CliRunner
 
 from objsearch.world import load_world
-from objsearch.worldinit import editor_server
+from objsearch.worldinit import editor_server, file_version
 from objsearch_cli.world_init_cmd import init
 
 from .conftest import write_ascii_map
@@ -86,10 +86,35 @@ def test_save_validates_then_writes(served):
     doc["objects"] = [{"id": "table_1", "class": "table", "confidence": 1.0,
                        "box": {"x": 1.0, "y": 1.0, "yaw": 0.0, "length": 0.6, "width": 0.4}}]
     status, out = post(url + "save", {"world": doc})
-    assert status == 200 and out == {"saved": True, "errors": []}
+    assert status == 200 and out == {"saved": True, "errors": [], "version": file_version(world)}
     w = load_world(world)
     assert [r.type for r in w.rooms] == ["unknown", "bedroom"] and w.objects[0].cls == "table"
     assert not list(world.parent.glob(".*check*"))  # no temp file left
+
+
+def test_save_refuses_a_file_changed_since_the_page_loaded_it(served):
+    """The page saves against the digest of the bytes it loaded: another writer in between gets a
+    409 naming the file, the file is left as the other writer left it; saving against the digest
+    the 409 returns (the page asks the user first) overwrites; a save's answer is the new digest."""
+    import hashlib
+
+    world, url = served
+    data = json.loads(get(url + "data")[1])
+    doc, loaded = data["world"], data["version"]
+    assert loaded == hashlib.sha256(world.read_bytes()).hexdigest()[:16]
+    elsewhere = world.read_text() + "# another editor\n"
+    world.write_text(elsewhere)
+    doc["rooms"][0]["type"] = "kitchen"
+    status, out = post(url + "save", {"world": doc, "version": loaded})
+    assert status == 409 and out["saved"] is False
+    assert out["errors"] == [f"{world}: changed on disk since the page loaded it"]
+    assert world.read_text() == elsewhere and out["version"] == file_version(world) != loaded
+    status, out = post(url + "save", {"world": doc, "version": out["version"]})
+    assert status == 200 and out["saved"] and out["version"] == file_version(world)
+    assert load_world(world).rooms[0].type == "kitchen" and "# another editor" not in world.read_text()
+    # the page's next save is against the digest this save returned: no conflict with itself
+    doc["rooms"][1]["type"] = "bedroom"
+    assert post(url + "save", {"world": doc, "version": out["version"]})[0] == 200
 
 
 def test_check_and_merge(served):
@@ -103,7 +128,7 @@ def test_check_and_merge(served):
     assert len(merged["rooms"]) == 1 and merged["rooms"][0]["id"] == doc["rooms"][0]["id"]
     status, out = post(url + "check", {"world": merged})
     assert out["errors"] == [], out
-    assert post(url + "save", {"world": merged}) == (200, {"saved": True, "errors": []})
+    assert post(url + "save", {"world": merged}) == (200, {"saved": True, "errors": [], "version": file_version(world)})
     w = load_world(world)
     # the one room holds the free cells of both
     assert (w.room_labels[w.map.free] == 0).mean() > 0.99
@@ -227,10 +252,28 @@ def test_page_in_a_headless_browser(served):
         wait.until(lambda d: d.find_element(By.ID, "status").text == "loaded")
         assert "1 kitchen" in driver.find_element(By.ID, "map").text
         assert len(driver.find_elements(By.CSS_SELECTOR, "polygon.object")) == 2
+        leaving = "const e = new Event('beforeunload', {cancelable: true}); dispatchEvent(e); return e.defaultPrevented"
+        assert driver.execute_script(leaving) is False  # nothing edited: leaving asks nothing
+        # the file changes on disk while the page has it open: saving asks before overwriting
+        elsewhere = world.read_text() + "# edited elsewhere\n"
+        world.write_text(elsewhere)
+        driver.execute_script("state.world.rooms[1].type = 'bedroom'; edited('type set')")
+        assert driver.execute_script(leaving) is True  # an edit not saved: the browser asks
+        driver.find_element(By.ID, "save").click()
+        alert = wait.until(lambda d: d.switch_to.alert)
+        assert "changed on disk since the page loaded it" in alert.text and str(world) in alert.text
+        alert.dismiss()
+        wait.until(lambda d: d.find_element(By.ID, "status").text.startswith("not saved"))
+        assert world.read_text() == elsewhere  # declined: the other edit stays
+        driver.find_element(By.ID, "save").click()
+        wait.until(lambda d: d.switch_to.alert).accept()
+        wait.until(lambda d: d.find_element(By.ID, "status").text == "saved")
+        assert driver.execute_script(leaving) is False
     finally:
         driver.quit()
+    assert "# edited elsewhere" not in world.read_text()  # overwritten, as asked
     doc = yaml.safe_load(world.read_text())
-    assert doc["rooms"][0]["type"] == "kitchen"
+    assert doc["rooms"][0]["type"] == "kitchen" and doc["rooms"][1]["type"] == "bedroom"
     tol = 0.005  # about a screen pixel here (900 px for 4.3 m); the page rounds to mm
     moved_chair, table = doc["objects"]
     assert moved_chair["id"] == "chair_1" and "box" not in moved_chair

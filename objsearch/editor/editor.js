@@ -1,7 +1,8 @@
 // objsearch world edit: the world drawn over its map; edits stay in the page until Save, which
 // sends the whole document to the server (it validates as `world check` does, then writes).
 "use strict";
-let state = null;          // {world, map, vocabulary, room_types}
+let state = null;          // {world, map, vocabulary, room_types, version: the digest of the file loaded}
+let dirty = false;         // edits not saved yet: leaving the page asks first
 let scale = 1;             // screen pixels per map cell
 let selected = -1;         // index of the selected room
 let picked = -1;           // index of the selected object
@@ -132,6 +133,7 @@ function pick(i) {  // select object i (-1: none); the furniture fields show it 
 }
 
 function edited(text) {
+  dirty = true;
   draw();
   check();
   say(text + " (not saved yet)");
@@ -308,10 +310,16 @@ $("map").addEventListener("click", (ev) => {
   pick(objects.length - 1);
   edited(`added ${id}`);
 });
-$("save").addEventListener("click", async () => {
+async function save(version) {  // saves over the file the page loaded (or, once asked, over what is there now)
   const r = await fetch("save", {method: "POST", headers: {"Content-Type": "application/json"},
-                                  body: JSON.stringify({world: state.world})});
+                                  body: JSON.stringify({world: state.world, version: version})});
   const out = await r.json();
+  if (r.status === 409 && confirm(out.errors.join("\n") + ".\nOverwrite it with this page's world?")) return save(out.version);
+  if (out.saved) { state.version = out.version; dirty = false; }
   say(out.saved ? "saved" : "not saved:\n" + out.errors.join("\n"));
+}
+$("save").addEventListener("click", () => save(state.version));
+window.addEventListener("beforeunload", (ev) => {  // leaving with edits not saved: the browser asks first
+  if (dirty) { ev.preventDefault(); ev.returnValue = ""; }
 });
 load();
