@@ -170,6 +170,7 @@ def test_page_in_a_headless_browser(served):
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
     from selenium.webdriver.support.ui import WebDriverWait
+    from selenium.webdriver.support import expected_conditions as EC
 
     world, url = served
     # two footprint objects in the right room: one to drag, one to delete
@@ -243,6 +244,10 @@ def test_page_in_a_headless_browser(served):
         # a footprint's box, on the user's word: a 1 x 0.5 m rectangle turned by 30 degrees
         c, s_ = math.cos(math.radians(30)), math.sin(math.radians(30))
         rect = [[2 + c * u - s_ * v, 1 + s_ * u + c * v] for u, v in ((-.5, -.25), (.5, -.25), (.5, .25), (-.5, .25))]
+        # a room's label inside its polygon: for an L the corners' mean (1.67, 1.67) is outside it
+        ell = [[0, 0], [4, 0], [4, 1], [1, 1], [1, 4], [0, 4]]
+        lx, ly = driver.execute_script("return labelPoint(arguments[0])", ell)
+        assert ly == pytest.approx(5 / 3) and lx == pytest.approx(0.5)  # the row y = 5/3 crosses x in [0, 1]
         b = driver.execute_script("return footprintBox(arguments[0])", rect)
         assert b == pytest.approx({"x": 2, "y": 1, "yaw": math.radians(30), "length": 1, "width": 0.5}, abs=1e-3)
         driver.find_element(By.ID, "save").click()
@@ -260,13 +265,13 @@ def test_page_in_a_headless_browser(served):
         driver.execute_script("state.world.rooms[1].type = 'bedroom'; edited('type set')")
         assert driver.execute_script(leaving) is True  # an edit not saved: the browser asks
         driver.find_element(By.ID, "save").click()
-        alert = wait.until(lambda d: d.switch_to.alert)
+        alert = wait.until(EC.alert_is_present())
         assert "changed on disk since the page loaded it" in alert.text and str(world) in alert.text
         alert.dismiss()
         wait.until(lambda d: d.find_element(By.ID, "status").text.startswith("not saved"))
         assert world.read_text() == elsewhere  # declined: the other edit stays
         driver.find_element(By.ID, "save").click()
-        wait.until(lambda d: d.switch_to.alert).accept()
+        wait.until(EC.alert_is_present()).accept()
         wait.until(lambda d: d.find_element(By.ID, "status").text == "saved")
         assert driver.execute_script(leaving) is False
     finally:

@@ -59,6 +59,20 @@ function drawGrid(svg) {  // a line every metre; a label every 1, 2, 5, ... m, a
   }
 }
 
+function labelPoint(pts) {  // inside the polygon: the middle of the widest run of the row through its mean
+  // (the mean of an L-shaped room's corners can lie in the next room or on a door)
+  const cy = pts.reduce((a, q) => a + q[1], 0) / pts.length;
+  const xs = [];
+  pts.forEach((p, k) => {
+    const q = pts[(k + 1) % pts.length];
+    if ((p[1] <= cy) !== (q[1] <= cy)) xs.push(p[0] + (cy - p[1]) / (q[1] - p[1]) * (q[0] - p[0]));
+  });
+  xs.sort((a, b) => a - b);
+  let best = null;
+  for (let k = 0; k + 1 < xs.length; k += 2) if (!best || xs[k + 1] - xs[k] > best[1] - best[0]) best = [xs[k], xs[k + 1]];
+  return best ? [(best[0] + best[1]) / 2, cy] : [pts.reduce((a, q) => a + q[0], 0) / pts.length, cy];
+}
+
 function draw() {
   const svg = $("map"), m = state.map;
   svg.innerHTML = "";
@@ -73,7 +87,7 @@ function draw() {
       else if (mode === null) { ev.stopPropagation(); pick(-1); select(i); }
     });
     svg.appendChild(p);
-    const cx = pts.reduce((a, q) => a + q[0], 0) / pts.length, cy = pts.reduce((a, q) => a + q[1], 0) / pts.length;
+    const [cx, cy] = labelPoint(pts);
     const t = el("text", {class: "label", x: cx, y: cy});
     t.textContent = `${i + 1} ${room.type}`;
     svg.appendChild(t);
