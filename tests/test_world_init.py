@@ -241,6 +241,14 @@ def test_page_in_a_headless_browser(served):
             "arguments[0].dispatchEvent(new MouseEvent('click', {bubbles: true,"
             " clientX: r.left + 0.75 * r.width, clientY: r.top + 0.5 * r.height}))", svg)
         wait.until(lambda d: d.find_element(By.ID, "findings").text == "no problems")
+        # its heading, in degrees on the page: 90 = facing +y, drawn pointing up the screen
+        heading = driver.find_element(By.ID, "home-yaw")
+        heading.clear()
+        heading.send_keys("90", Keys.TAB)
+        line = driver.find_element(By.CSS_SELECTOR, "line.home-heading")
+        dx = float(line.get_attribute("x2")) - float(line.get_attribute("x1"))
+        dy = float(line.get_attribute("y2")) - float(line.get_attribute("y1"))
+        assert dx == pytest.approx(0, abs=1e-4) and dy == pytest.approx(-16)  # yaw kept to 1e-6 rad
         # a footprint's box, on the user's word: a 1 x 0.5 m rectangle turned by 30 degrees
         c, s_ = math.cos(math.radians(30)), math.sin(math.radians(30))
         rect = [[2 + c * u - s_ * v, 1 + s_ * u + c * v] for u, v in ((-.5, -.25), (.5, -.25), (.5, .25), (-.5, .25))]
@@ -289,5 +297,6 @@ def test_page_in_a_headless_browser(served):
     assert table["box"]["y"] == pytest.approx(0.5 * 2.2 - 30 * m_per_px, abs=tol)
     assert table["box"]["yaw"] == pytest.approx(0.5236, abs=1e-4)  # 30 degrees
     assert doc["home"]["x"] == pytest.approx(0.75 * 4.3, abs=0.05) and doc["home"]["y"] == pytest.approx(1.1, abs=0.05)
+    assert doc["home"]["yaw"] == pytest.approx(math.pi / 2, abs=1e-6)  # radians in the file
     w = load_world(world)
     assert w.object_room(w.objects[1]) == w.rooms[0].id and w.object_room(w.objects[0]) == w.rooms[1].id

@@ -117,6 +117,13 @@ function draw() {
   if (state.world.home) {
     const [hx, hy] = toScreen(state.world.home.x, state.world.home.y);
     svg.appendChild(el("rect", {class: "home", x: hx - 4, y: hy - 4, width: 8, height: 8}));
+    const yaw = state.world.home.yaw || 0;  // the heading: a line 16 px long (screen y points down)
+    svg.appendChild(el("line", {class: "home-heading", x1: hx, y1: hy, x2: hx + 16 * Math.cos(yaw),
+                                y2: hy - 16 * Math.sin(yaw)}));
+  }
+  $("home-yaw").disabled = !state.world.home;
+  if (state.world.home && document.activeElement !== $("home-yaw")) {
+    $("home-yaw").value = round((state.world.home.yaw || 0) / DEG, 1);
   }
 }
 
@@ -294,6 +301,12 @@ const arm = (m, text) => () => {
 $("add-object").addEventListener("click", arm("object", "click the new object's centre on the map"));
 $("set-entrance").addEventListener("click", arm("entrance", "click the entrance in the room"));
 $("set-home").addEventListener("click", arm("home", "click the robot's home"));
+$("home-yaw").addEventListener("change", () => {  // degrees on the page, radians in world.yaml
+  const deg = parseFloat($("home-yaw").value);
+  if (!state.world.home || !Number.isFinite(deg)) { say("set home first, then its heading in degrees"); return; }
+  state.world.home.yaw = round(deg * DEG, 6);
+  edited("home heading set");
+});
 $("merge").addEventListener("click", arm("merge", "click the room to merge into the selected one"));
 $("map").addEventListener("pointerdown", (ev) => {  // on no room and no object: nothing selected
   if (mode === null && ev.target === $("map")) pick(-1);
