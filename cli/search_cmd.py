@@ -612,7 +612,7 @@ def benchmark_cmd(worlds, priors, corpus_path, split, houses, allow_tuned, place
     jobs_list = engine.make_jobs(sources, pls, planners, range(seeds), start_list)
     ids = [j.id for j in jobs_list]
     digests = {name: profile.with_planner(name).digest() for name in planners}
-    done = engine.read_done(episodes_path, set(ids), digests) if resume else {}
+    done = engine.read_done(episodes_path, set(ids), digests, protocol) if resume else {}
     todo = [j for j in jobs_list if j.id not in done]
     client = engine.connect(scheduler)[0] if scheduler and todo else None  # before anything is written
     if resume:

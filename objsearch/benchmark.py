@@ -26,7 +26,7 @@ RECORD_FIELDS = {
 }
 OPTIONAL_FIELDS = {"success": _FLAG, "first_room": _TEXT, "target_room": _TEXT, "shortest_m": (0, 1e7, False),
                    "passes": (1, 1e9, True), "plan_cuts": (0, 1e9, True), "beta": (-1e6, 1e6, False), "phase": _TEXT,
-                   "episode": _TEXT}
+                   "episode": _TEXT, "protocol": ("room", "house")}
 
 
 def check_record(rec: dict, required=RECORD_FIELDS) -> None:
@@ -41,7 +41,10 @@ def check_record(rec: dict, required=RECORD_FIELDS) -> None:
         v = rec[key]
         if v is None and key not in required:
             continue
-        if kind == _TEXT:
+        if isinstance(kind, tuple) and isinstance(kind[0], str):  # one of these names
+            if v not in kind:
+                raise ValueError(f"{key}: expected one of {', '.join(kind)}, got {v!r}"[:200])
+        elif kind == _TEXT:
             if not isinstance(v, str) or not v or len(v) > 10_000:
                 raise ValueError(f"{key}: expected a name, got {v!r}"[:200])
         elif kind == _FLAG:

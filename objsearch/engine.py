@@ -163,6 +163,9 @@ def run_job(job: Job, settings: Settings, loaded=None, priors=None) -> dict:
     rec = out
     rec["world"] = job.source.key
     rec["start"] = job.start
+    # the id does not say it (a room search starts at the entrance, as a house search may): resume
+    # compares it (read_done)
+    rec["protocol"] = "room" if settings.in_room else "house"
     if not settings.keep_path:
         rec.pop("path", None)
     return {"episode": job.id, **rec}
@@ -326,14 +329,17 @@ def _episode_record(rec: dict) -> None:
     check_record(rec)
 
 
-def read_done(path: Path, wanted: set[str], digests: dict[str, str] | None = None) -> dict[str, dict]:
+def read_done(path: Path, wanted: set[str], digests: dict[str, str] | None = None,
+              protocol: str | None = None) -> dict[str, dict]:
     """Episodes already in a (possibly interrupted) episodes.jsonl, by id, for ``--resume``.
 
     :func:`objsearch.fileio.read_log`'s rule, tune-beta's too: a cut last line is dropped, a damaged
     line anywhere else is an InputError naming the file and line; every record is checked as input
     (:func:`objsearch.benchmark.check_record`). Resume never deletes a record: one that is not in
     ``wanted`` (another world, planner, seed or start), or whose settings digest is not the one of
-    ``digests`` ({planner: digest}) for its planner, makes it refuse, naming the line.
+    ``digests`` ({planner: digest}) for its planner, or whose ``protocol`` is not ``protocol``
+    (``room`` or ``house``; a record written before 0.4.0 has none and is taken as it is), makes it
+    refuse, naming the line.
     """
     from .errors import InputError
     from .fileio import read_log
@@ -349,5 +355,8 @@ def read_done(path: Path, wanted: set[str], digests: dict[str, str] | None = Non
             raise InputError(f"{path}: line {line}: settings: {rec['settings']} is not this run's {want} for planner "
                              f"{rec['planner']} (another profile or --set): resume with the same settings, or write "
                              "to another -o")
+        if protocol is not None and rec.get("protocol", protocol) != protocol:
+            raise InputError(f"{path}: line {line}: protocol: {rec['protocol']} is not this run's {protocol} "
+                             "(another --protocol): resume with the same protocol, or write to another -o")
         done[rec["episode"]] = rec
     return done

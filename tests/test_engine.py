@@ -92,6 +92,35 @@ def test_resume_refuses_a_log_damaged_before_its_last_line(corpus, here, tmp_pat
     assert (tmp_path / "episodes.jsonl").read_text() == damaged  # nothing rewritten
 
 
+def test_resume_refuses_records_of_the_other_protocol(corpus, tmp_path):
+    """A whole-house search from the entrance and a search in the target's room have the same episode
+    ids (start: entrance); the record's protocol tells them apart, and resume compares it."""
+    args = ["benchmark", "--corpus", str(corpus), "--planner", "random", "--seeds", "1", "--jobs", "1", "-o", str(tmp_path)]
+    r = CliRunner().invoke(cli, args + ["--protocol", "house", "--starts", "entrance"])
+    assert r.exit_code == 0, r.output
+    log = tmp_path / "episodes.jsonl"
+    recs = [json.loads(line) for line in log.read_text().splitlines()]
+    assert {x["protocol"] for x in recs} == {"house"} and {x["start"] for x in recs} == {"entrance"}
+    before = log.read_text()
+    r = CliRunner().invoke(cli, args + ["--protocol", "room", "--resume"])
+    assert r.exit_code == 1 and "Traceback" not in r.output, r.output
+    assert f"{log}: line 1: protocol: house is not this run's room (another --protocol)" in r.output
+    assert log.read_text() == before  # refused, nothing rewritten
+    r = CliRunner().invoke(cli, args + ["--protocol", "house", "--starts", "entrance", "--resume"])
+    assert r.exit_code == 0 and f"resume: {len(recs)} of {len(recs)} episodes already" in r.output, r.output
+    # a record without the field (written before 0.4.0) is taken as it is; a wrong value is refused
+    from objsearch import engine
+    from objsearch.errors import InputError
+
+    old = dict(recs[0])
+    del old["protocol"]
+    log.write_text(json.dumps(old) + "\n")
+    assert list(engine.read_done(log, {old["episode"]}, protocol="room")) == [old["episode"]]
+    log.write_text(json.dumps({**old, "protocol": "garden"}) + "\n")
+    with pytest.raises(InputError, match=r"line 1: not an episode record \(protocol: expected one of room, house"):
+        engine.read_done(log, {old["episode"]}, protocol="house")
+
+
 def test_one_reader_for_both_episode_logs(tmp_path):
     """benchmark's and tune-beta's --resume read their logs by the same rule (fileio.read_log)."""
     from objsearch import engine
