@@ -9,7 +9,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mkdir -p docs/figures/performance
-all="quickstart gridpath_share map_load probmap priors_load priors_coco viewpoints planning scaling dask_scaling detector"
+all="quickstart gridpath_share map_load world_check probmap priors_load priors_coco viewpoints planning scaling dask_scaling detector"
 declare -A extra=([scaling]="--reference 71b6a76" [dask_scaling]="--houses 4")
 for s in ${*:-$all}; do
   out=docs/figures/performance/$s.txt

@@ -292,31 +292,30 @@ def test_what_check_passes_a_search_runs_on(tmp_path):
         assert rec["shortest_m"] is not None and rec["found"], rec
 
 
-def test_check_is_fast_on_a_large_map(tmp_path):
-    """1000 x 1000 cells, two rooms and 200 objects: well under 2 s (imports and profile aside)."""
-    import time
-
+def large_world(folder):
+    """1000 x 1000 cells (0.05 m), two rooms joined by a 2 m door, 200 chairs well inside them; also
+    benchmarks/world_check.py's world."""
     g = np.full((1000, 1000), ".")
     g[0, :] = g[-1, :] = g[:, 0] = g[:, -1] = g[:, 500] = "#"
     g[480:520, 500] = "."
-    write_ascii_map(tmp_path, "\n".join("".join(r) for r in g), resolution=0.05)
+    write_ascii_map(folder, "\n".join("".join(r) for r in g), resolution=0.05)
     objects = [{"id": f"o{i}", "class": "chair", "box": {"x": 2.0 + (i % 20) * 1.1, "y": 2.0 + (i // 20) * 4.5,
                                                          "yaw": 0.3, "length": 0.5, "width": 0.5}} for i in range(200)]
     doc = {"map": "map.yaml", "home": {"x": 10.5, "y": 27.0},
            "rooms": [{"id": "a", "type": "kitchen", "polygon": box(0.05, 0.05, 25.0, 49.95), "entrance": [12.5, 27.0]},
                      {"id": "b", "type": "bedroom", "polygon": box(25.0, 0.05, 49.95, 49.95), "entrance": [30.0, 25.0]}],
            "objects": objects}
-    p = tmp_path / "world.yaml"
+    p = folder / "world.yaml"
     p.write_text(yaml.safe_dump(doc))
+    return p
+
+
+def test_a_large_world_checks_clean(tmp_path):
+    """The large world: no error and no warning (how long the check takes is
+    benchmarks/world_check.py's to measure, docs/performance.md)."""
     from objsearch.vocabulary import load_vocabulary
 
-    vocab = load_vocabulary()
-    check_world(p, robot_radius_m=R, vocabulary=vocab)  # warm: imports, the native kernel
-    t = time.perf_counter()
-    errors, warnings = check_world(p, robot_radius_m=R, vocabulary=vocab)
-    elapsed = time.perf_counter() - t
-    assert errors == [] and warnings == []
-    assert elapsed < 1.5, elapsed
+    assert check_world(large_world(tmp_path), robot_radius_m=R, vocabulary=load_vocabulary()) == ([], [])
 
 
 def test_plot_a_bare_map(tmp_path):
