@@ -59,9 +59,10 @@ REWRITES = {
          "the whole suite, of which this test is a part"),
     ],
     ("README.md", "--planner rate --planner random"): [
-        ("--planner rate --planner random --seeds 1", "--planner rate --seeds 1",
+        ("--planner rate --planner random --seeds 1", "--planner rate --seeds 1 --targets cup",
          "random, from home, drives the whole house for each of the 18 placements: minutes on one core; "
-         "the command as written is checked, and rate runs it"),
+         "the command as written is checked, and rate runs it on the cup's 3 placements (a minute of "
+         "CI's 20 on all 18)"),
     ],
 }
 #: (file, a text the block contains): the block's own flags that make it small, or why it is only
