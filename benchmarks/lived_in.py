@@ -81,21 +81,25 @@ def run_task(task):
         base.append(cache[(pl.x, pl.y)])
     base = base if known is None else known
     with_memory = {}
-    for h, habitual in arms:
+    for h, habitual, hh in arms:
         records, dist = [], []
         for i, pl in enumerate(seq):
-            hm = memory.for_search(world, priors, target, prof.config, records, house, half_life=h, habitual=habitual)
+            hm = memory.for_search(world, priors, target, prof.config, records, house, half_life=h, habitual=habitual,
+                                   habit_half_life=hh)
             learned = {}
             r = run_episode(world, priors, pl, prof.config, prof.make_planner(), seed=0, robot=prof.robot,
                             adjust=hm.adjust, learned=learned)
             records.append(memory.record(house, target, f"{i}", learned, time="2026-01-01T00:00:00Z"))
             dist.append(r["distance_m"])
-        with_memory[arm_name(h, habitual)] = dist
+        with_memory[arm_name(h, habitual, hh)] = dist
     return {"key": key, "target": target, "p_stay": p_stay, "base": base, "memory": with_memory}
 
 
-def arm_name(h, habitual) -> str:
-    return f"h={h:g}" + (", habit" if habitual else "")
+def arm_name(h, habitual, habit_half_life=None) -> str:
+    """``h=1``, ``h=1, habit`` ((M4) with H = h, as the first runs had it), ``h=1, habit H=inf``."""
+    if not habitual:
+        return f"h={h:g}"
+    return f"h={h:g}, habit" + ("" if habit_half_life is None or habit_half_life == h else f" H={habit_half_life:g}")
 
 
 def ratios(results, h, ks=KS, n_boot=2000, seed=0):
@@ -127,6 +131,9 @@ def main():
     ap.add_argument("--save", default=None, help="Also write the per-search distances here (JSON).")
     ap.add_argument("--habit", default="both", choices=["on", "off", "both"],
                     help="(M4), learning how habitual the target is: on, off, or both as two arms.")
+    ap.add_argument("--habit-half-lives", default=None,
+                    help="Comma-separated half-lives H of (M4)'s habit estimate, one arm each with --habit on "
+                         "[default: memory.DEFAULT_HABIT_HALF_LIFE; 'inf': never forget].")
     ap.add_argument("--base", default=None,
                     help="A --save file of an earlier run of the same houses, targets and searches: reuse its "
                          "memoryless distances (the sequences are seeded, so they are the same searches).")
@@ -146,7 +153,8 @@ def main():
         keys.append("example")
     hls = [float(x) for x in (a.half_lives or ("1,4" if a.tune else str(memory.DEFAULT_HALF_LIFE))).split(",")]
     habits = {"on": [True], "off": [False], "both": [False, True]}[a.habit]
-    arms = [(h, b) for h in hls for b in habits]
+    hhs = [float(x) for x in (a.habit_half_lives or str(memory.DEFAULT_HABIT_HALF_LIFE)).split(",")]
+    arms = [(h, b, hh) for h in hls for b in habits for hh in (hhs if b else [None])]
     known = {}
     if a.base:
         import json

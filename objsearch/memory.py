@@ -18,7 +18,8 @@ search of that target in that house starts from a posterior instead of the gener
      each object's p(o_τ | o_s), and each room's background, multiplied by F_k = p_k / π_k
      (:class:`objsearch.probmap.Adjustment`); ranked by eq. (1) alone, a room's p(o_τ | l_j) is
      multiplied by Σ_{k in room} p_k / Σ_{k in room} π_k;
-(M4) how habitual the target is, ŝ (:func:`habit`), learned from consecutive finds: (M3)'s
+(M4) how habitual the target is, ŝ (:func:`habit`), learned from consecutive finds with its own,
+     longer half-life (:data:`DEFAULT_HABIT_HALF_LIFE`): (M3)'s
      (α_k + n_k) / (A + N) is mixed with the generic π_k as ŝ · … + (1 − ŝ) · π_k, so a target that
      is put anywhere gets the generic priors back (:data:`DEFAULT_HABIT`).
 
@@ -51,6 +52,11 @@ DEFAULT_STRENGTH = 1.0
 #: (M4): learn from the memory how habitual the target is (True), or take it as always habitual (False);
 #: chosen on the tune split with the half-life (docs/memory.md)
 DEFAULT_HABIT = True
+#: (M4)'s own half-life H, in searches: how long the evidence of whether finds repeat is kept. Where
+#: the target was forgets fast (h); whether the house has habits at all is a property of the house
+#: and the target that changes slowly, and with H = h = 1 ŝ rested on the last two or three finds
+#: and seldom fell below ~1/4 in a house without habits. Set on the tune split (docs/memory.md)
+DEFAULT_HABIT_HALF_LIFE = math.inf
 #: (M4)'s grid of stay probabilities s (uniform prior)
 HABIT_GRID = tuple(i / 20 for i in range(21))
 #: the record format's version (the ``memory`` field)
@@ -293,13 +299,19 @@ def summary(records: list[Record], half_life: float = DEFAULT_HALF_LIFE) -> list
 # The posterior
 
 
-def habit(generic: dict, records: list[Record], half_life: float = DEFAULT_HALF_LIFE) -> float:
+def habit(generic: dict, records: list[Record], half_life: float = DEFAULT_HABIT_HALF_LIFE) -> float:
     """(M4): ŝ, the posterior mean of the probability s that the target stays where it was last found.
 
     Each pair of consecutive finds (i, j) is a transition whose likelihood is s · L_stay + (1 − s) ·
     L_fresh, L_stay = Σ_k s_ik s_jk (found again where it was), L_fresh = Σ_k π_k s_jk (placed afresh
-    by the generic priors); its log-likelihood is weighted by w_j of (M2). Uniform prior on s over
-    :data:`HABIT_GRID`. With no transition yet ŝ = 1/2.
+    by the generic priors); its log-likelihood is weighted by w_j of (M2) with (M4)'s own half-life
+    H (``half_life``, default :data:`DEFAULT_HABIT_HALF_LIFE`; ``math.inf``: every transition
+    weighs 1). Uniform prior on s over :data:`HABIT_GRID`. With no transition yet ŝ = 1/2.
+
+    With H = ∞ and n transitions between finds that never overlap (L_stay = 0) the posterior is ∝
+    (1 − s)^n, so ŝ = Σ s (1 − s)^n / Σ (1 − s)^n over the grid, ≈ 1 / (n + 2) (the continuous
+    Beta(1, n + 1) mean) and → 0; finds that always repeat (L_stay = 1, L_fresh = π < 1) give ∝
+    (s + (1 − s) π)^n, whose mass gathers on the grid's top value, so ŝ → 1.
 
     Examples
     --------
@@ -330,12 +342,13 @@ def habit(generic: dict, records: list[Record], half_life: float = DEFAULT_HALF_
 
 
 def posterior(generic: dict, records: list[Record], half_life: float = DEFAULT_HALF_LIFE,
-              strength: float = DEFAULT_STRENGTH, habitual: bool | None = None) -> dict:
+              strength: float = DEFAULT_STRENGTH, habitual: bool | None = None,
+              habit_half_life: float = DEFAULT_HABIT_HALF_LIFE) -> dict:
     """(M1)-(M3): p_k = Π_i μ_ik^w_i · (A π_k + n_k) / Z over the categories of ``generic``
     ({category: π_k}, Σ π = 1); ``records``: one house's searches of one target, in order.
     (M4), with ``habitual`` (default :data:`DEFAULT_HABIT`): p_k = Π_i μ_ik^w_i · [ŝ (A π_k + n_k) /
-    (A + N) + (1 − ŝ) π_k] / Z, N = Σ_k n_k, ŝ = :func:`habit`: a target that is not kept in one
-    place (ŝ → 0) gets the generic priors back.
+    (A + N) + (1 − ŝ) π_k] / Z, N = Σ_k n_k, ŝ = :func:`habit` with its own half-life
+    ``habit_half_life``: a target that is not kept in one place (ŝ → 0) gets the generic priors back.
 
     Categories a record names that ``generic`` lacks (an object since removed from the map) are
     ignored. A find that names none of the house's categories adds nothing.
@@ -361,7 +374,7 @@ def posterior(generic: dict, records: list[Record], half_life: float = DEFAULT_H
                 if k in factor:
                     factor[k] *= max(mu, 1e-12) ** wi
     if habitual:
-        s = habit(generic, records, half_life)
+        s = habit(generic, records, habit_half_life)
         total = sum(score.values())
         score = {k: s * v / total + (1 - s) * generic[k] for k, v in score.items()}
     raw = {k: factor[k] * score[k] for k in generic}
@@ -413,15 +426,15 @@ class HouseMemory:
 
 def for_search(world, priors, target: str, config, records: list[Record], house: str,
                half_life: float = DEFAULT_HALF_LIFE, strength: float = DEFAULT_STRENGTH,
-               habitual: bool | None = None) -> HouseMemory:
-    """The memory of ``house`` and ``target`` among ``records`` as a search's priors (M1)-(M3)."""
+               habitual: bool | None = None, habit_half_life: float = DEFAULT_HABIT_HALF_LIFE) -> HouseMemory:
+    """The memory of ``house`` and ``target`` among ``records`` as a search's priors (M1)-(M4)."""
     from .probmap import Adjustment
 
     mine = [r for r in records if r.house == house and r.target == target]
     generic, room_of = generic_masses(world, priors, target, config)
     if not mine or not generic:
         return HouseMemory(house, target, mine, generic, room_of, dict(generic), None)
-    post = posterior(generic, mine, half_life, strength, habitual)
+    post = posterior(generic, mine, half_life, strength, habitual, habit_half_life)
     objects, floors, num, den = {}, {}, {}, {}
     for k, pi in generic.items():
         f = post[k] / pi if pi > 0 else 1.0

@@ -79,6 +79,50 @@ def test_how_habitual_is_learned_from_consecutive_finds_by_hand():
     assert abs(p["a"] - 0.5) < 0.05
 
 
+def test_habit_without_habits_tends_to_zero_and_with_habits_to_its_bound_by_hand():
+    """(M4) with its own half-life H: never forgetting (H = ∞), ŝ goes to 0 where finds never
+    repeat, and to the grid's top value 1 where they always do; with H = h = 1 it stalls."""
+    generic = {"a": 0.5, "b": 0.5}
+
+    def moving(n):  # n transitions a → b → a …: L_stay = 0, L_fresh = 1/2, likelihood ∝ (1 − s)
+        return [rec(shares={"ab"[i % 2]: 1.0}) for i in range(n + 1)]
+
+    # n = 2, every transition weighs 1: ŝ = Σ s (1 − s)² / Σ (1 − s)² over s = i/20,
+    # = Σ i (20 − i)² / (20 Σ j²) = (20 · 2870 − 44100) / (20 · 2870) = 13300 / 57400
+    assert memory.habit(generic, moving(2), half_life=math.inf) == pytest.approx(13300 / 57400, abs=1e-12)
+    # n large: the grid's two lowest values dominate, ŝ ≈ 0.05 · 0.95^n / (1 + 0.95^n): → 0, by 0.95 a transition
+    s200, s201 = (memory.habit(generic, moving(n), half_life=math.inf) for n in (200, 201))
+    assert s200 == pytest.approx(0.05 * 0.95 ** 200, rel=1e-3)
+    assert s201 / s200 == pytest.approx(0.95, rel=1e-3)
+    # H = 1 (the first rule: the habit forgot as fast as the place): the weights sum to < 2, so
+    # the posterior never gets past ∝ (1 − s)² and ŝ stays at 13300 / 57400 = 0.2317
+    assert memory.habit(generic, moving(200), half_life=1.0) == pytest.approx(13300 / 57400, abs=1e-9)
+    # ... and the generic priors come back: p_k − π_k = ŝ ((α_k + n_k) / (A + N) − π_k) → 0 with ŝ
+    recs = moving(201)
+    p = memory.posterior(generic, recs, half_life=1.0, strength=1.0, habitual=True, habit_half_life=math.inf)
+    assert abs(p["b"] - 0.5) < s201 * 0.5 + 1e-12
+
+    # finds always on a (π_a = 1/2): L_stay = 1, L_fresh = 1/2, likelihood ∝ (1 + s) / 2 per transition;
+    # 1 − ŝ ≈ 0.05 · 0.975^n: ŝ → 1 (the bound of the grid), 1 − ŝ shrinking by 0.975 a transition
+    staying = [rec(shares={"a": 1.0}) for _ in range(402)]
+    g = np.arange(21) / 20
+    for n in (400, 401):
+        w = ((1 + g) / 2) ** n
+        assert memory.habit(generic, staying[:n + 1], half_life=math.inf) == pytest.approx(
+            (g * w).sum() / w.sum(), abs=1e-12)
+    r400, r401 = (1 - memory.habit(generic, staying[:n + 1], half_life=math.inf) for n in (400, 401))
+    assert r400 == pytest.approx(0.05 * 0.975 ** 400, rel=2e-3)
+    assert r401 / r400 == pytest.approx(0.975, rel=1e-3)
+
+
+def test_the_habit_half_life_defaults_to_never_forgetting():
+    assert memory.DEFAULT_HABIT_HALF_LIFE == math.inf
+    generic = {"a": 0.5, "b": 0.5}
+    recs = [rec(shares={"ab"[i % 2]: 1.0}) for i in range(11)]
+    assert memory.posterior(generic, recs, half_life=1.0) == memory.posterior(
+        generic, recs, half_life=1.0, habitual=True, habit_half_life=math.inf)
+
+
 def hand_world(tmp_path):
     art = "\n".join(["#" * 8] + ["#" + "." * 6 + "#"] * 6 + ["#" * 8])
     m = write_ascii_map(tmp_path, art, resolution=1.0)
