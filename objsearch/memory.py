@@ -55,7 +55,9 @@ DEFAULT_HABIT = True
 #: (M4)'s own half-life H, in searches: how long the evidence of whether finds repeat is kept. Where
 #: the target was forgets fast (h); whether the house has habits at all is a property of the house
 #: and the target that changes slowly, and with H = h = 1 ŝ rested on the last two or three finds
-#: and seldom fell below ~1/4 in a house without habits. Set on the tune split (docs/memory.md)
+#: and stalled at 0.23 in a house without habits; with H = ∞ it goes to 0 there. Set on the tune
+#: split (benchmarks/lived_in.py --tune --habit-half-lives 1,4,inf, docs/memory.md): 1 and ∞ tied on
+#: the objective (0.650, 0.651), ∞ met both of the issue's targets there with its whole interval
 DEFAULT_HABIT_HALF_LIFE = math.inf
 #: (M4)'s grid of stay probabilities s (uniform prior)
 HABIT_GRID = tuple(i / 20 for i in range(21))
