@@ -16,6 +16,9 @@ interval.
     python benchmarks/lived_in.py --tune             # the half-life on the tune split's houses
     python benchmarks/lived_in.py                    # the report: example house + test-split houses
 
+An arm is the memory's half-life h, (M4) on or off, and with (M4) its own half-life H
+(``--habit-half-lives``; ``inf``: the evidence of whether finds repeat is never forgotten).
+
 Sizes are small so that it runs on one or two loaded cores (see docs/memory.md for the timings).
 """
 
