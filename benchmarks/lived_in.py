@@ -95,7 +95,7 @@ def run_task(task):
             records.append(memory.record(house, target, f"{i}", learned, time="2026-01-01T00:00:00Z"))
             dist.append(r["distance_m"])
         with_memory[arm_name(h, habitual, hh)] = dist
-    return {"key": key, "target": target, "p_stay": p_stay, "base": base, "memory": with_memory}
+    return {"key": key, "target": target, "p_stay": p_stay, "seed": seed, "base": base, "memory": with_memory}
 
 
 def arm_name(h, habitual, habit_half_life=None) -> str:
@@ -131,6 +131,9 @@ def main():
     ap.add_argument("--half-lives", default=None,
                     help="Comma-separated half-lives to run [default: 1,4 with --tune, memory.DEFAULT_HALF_LIFE without].")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--seeds", default="0",
+                    help="Comma-separated sequence seeds: one sequence per (house, target, p_stay, seed) [default: 0].")
+    ap.add_argument("--p-stay", default=None, help="Comma-separated p_stay values to run [default: 0,0.5,0.8].")
     ap.add_argument("--save", default=None, help="Also write the per-search distances here (JSON).")
     ap.add_argument("--habit", default="both", choices=["on", "off", "both"],
                     help="(M4), learning how habitual the target is: on, off, or both as two arms.")
@@ -162,9 +165,12 @@ def main():
     if a.base:
         import json
 
-        known = {(r["key"], r["target"], r["p_stay"]): r["base"] for r in json.loads(Path(a.base).read_text())["results"]}
-    tasks = [(k, t, p, a.searches, arms, 0, known.get((k, t, p))) for k in keys for t in a.targets.split(",")
-             for p in P_STAY]
+        known = {(r["key"], r["target"], r["p_stay"], r.get("seed", 0)): r["base"]
+                 for r in json.loads(Path(a.base).read_text())["results"]}
+    p_stays = P_STAY if a.p_stay is None else tuple(float(x) for x in a.p_stay.split(","))
+    seeds = [int(x) for x in a.seeds.split(",")]
+    tasks = [(k, t, p, a.searches, arms, sd, known.get((k, t, p, sd))) for k in keys for t in a.targets.split(",")
+             for p in p_stays for sd in seeds]
     t0 = time.time()
     with mp.get_context("fork").Pool(a.jobs) as pool:
         results = []
@@ -177,7 +183,8 @@ def main():
 
         Path(a.save).write_text(json.dumps({"args": vars(a), "results": results}))
     print(f"{split} split: {len(keys)} houses ({', '.join(k.split(':')[-1] for k in keys)}), targets {a.targets}, "
-          f"{a.searches} searches per sequence, one sequence per (house, target, p_stay); {time.time() - t0:.0f} s "
+          f"{a.searches} searches per sequence, one sequence per (house, target, p_stay, seed), seeds {a.seeds}; "
+          f"{time.time() - t0:.0f} s "
           f"with {a.jobs} processes\n")
     report(results)
 
@@ -189,13 +196,18 @@ def report(results):
     print("|" + "---|" * len(head))
     for arm in dict.fromkeys(k for r in results for k in r["memory"]):
         for p in P_STAY:
-            rs = ratios([r for r in results if r["p_stay"] == p], arm)
+            # an arm is read on the sequences that ran it (merged files may hold more seeds for some arms)
+            mine = [r for r in results if r["p_stay"] == p and arm in r["memory"]]
+            if not mine:
+                continue
+            rs = ratios(mine, arm)
             print(f"| {p:g} | {arm} | " + " | ".join(f"{v:.2f} [{lo:.2f}, {hi:.2f}]" for v, lo, hi in rs.values()) + " |")
     score = {}
     for arm in dict.fromkeys(k for r in results for k in r["memory"]):
         # the tuning objective: the ratio over every search that had a memory (2-20), averaged over p_stay
-        per_p = [ratios([r for r in results if r["p_stay"] == p], arm, ks=(), n_boot=1)["searches 2-20"][0]
-                 for p in P_STAY]
+        per_p = [ratios([r for r in results if r["p_stay"] == p and arm in r["memory"]], arm, ks=(),
+                        n_boot=1)["searches 2-20"][0] for p in P_STAY
+                 if any(r["p_stay"] == p and arm in r["memory"] for r in results)]
         score[arm] = float(np.mean(per_p))
     print("\nmean over p_stay of the ratio over searches 2-20: "
           + ", ".join(f"{arm}: {v:.3f}" for arm, v in score.items()) + f"; lowest: {min(score, key=score.get)}")
@@ -204,7 +216,7 @@ def report(results):
 
 
 def load_results(paths):
-    """The results of --save files, merged per (house, target, p_stay); arms named as :func:`arm_name`
+    """The results of --save files, merged per (house, target, p_stay, seed); arms named as :func:`arm_name`
     (files of the first version named them by the half-life alone: no habit)."""
     import json
 
@@ -217,7 +229,7 @@ def load_results(paths):
                     mem[arm_name(float(k), False)] = v
                 except ValueError:
                     mem[k] = v
-            key = (r["key"], r["target"], r["p_stay"])
+            key = (r["key"], r["target"], r["p_stay"], r.get("seed", 0))
             if key in merged:
                 merged[key]["memory"].update(mem)
             else:
