@@ -14,6 +14,8 @@ from .options import (_non_negative, _positive, check_url, fail, handle_errors, 
 from .search_cmd import _start, profile_from, settings_options
 
 DETECTION_TYPES = ["std_msgs/String", "vision_msgs/Detection2DArray", "darknet_ros_msgs/BoundingBoxes"]
+# ROS 2 spellings (darknet_ros has no ROS 2 line); a ROS 1 name given with --ros 2 means its ROS 2 twin
+DETECTION_TYPES_2 = ["std_msgs/msg/String", "vision_msgs/msg/Detection2DArray"]
 
 
 def topic_options(f):
@@ -21,8 +23,14 @@ def topic_options(f):
         click.option("--pose-topic", default="/amcl_pose", show_default=True),
         click.option("--move-base", default="/move_base", show_default=True, help="move_base action namespace."),
         click.option("--detections-topic", default="/objsearch/detections", show_default=True),
-        click.option("--detection-type", type=click.Choice(DETECTION_TYPES), default="std_msgs/String", show_default=True),
+        click.option("--detection-type", type=click.Choice(DETECTION_TYPES + DETECTION_TYPES_2), default=None,
+                     help="Type of the detections topic [default: std_msgs/String; with --ros 2: the topic's type "
+                          "as rosapi reports it, else std_msgs/msg/String]."),
         click.option("--frame", default="map", show_default=True, help="frame_id of goals and poses."),
+        click.option("--ros", "ros_version", type=click.Choice(["1", "2"]), default="1", show_default=True,
+                     help="ROS 1 (move_base, rosbridge 1.x) or ROS 2 (nav2, rosbridge 2.x)."),
+        click.option("--nav-action", default="/navigate_to_pose", show_default=True,
+                     help="--ros 2: nav2's NavigateToPose action."),
     ]):
         f = o(f)
     return f
@@ -61,11 +69,31 @@ def load_class_names(path) -> list[str]:
     return names
 
 
-def _topics(kw):
-    from objsearch.rosmsg import TopicNames
+def _topics(kw, default_type="std_msgs/String"):
+    """The topic names, and the ROS version (1 or 2). ``default_type`` stands for a --detection-type
+    not given (None: serve-robot --ros 2 asks rosapi)."""
+    from objsearch.rosmsg import TopicNames, ros1_type, ros2_type
 
-    return TopicNames(pose=kw.pop("pose_topic"), move_base=kw.pop("move_base"), detections=kw.pop("detections_topic"),
-                      detections_type=kw.pop("detection_type"), frame=kw.pop("frame"))
+    ros = int(kw.pop("ros_version"))
+    dtype = kw.pop("detection_type")
+    nav_action = kw.pop("nav_action")
+    if dtype is None and ros == 1:
+        dtype = "std_msgs/String"
+    elif dtype is None:
+        dtype = default_type
+    elif ros == 1 and dtype in DETECTION_TYPES_2:
+        raise click.BadParameter(f"{dtype} is a ROS 2 type: use {ros1_type(dtype)}, or --ros 2",
+                                 param_hint="--detection-type")
+    elif ros == 2 and dtype == "darknet_ros_msgs/BoundingBoxes":
+        raise click.BadParameter("darknet_ros has no ROS 2 line: std_msgs/msg/String or vision_msgs/msg/Detection2DArray",
+                                 param_hint="--detection-type")
+    if ros == 2 and dtype is not None:
+        dtype = ros2_type(dtype)
+    fields = dict(pose=kw.pop("pose_topic"), move_base=kw.pop("move_base"), detections=kw.pop("detections_topic"),
+                  detections_type=dtype, frame=kw.pop("frame"), nav_action=nav_action)
+    if ros == 2:
+        fields["camera_type"] = "sensor_msgs/msg/CompressedImage"
+    return TopicNames(**fields), ros
 
 
 @click.command("sim-robot")
@@ -84,15 +112,20 @@ def _topics(kw):
               help="Detection probability per frame when in view.")
 @click.option("--p-false", type=float, default=0.0, show_default=True, callback=profile_range("robot.p_false"),
               help="False-positive probability per frame.")
-@click.option("--fault", "faults", multiple=True, help="Test faults: drop-connection:N, abort:N, stop-pose:N, malformed:N, binary:N (N = goal number).")
+@click.option("--fault", "faults", multiple=True,
+              help="Test faults: drop-connection:N, abort:N, stop-pose:N, malformed:N, binary:N (N = goal number); "
+                   "--ros 2 also: reject:N, volatile-pose, late-detector:SECONDS.")
+@click.option("--goal-mode", type=click.Choice(["blocking", "threaded"]), default="blocking", show_default=True,
+              help="--ros 2: rosbridge 2.1.0's send_action_goals_in_new_thread false (a goal holds its connection) or true.")
 @click.option("--camera", is_flag=True, help="Publish plain JPEG frames on the camera topic (for model: detectors).")
 @click.option("--log", "log_path", type=click.Path(dir_okay=False), default=None, help="JSON Lines log of what the robot received and did.")
 @click.option("--seed", type=seed_type, default=0, show_default=True)
 @topic_options
 @handle_errors
 def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth_secret, certfile, keyfile, p_detect, p_false,
-              faults, camera, log_path, seed, **kw):
+              faults, goal_mode, camera, log_path, seed, **kw):
     """A simulated TurtleBot 2 behind a rosbridge (v2) websocket: amcl pose, move_base, a detector.
+    With --ros 2: a nav2 robot behind rosbridge 2.x (NavigateToPose, /tf, ROS 2 types).
 
     Run it in one terminal and `objsearch serve-robot` in another.
 
@@ -112,7 +145,9 @@ def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth
         raise click.BadParameter("--keyfile needs --certfile (wss:// serves both)", param_hint="--keyfile")
     inputs = [world_yaml, placements, auth_secret, certfile, keyfile]
     refuse_outputs([], inputs, replaced=[log_path])  # the log is appended to; never an input
-    topics = _topics(kw)
+    topics, ros = _topics(kw)
+    if ros == 2 and auth_secret:
+        raise click.UsageError("--auth-secret: rosbridge 2.x has no rosauth (--ros 2)")
     world = load_world(world_yaml)
     refuse_outputs([], inputs + [world.map.yaml_path, world.map.image_path], replaced=[log_path])
     pls = load_placements(placements)
@@ -135,7 +170,21 @@ def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth
     for spec in faults:
         name, _, n = spec.partition(":")
         key = {"drop-connection": "drop_connection_at_goal", "abort": "abort_goal", "stop-pose": "stop_pose_after_goal",
-               "malformed": "malformed_at_goal", "binary": "binary_at_goal"}.get(name)
+               "malformed": "malformed_at_goal", "binary": "binary_at_goal", "reject": "reject_goal",
+               "late-detector": "late_detector_s"}.get(name)
+        if name == "volatile-pose" and not n and ros == 2:
+            f.volatile_pose = True
+            continue
+        if name in ("reject", "late-detector") and ros != 2:
+            key = None
+        if key == "late_detector_s":
+            try:
+                f.late_detector_s = float(n)
+            except ValueError:
+                key = None
+            if key and 0 <= f.late_detector_s < float("inf"):
+                continue
+            key = None
         if key is None or not n.isdigit():
             raise click.BadParameter(f"unknown fault {spec!r}", param_hint="--fault")
         setattr(f, key, int(n))
@@ -152,12 +201,13 @@ def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth
         ssl_ctx.load_cert_chain(certfile, keyfile)
     log = open(log_path, "a", encoding="utf-8") if log_path else None
     sim = SimRobot(world, pl, pose, robot=RobotModel(p_detect=p_detect, p_false=p_false), time_scale=time_scale,
-                   topics=topics, auth_secret=secret, faults=f, seed=seed, log=log, camera=camera)
+                   topics=topics, auth_secret=secret, faults=f, seed=seed, log=log, camera=camera, ros=ros, goal_mode=goal_mode)
 
     def ready(server):
         port_ = next(iter(server.sockets)).getsockname()[1]
         scheme = "wss" if ssl_ctx else "ws"
-        print(json.dumps({"event": "listening", "url": f"{scheme}://{host}:{port_}", "target": pl.target, "x": pl.x, "y": pl.y}), flush=True)
+        print(json.dumps({"event": "listening", "url": f"{scheme}://{host}:{port_}", "target": pl.target, "x": pl.x, "y": pl.y,
+                          **({"ros": 2, "goal_mode": goal_mode} if ros == 2 else {})}), flush=True)
 
     try:
         asyncio.run(sim.serve(host, port, ready=ready, ssl_context=ssl_ctx))
@@ -188,6 +238,10 @@ def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth
 @click.option("--cafile", type=click.Path(), default=None, help="wss://: trust this CA certificate (PEM).")
 @click.option("--insecure", is_flag=True, help="wss://: do not verify the server's certificate.")
 @click.option("--base-frame", default="base_footprint", show_default=True, help="Robot frame looked up in /tf (map → it).")
+@click.option("--answer-timeout-s", type=float, default=5.0, show_default=True, callback=_positive,
+              help="--ros 2: a goal with neither feedback nor result this long is taken as rejected.")
+@click.option("--camera-topic", default=None,
+              help="With model:FILE, the camera topic [default: /camera/rgb/image_raw/compressed].")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
               help="A PNG redrawn after every look: the updated map, the path, the segment looked at (watch it live).")
 @click.option("--seed", type=seed_type, default=0, show_default=True)
@@ -196,13 +250,15 @@ def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth
 @topic_options
 @handle_errors
 def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s, class_names_path, state_path, dry_run, from_xy,
-                auth_secret, pose_timeout_s, reconnect_timeout_s, max_reconnects, cafile, insecure, base_frame, plot_path,
-                seed, memory_path, **kw):
-    """Run the search on a ROS 1 robot through rosbridge: one JSON line per event on stdout.
+                auth_secret, pose_timeout_s, reconnect_timeout_s, max_reconnects, cafile, insecure, base_frame,
+                answer_timeout_s, camera_topic, plot_path, seed, memory_path, **kw):
+    """Run the search on a ROS 1 robot through rosbridge, or with --ros 2 on a nav2 robot through
+    rosbridge 2.x: one JSON line per event on stdout.
 
     Events: planned, goal_sent, reached, looked, detected, updated, room_covered, found, gave_up
     (and unreachable, connection_lost, reconnected, goal_resumed, malformed, bridge_status, warning,
-    detection_topic, interrupted, robot_failure). Exit codes: 0 found (also: --state holds a finished
+    detection_topic, interrupted, robot_failure; with --ros 2 also feedback, goal_unanswered,
+    detection_type). Exit codes: 0 found (also: --state holds a finished
     search), 3 not found after covering every room, 4 robot failure (connection, TLS, authentication,
     no pose, no move_base status, detection topic of the wrong type), 1 bad input, 2 usage,
     130 interrupted (state saved). docs/robot.md has the details. With --memory FILE the search
@@ -213,11 +269,13 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
     Example:
       objsearch serve-robot examples/small_house/world.yaml --target cup \\
         --bridge ws://turtlebot:9090 --state cup.state.json
+      objsearch serve-robot examples/small_house/world.yaml --target cup --ros 2 \\
+        --bridge ws://turtlebot4:9090 --detector topic:/objsearch/detections
     """
     import threading
 
     from objsearch.priors import load_priors
-    from objsearch.robot import Auth, Exit, RobotError, RosbridgeRobot, serve, strict_json, tls_options
+    from objsearch.robot import Auth, Exit, RobotError, make_robot, serve, strict_json, tls_options
     from objsearch.vocabulary import normalise
     from objsearch.world import load_world
 
@@ -233,7 +291,13 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
     if cafile:  # a missing or unreadable certificate: one line, exit 1, before the world is loaded
         tls_options(host, cafile)
     class_names = load_class_names(class_names_path) if class_names_path else None
-    topics = _topics(kw)
+    topics, ros = _topics(kw, default_type=None)
+    if ros == 2 and auth_secret:
+        raise click.UsageError("--auth-secret: rosbridge 2.x has no rosauth, so --ros 2 takes none")
+    if camera_topic:
+        from dataclasses import replace as _replace
+
+        topics = _replace(topics, camera=camera_topic)
     profile = profile_from(kw)
     profile.make_planner()  # the planner's settings checked before connecting
     config, timing = profile.config, profile.robot
@@ -297,9 +361,10 @@ def serve_robot(world_yaml, priors, target, bridge, detector, threshold, look_s,
         fail(str(exc), int(Exit.ROBOT_FAILURE))
 
     try:
-        robot = RosbridgeRobot(bridge, topics, auth=auth, pose_timeout_s=pose_timeout_s, reconnect_timeout_s=reconnect_timeout_s,
-                               on_event=emit, class_names=class_names, max_reconnects=max_reconnects, cafile=cafile,
-                               insecure=insecure, base_frame=base_frame)
+        robot = make_robot(bridge, topics, ros, auth=auth, pose_timeout_s=pose_timeout_s,
+                           reconnect_timeout_s=reconnect_timeout_s, on_event=emit, class_names=class_names,
+                           max_reconnects=max_reconnects, cafile=cafile, insecure=insecure, base_frame=base_frame,
+                           answer_timeout_s=answer_timeout_s)
     except RobotError as exc:
         robot_failure(exc)
     try:

@@ -1,5 +1,8 @@
 """The robot bridge: drive a ROS 1 robot (TurtleBot 2 with amcl and move_base) over rosbridge with
-roslibpy, and run the search loop on it (``objsearch serve-robot``).
+roslibpy, or a ROS 2 robot with nav2 over rosbridge 2.x (:class:`Ros2Robot`), and run the search loop
+on it (``objsearch serve-robot``). The two share the connection, the pose, the detections, the search
+loop and its events; they differ in type names, how a goal is sent, watched and canceled, and what
+its ending is called (``rosmsg`` holds both dialects' messages).
 
 One connection per process (roslibpy's Twisted reactor cannot restart), blocking calls with
 timeouts that raise, outcomes as enums, teardown in ``finally``.
@@ -271,6 +274,8 @@ class TransformTree:
 class RosbridgeRobot:
     """amcl pose (or /tf), move_base goals and detections over one rosbridge connection (roslibpy)."""
 
+    ros_version = 1
+
     STATUS_GRACE_S = 5.0  # a goal not in move_base's status this long after sending is sent again
     TF_MAX_AGE_S = 1.0  # a /tf pose older than this gives way to the amcl pose
 
@@ -310,15 +315,32 @@ class RosbridgeRobot:
         if auth is not None:
             # rosbridge reads the first message of a connection as the auth: register it first
             self.ros.on("ready", lambda *a: self.ros.send_on_ready(roslibpy.Message({"op": "auth", **auth.message_args()})))
+        self._connect_args = (u.hostname, u.port or 9090, u.scheme == "wss", connect_timeout_s, cafile,
+                              tls is not None and not insecure)
         try:
             self.ros.run(timeout=connect_timeout_s)
         except Exception as exc:  # roslibpy raises RosTimeoutError (or Twisted errors) when nothing answers
-            why = _Link.last_close_reason or _Link.last_failure or type(exc).__name__
-            tls_why = _tls_probe(u.hostname, u.port or 9090, cafile) if tls is not None and not insecure else None
-            if tls_why:
-                raise RobotError(f"rosbridge at {url}: TLS certificate not accepted ({tls_why or why}); --cafile FILE "
-                                 "trusts a private CA, --insecure skips the check") from None
-            raise RobotError(f"cannot connect to rosbridge at {url} within {connect_timeout_s:g} s ({why})") from None
+            raise self._connect_error(exc) from None
+        self._setup_topics()
+        if auth is not None:
+            time.sleep(0.5)  # a refused MAC closes the connection at once
+            if self._closed_by_server or not self.ros.is_connected:
+                self.close()
+                raise RobotError(f"rosbridge at {url} refused the authentication (wrong secret?)")
+
+    def _connect_error(self, exc) -> RobotError:
+        host, port, _secure, timeout_s, cafile, verify = self._connect_args
+        why = _Link.last_close_reason or _Link.last_failure or type(exc).__name__
+        tls_why = _tls_probe(host, port, cafile) if verify else None
+        if tls_why:
+            return RobotError(f"rosbridge at {self.url}: TLS certificate not accepted ({tls_why or why}); --cafile FILE "
+                              "trusts a private CA, --insecure skips the check")
+        return RobotError(f"cannot connect to rosbridge at {self.url} within {timeout_s:g} s ({why})")
+
+    def _setup_topics(self):
+        """move_base's action topics, amcl, /tf, the detections and what objsearch publishes."""
+        import roslibpy
+
         T = roslibpy.Topic
         tp = self.topics
         self._pose_sub = T(self.ros, tp.pose, "geometry_msgs/PoseWithCovarianceStamped")
@@ -338,11 +360,6 @@ class RosbridgeRobot:
         for t in (self._goal_pub, self._cancel_pub, self._map_pub, self._marker_pub):
             t.advertise()
         self._camera_sub = None
-        if auth is not None:
-            time.sleep(0.5)  # a refused MAC closes the connection at once
-            if self._closed_by_server or not self.ros.is_connected:
-                self.close()
-                raise RobotError(f"rosbridge at {url} refused the authentication (wrong secret?)")
 
     def _init_state(self, topics=None, on_event=None, pose_timeout_s=15.0, reconnect_timeout_s=30.0, max_reconnects=5,
                     class_names=None, auth=None):
@@ -647,6 +664,12 @@ class RosbridgeRobot:
             msg = self._image
         if msg is None:
             return None
+        if isinstance(msg, dict) and "encoding" in msg:  # sensor_msgs/msg/Image: raw pixels
+            try:
+                return rosmsg.raw_image_bgr(msg, MAX_IMAGE_BYTES)
+            except (KeyError, TypeError, ValueError) as exc:
+                self._malformed(self.topics.camera, str(exc)[:200] or None)
+                return None
         try:
             b64 = msg["data"]
             if len(b64) > MAX_IMAGE_BYTES * 4 // 3 + 4:  # refused before base64 decodes it
@@ -681,6 +704,433 @@ class RosbridgeRobot:
             self.ros.terminate()
         except Exception:
             pass
+
+
+class _ActionLink:
+    """The websocket that carries nav2 goals, apart from the one of the topics: rosbridge 2.1.0 (in
+    its default mode) runs a goal inside its connection's reader, so everything sent after it on
+    that connection, a cancel too, waits until the goal ends, and after a goal it never answered
+    (a rejection) the connection reads nothing more. So goals go here, cancels on the main
+    connection, and a link whose goal got no answer is closed and replaced."""
+
+    def __init__(self, robot: "Ros2Robot"):
+        import roslibpy
+
+        host, port, secure, timeout_s, _cafile, _verify = robot._connect_args
+        self.robot = robot
+        self.connected = False
+        self.epoch = 0  # connections made so far: a goal sent in an earlier one is lost
+        self._proto = None
+        self.closing = False
+        self.ros = roslibpy.Ros(host, port, is_secure=secure)
+        self.ros.on("ready", self._on_ready)
+        self.ros.on("close", self._on_close)
+        self.client = _NavActionClient(self.ros, robot.topics.nav_action, rosmsg.NAV_ACTION_TYPE)
+        try:
+            self.ros.run(timeout=timeout_s)
+        except Exception as exc:
+            self.close()
+            raise robot._connect_error(exc) from None
+        # the reactor already runs (the main connection's), so this connection may have been ready
+        # before the handler above was registered: ask for the ready one again
+        self.ros.factory.on_ready(self._on_ready)
+
+    def _on_ready(self, proto=None, *a):
+        with self.robot._lock:
+            if proto is not None and proto is self._proto:
+                return proto  # the same connection, seen twice
+            self._proto = proto
+            self.connected = True
+            self.epoch += 1
+            self.robot._lock.notify_all()
+        return proto
+
+    def _on_close(self, *a):
+        with self.robot._lock:
+            self.connected = False
+            self.robot._lock.notify_all()
+
+    def close(self):
+        self.closing = True
+        try:
+            self.ros.close(timeout=2)
+        except Exception:  # a connection stuck in the bridge, or gone already
+            pass
+
+
+def _nav_action_client_class():
+    import roslibpy
+
+    class NavActionClient(roslibpy.ActionClient):
+        """roslibpy's ActionClient with goal ids of objsearch's own. roslibpy numbers goals per
+        connection (``send_action_goal:/navigate_to_pose:7``) and rosbridge 2.1.0 keeps every
+        connection's goals in one table by that id, so two clients' goals can share an id and a
+        cancel by it can stop another client's goal: ours carry the process id and a random token."""
+
+        def send_goal(self, goal, resultback, feedback, errback, goal_id=None):
+            if goal_id is None:
+                return super().send_goal(goal, resultback, feedback, errback)
+            message = roslibpy.Message({"op": "send_action_goal", "id": goal_id, "action": self.name,
+                                        "action_type": self.action_type, "args": dict(goal), "feedback": True})
+            self.ros.call_async_action(message, resultback, feedback, errback)
+            return goal_id
+
+    return NavActionClient
+
+
+def _NavActionClient(ros, name, action_type):
+    return _nav_action_client_class()(ros, name, action_type)
+
+
+class Ros2Robot(RosbridgeRobot):
+    """A ROS 2 robot with nav2 over rosbridge 2.x: NavigateToPose goals through roslibpy's
+    ActionClient, the pose from /tf (map → base frame) or amcl's transient-local /amcl_pose,
+    detections of the type rosapi reports (or the one given), no rosauth (2.x has none).
+
+    Works with both of rosbridge 2.1.0's goal modes: goals on a connection of their own
+    (:class:`_ActionLink`), cancels on the main one; a goal with neither feedback nor result
+    within ``answer_timeout_s`` is taken as rejected (2.1.0 answers a rejection with nothing) and
+    its connection replaced; ``MAX_UNANSWERED`` such goals in a row are a robot failure (no nav2,
+    or nav2 not active).
+    """
+
+    ros_version = 2
+    RESUBSCRIBE_S = 2.0  # no pose this long after subscribing: subscribe again (transient-local)
+    MAX_UNANSWERED = 3
+    RECHECK_S = 2.0  # how often a detection topic nobody published yet is asked about again
+    FEEDBACK_EVENT_S = 1.0  # feedback events at most this often
+
+    def __init__(self, url, topics=None, answer_timeout_s=5.0, **kw):
+        if kw.get("auth") is not None:
+            raise InputError("--auth-secret: rosbridge 2.x has no rosauth")
+        self.answer_timeout_s = answer_timeout_s
+        self._act = None
+        self._token = uuid.uuid4().hex[:8]
+        self._feedback_t: dict = {}  # goal id -> when its last feedback came
+        self._unanswered = 0
+        self._goal_details: dict = {}
+        self._det_type_auto = (topics or rosmsg.TopicNames()).detections_type is None
+        self._recheck_at = None  # when to ask rosapi again about a detection topic not yet published
+        self._feedback_event_t = 0.0
+        super().__init__(url, topics, **kw)
+
+    # -- topics ----------------------------------------------------------------------------------
+
+    def _setup_topics(self):
+        import roslibpy
+
+        T = roslibpy.Topic
+        tp = self.topics
+        self._pose_sub = T(self.ros, tp.pose, "geometry_msgs/msg/PoseWithCovarianceStamped")
+        self._pose_sub.subscribe(self._on_pose)
+        self._tf_sub = T(self.ros, "/tf", "tf2_msgs/msg/TFMessage", throttle_rate=50)
+        self._tf_sub.subscribe(self._on_tf)
+        self._det_sub = None
+        if tp.detections_type is not None:
+            self._subscribe_detections(tp.detections_type)
+        self._map_pub = T(self.ros, tp.probability_map, "nav_msgs/msg/OccupancyGrid", latch=True)
+        self._marker_pub = T(self.ros, tp.markers, "visualization_msgs/msg/MarkerArray")
+        for t in (self._map_pub, self._marker_pub):
+            t.advertise()
+        self._camera_sub = None
+
+    def _subscribe_detections(self, msg_type):
+        import roslibpy
+        from dataclasses import replace
+
+        if self._det_sub is not None:
+            self._det_sub.unsubscribe()
+        self.topics = replace(self.topics, detections_type=msg_type)
+        self._det_sub = roslibpy.Topic(self.ros, self.topics.detections, msg_type)
+        self._det_sub.subscribe(self._on_detections)
+
+    def _on_detections(self, msg):
+        if self.topics.detections_type is not None:
+            super()._on_detections(msg)
+
+    def _resubscribe_pose(self):
+        """A subscription rosbridge 2.x made before its node saw amcl is VOLATILE and never gets the
+        latched pose: a new one, made now, is transient-local (the vendored README measured it)."""
+        import roslibpy
+
+        old = self._pose_sub
+        self._pose_sub = roslibpy.Topic(self.ros, self.topics.pose, "geometry_msgs/msg/PoseWithCovarianceStamped")
+        try:
+            old.unsubscribe()
+        except Exception:
+            pass
+        self._pose_sub.subscribe(self._on_pose)
+
+    def pose(self, timeout_s=None):
+        timeout_s = self.pose_timeout_s if timeout_s is None else timeout_s
+        deadline = time.monotonic() + timeout_s
+        with self._lock:
+            while self._pose is None:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise RobotError(f"no pose on {self.topics.pose} (or /tf: map → {self.base_frame}) within "
+                                     f"{timeout_s:g} s")
+                if not self._lock.wait_for(lambda: self._pose is not None, timeout=min(left, self.RESUBSCRIBE_S)):
+                    self._lock.release()
+                    try:
+                        self._resubscribe_pose()
+                        self.on_event("warning", msg=f"no pose yet on {self.topics.pose} or /tf: subscribed again "
+                                                     "(a latched topic the bridge had not seen yet)")
+                    finally:
+                        self._lock.acquire()
+            return self._pose
+
+    def subscribe_camera(self):
+        import roslibpy
+
+        published = self._rosapi_type(self.topics.camera)
+        msg_type = published if published in ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage") else \
+            self.topics.camera_type
+        self._camera_sub = roslibpy.Topic(self.ros, self.topics.camera, msg_type)
+        self._camera_sub.subscribe(self._on_image)
+
+    # -- rosapi ------------------------------------------------------------------------------------
+
+    def _rosapi_type(self, topic, timeout_s=3.0):
+        """The topic's type as rosapi reports it ('' while nothing publishes it), or None when the
+        bridge runs no rosapi (or it does not answer)."""
+        import roslibpy
+
+        try:
+            svc = roslibpy.Service(self.ros, "/rosapi/topic_type", "rosapi_msgs/srv/TopicType")
+            return str(svc.call(roslibpy.ServiceRequest({"topic": topic}), timeout=timeout_s).get("type", ""))
+        except Exception:
+            return None
+
+    SUPPORTED = ("std_msgs/msg/String", "vision_msgs/msg/Detection2DArray")
+
+    def _use_published_type(self, published) -> str | None:
+        tp = self.topics
+        if published not in self.SUPPORTED:
+            return (f"{tp.detections} has type {published}, which serve-robot does not read "
+                    f"({' or '.join(self.SUPPORTED)})")
+        if published != tp.detections_type:
+            self._subscribe_detections(published)
+        self.on_event("detection_type", topic=tp.detections, type=published, source="rosapi")
+        return None
+
+    def check_detection_topic(self, timeout_s=3.0) -> str | None:
+        """With no --detection-type: the detection topic's type from rosapi when it is one
+        serve-robot reads; std_msgs/msg/String when rosapi is absent, or nothing publishes the topic
+        yet (asked again every ``RECHECK_S`` while looking, until something does). With one: refused
+        when rosapi reports another. Returns a problem as one line, or None."""
+        tp = self.topics
+        published = self._rosapi_type(tp.detections, timeout_s)
+        if not self._det_type_auto:
+            if published and published != tp.detections_type:
+                return f"{tp.detections} has type {published}, not {tp.detections_type} (--detection-type)"
+            if published == "":
+                self.on_event("warning", msg=f"nothing publishes {tp.detections} yet")
+            return None
+        if published:
+            return self._use_published_type(published)
+        self._subscribe_detections(DEFAULT_DETECTION_TYPE_2)
+        if published is None:
+            self.on_event("warning", msg=f"no rosapi on the bridge: reading {tp.detections} as {DEFAULT_DETECTION_TYPE_2} "
+                                         "(--detection-type to choose)")
+        else:
+            self._recheck_at = time.monotonic() + self.RECHECK_S
+            self.on_event("warning", msg=f"nothing publishes {tp.detections} yet: reading it as {DEFAULT_DETECTION_TYPE_2} "
+                                         "until rosapi knows its type")
+        return None
+
+    def detections(self, window_s: float) -> list:
+        if self._recheck_at is not None and time.monotonic() >= self._recheck_at:
+            published = self._rosapi_type(self.topics.detections, 1.0)
+            if published:
+                self._recheck_at = None
+                problem = self._use_published_type(published)
+                if problem:
+                    self.on_event("detection_topic", error=problem)
+                    raise RobotError(problem)
+            else:
+                self._recheck_at = time.monotonic() + self.RECHECK_S
+        return super().detections(window_s)
+
+    # -- goals -------------------------------------------------------------------------------------
+
+    def _action_link(self) -> _ActionLink:
+        """The goal connection: made on first use, waited for while roslibpy reconnects it,
+        replaced when it does not come back."""
+        link = self._act
+        if link is not None:
+            with self._lock:
+                if self._lock.wait_for(lambda: link.connected, timeout=self.reconnect_timeout_s):
+                    return link
+            self._replace_link()
+        link = self._act = _ActionLink(self)
+        with self._lock:  # roslibpy's run() may return before our ready handler has run
+            self._lock.wait_for(lambda: link.connected, timeout=self._connect_args[3])
+        return link
+
+    def _replace_link(self):
+        link, self._act = self._act, None
+        if link is not None:
+            link.close()
+
+    def goal_details(self) -> dict:
+        """How the last goal ended, in nav2's words (status name, error_code, error_msg): added to
+        the ``unreachable`` event."""
+        return dict(self._goal_details)
+
+    def _on_feedback(self, gid, fb):
+        now = time.monotonic()
+        with self._lock:
+            self._feedback_t[gid] = now
+            self._lock.notify_all()
+        try:
+            cur = fb["current_pose"]
+            pose = rosmsg.read_pose(cur)
+            frame = str(cur.get("header", {}).get("frame_id", "")).lstrip("/")
+        except (KeyError, TypeError, ValueError, AttributeError):
+            pose, frame = None, ""
+        if pose is not None and frame == self.topics.frame and all(math.isfinite(v) for v in pose):
+            with self._lock:
+                if now - self._pose_t > self.TF_MAX_AGE_S / 2:  # /tf and amcl first; feedback when they are quiet
+                    self._pose, self._pose_t = pose, now
+        if now - self._feedback_event_t >= self.FEEDBACK_EVENT_S:
+            self._feedback_event_t = now
+            fields = {"goal_id": gid}
+            for key, name in (("distance_remaining", "distance_remaining_m"), ("number_of_recoveries", "recoveries")):
+                v = fb.get(key) if isinstance(fb, dict) or hasattr(fb, "get") else None
+                if isinstance(v, (int, float)) and not isinstance(v, bool):
+                    fields[name] = round(float(v), 3) if key == "distance_remaining" else int(v)
+            if pose is not None:
+                fields.update(x=round(pose[0], 3), y=round(pose[1], 3))
+            self.on_event("feedback", **fields)
+
+    def _on_goal_result(self, gid, result, ok):
+        try:
+            status = result["status"]
+            status = int(getattr(status, "value", status))
+        except (KeyError, TypeError, ValueError):
+            status = rosmsg.GoalStatus2.UNKNOWN
+        values = result.get("values") if hasattr(result, "get") else None
+        with self._lock:
+            self._results[gid] = (status, values, ok)
+            self._lock.notify_all()
+
+    def go_to(self, x: float, y: float, yaw: float) -> NavResult:
+        """Send a NavigateToPose goal and wait for its result.
+
+        Liveness is the goal's feedback (nav2 sends it at every tick of its behaviour tree) or a
+        pose. No feedback and no result for ``answer_timeout_s`` after sending: rejected (the goal is
+        canceled in case it runs after all, its connection replaced). Feedback that stops with
+        the pose for ``pose_timeout_s``: canceled, RobotError. A lost connection is waited out and
+        the goal sent again under a new id (nav2 takes a new goal in place of its current one).
+        """
+        self._goal_seq += 1
+        base = f"objsearch-{os.getpid()}-{self._token}-{self._goal_seq}"
+        goal = rosmsg.navigate_to_pose_goal(x, y, yaw, self.topics.frame)
+        sends = 0
+        while True:
+            self._wait_connected()
+            if sends:
+                time.sleep(min(4.0, 0.5 * 2 ** (sends - 1)))  # back off before sending again
+                self._wait_connected()
+            link = self._action_link()
+            gid = base if sends == 0 else f"{base}.{sends}"
+            with self._lock:
+                self.active_goal = gid
+                epoch = link.epoch
+            link.client.send_goal(goal, lambda r, g=gid: self._on_goal_result(g, r, True),
+                                  lambda fb, g=gid: self._on_feedback(g, fb),
+                                  lambda r, g=gid: self._on_goal_result(g, r, False), goal_id=gid)
+            self.on_event("goal_sent", goal_id=gid, x=x, y=y, yaw=yaw)
+            sends += 1
+            t_sent = time.monotonic()
+            with self._lock:
+                while True:
+                    if gid in self._results:
+                        status, values, ok = self._results.pop(gid)
+                        self.active_goal = None
+                        self._feedback_t.pop(gid, None)
+                        self._unanswered = 0
+                        return self._ending(gid, status, values, ok)
+                    if not self._connected or not link.connected or link.epoch != epoch:
+                        break  # wait for the connections, then send again
+                    now = time.monotonic()
+                    fb_t = self._feedback_t.get(gid)
+                    if fb_t is None and now - t_sent > self.answer_timeout_s:
+                        self.active_goal = None
+                        self._lock.release()
+                        try:
+                            return self._unanswered_goal(gid)
+                        finally:
+                            self._lock.acquire()
+                    last = max(self._pose_t, fb_t or 0.0, t_sent)
+                    if fb_t is not None and now - last > self.pose_timeout_s:
+                        self.active_goal = None
+                        self._lock.release()
+                        try:
+                            self.cancel(gid)
+                        finally:
+                            self._lock.acquire()
+                        raise RobotError(f"no pose on {self.topics.pose} or /tf and no feedback from "
+                                         f"{self.topics.nav_action} for {self.pose_timeout_s:g} s during a goal: canceled it")
+                    self._lock.wait(timeout=0.1)
+            self.on_event("goal_interrupted", goal_id=gid)
+
+    def _unanswered_goal(self, gid) -> NavResult:
+        self.cancel(gid, quiet=True)  # in case it was accepted after all
+        self._replace_link()
+        self._unanswered += 1
+        why = (f"no feedback and no result from {self.topics.nav_action} within {self.answer_timeout_s:g} s "
+               "(nav2 rejected the goal, or no action server)")
+        self.on_event("goal_unanswered", goal_id=gid, msg=why)
+        if self._unanswered >= self.MAX_UNANSWERED:
+            raise RobotError(f"{self._unanswered} goals in a row got no answer from {self.topics.nav_action} within "
+                             f"{self.answer_timeout_s:g} s: is nav2 running and active (and --nav-action right)?")
+        self._goal_details = {"status": "REJECTED", "error_msg": why}
+        return NavResult.REJECTED
+
+    def _ending(self, gid, status, values, ok) -> NavResult:
+        G = rosmsg.GoalStatus2
+        if not ok:  # rosbridge could not send the goal at all: every goal would fail alike
+            raise RobotError(f"rosbridge could not send a goal to {self.topics.nav_action} "
+                             f"({str(values)[:200] or 'no reason given'}): is nav2_msgs installed beside the bridge?")
+        name = G.NAMES[status] if 0 <= status < len(G.NAMES) else str(status)
+        details = {"status": name}
+        if isinstance(values, dict):
+            for key in ("error_code", "error_msg"):
+                if key in values:
+                    details[key] = values[key]
+        self._goal_details = details
+        return {G.SUCCEEDED: NavResult.SUCCEEDED, G.ABORTED: NavResult.ABORTED,
+                G.CANCELED: NavResult.PREEMPTED}.get(status, NavResult.LOST)
+
+    def cancel(self, goal_id: str | None = None, quiet=False) -> None:
+        """Cancel our goal by its id, on the main connection (never behind a running goal)."""
+        import roslibpy
+
+        gid = goal_id or self.active_goal
+        if gid is None or not self.ros.is_connected:
+            return
+        roslibpy.ActionClient(self.ros, self.topics.nav_action, rosmsg.NAV_ACTION_TYPE).cancel_goal(gid)
+        if not quiet:
+            self.on_event("goal_canceled", goal_id=gid)
+        time.sleep(0.2)  # let the message leave before a teardown
+
+    def close(self):
+        self._closing = True
+        self._replace_link()
+        super().close()
+
+
+DEFAULT_DETECTION_TYPE_2 = "std_msgs/msg/String"
+
+
+def make_robot(url, topics=None, ros=1, **kw) -> RosbridgeRobot:
+    """The robot of ``ros`` (1: move_base over rosbridge 1.x, 2: nav2 over rosbridge 2.x)."""
+    if ros == 2:
+        return Ros2Robot(url, topics, **kw)
+    kw.pop("answer_timeout_s", None)
+    return RosbridgeRobot(url, topics, **kw)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -980,9 +1430,16 @@ def serve(world, priors, target, config, bridge, emit, state_path=None, look_s=1
 
     body = RobotBody(bridge, target, look_s, threshold, detect_fn)
 
+    ros = getattr(bridge, "ros_version", 1)
+
     def on_plan(step):  # the viewpoint and its segments for RViz
         bridge.publish_markers(rosmsg.marker_array([step.viewpoint], step.viewpoint.id, step.segments,
-                                                  config.sensor.d_max_m))
+                                                  config.sensor.d_max_m, ros=ros))
+
+    def emit_with_details(kind, **fields):  # nav2 says why a goal failed: keep it in the event
+        if kind == "unreachable" and hasattr(bridge, "goal_details"):
+            fields.update({k: v for k, v in bridge.goal_details().items() if k not in fields})
+        emit(kind, **fields)
 
     found_look = []
 
@@ -998,10 +1455,10 @@ def serve(world, priors, target, config, bridge, emit, state_path=None, look_s=1
             house_map, _ = build_probmap(world, priors, target, all_rooms=True, sigma_m=config.sigma_m,
                                          background_scale=config.background_scale, calibration=config.calibration,
                                          rank=config.room_rank, adjust=adjust)
-            bridge.publish_map(rosmsg.occupancy_grid(house_map.values, world.map.info))
+            bridge.publish_map(rosmsg.occupancy_grid(house_map.values, world.map.info, ros=ros))
         except Exception:  # visualisation must never stop a search
             pass
-        outcome = episode.run(loop, body, emit, checkpoint, on_look, on_plan)
+        outcome = episode.run(loop, body, emit_with_details, checkpoint, on_look, on_plan)
         if mem is not None:  # the search is over (found, or every room covered): the memory learns it
             from .memory import learned
 
