@@ -118,12 +118,13 @@ def _topics(kw, default_type="std_msgs/String"):
 @click.option("--goal-mode", type=click.Choice(["blocking", "threaded"]), default="blocking", show_default=True,
               help="--ros 2: rosbridge 2.1.0's send_action_goals_in_new_thread false (a goal holds its connection) or true.")
 @click.option("--camera", is_flag=True, help="Publish plain JPEG frames on the camera topic (for model: detectors).")
+@click.option("--camera-raw", is_flag=True, help="--ros 2: the frames as sensor_msgs/msg/Image (rgb8), not CompressedImage.")
 @click.option("--log", "log_path", type=click.Path(dir_okay=False), default=None, help="JSON Lines log of what the robot received and did.")
 @click.option("--seed", type=seed_type, default=0, show_default=True)
 @topic_options
 @handle_errors
 def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth_secret, certfile, keyfile, p_detect, p_false,
-              faults, goal_mode, camera, log_path, seed, **kw):
+              faults, goal_mode, camera, camera_raw, log_path, seed, **kw):
     """A simulated TurtleBot 2 behind a rosbridge (v2) websocket: amcl pose, move_base, a detector.
     With --ros 2: a nav2 robot behind rosbridge 2.x (NavigateToPose, /tf, ROS 2 types).
 
@@ -148,6 +149,12 @@ def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth
     topics, ros = _topics(kw)
     if ros == 2 and auth_secret:
         raise click.UsageError("--auth-secret: rosbridge 2.x has no rosauth (--ros 2)")
+    if camera_raw:
+        if ros != 2:
+            raise click.BadParameter("only with --ros 2", param_hint="--camera-raw")
+        from dataclasses import replace
+
+        topics, camera = replace(topics, camera_type="sensor_msgs/msg/Image"), True
     world = load_world(world_yaml)
     refuse_outputs([], inputs + [world.map.yaml_path, world.map.image_path], replaced=[log_path])
     pls = load_placements(placements)

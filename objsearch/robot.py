@@ -337,16 +337,34 @@ class RosbridgeRobot:
                               "trusts a private CA, --insecure skips the check")
         return RobotError(f"cannot connect to rosbridge at {self.url} within {timeout_s:g} s ({why})")
 
+    @staticmethod
+    def _t(name: str) -> str:
+        """A type name in this robot's dialect (ROS 1: as written)."""
+        return name
+
     def _setup_topics(self):
-        """move_base's action topics, amcl, /tf, the detections and what objsearch publishes."""
+        """amcl, /tf, the navigation's and the detections' topics, and what objsearch publishes."""
         import roslibpy
 
         T = roslibpy.Topic
         tp = self.topics
-        self._pose_sub = T(self.ros, tp.pose, "geometry_msgs/PoseWithCovarianceStamped")
+        self._pose_sub = T(self.ros, tp.pose, self._t("geometry_msgs/PoseWithCovarianceStamped"))
         self._pose_sub.subscribe(self._on_pose)
-        self._tf_sub = T(self.ros, "/tf", "tf2_msgs/TFMessage", throttle_rate=50)
+        self._tf_sub = T(self.ros, "/tf", self._t("tf2_msgs/TFMessage"), throttle_rate=50)
         self._tf_sub.subscribe(self._on_tf)
+        pubs = self._setup_navigation()
+        self._map_pub = T(self.ros, tp.probability_map, self._t("nav_msgs/OccupancyGrid"), latch=True)
+        self._marker_pub = T(self.ros, tp.markers, self._t("visualization_msgs/MarkerArray"))
+        for t in (*pubs, self._map_pub, self._marker_pub):
+            t.advertise()
+        self._camera_sub = None
+
+    def _setup_navigation(self) -> tuple:
+        """move_base's action topics and the detections; returns the publishers to advertise."""
+        import roslibpy
+
+        T = roslibpy.Topic
+        tp = self.topics
         self._result_sub = T(self.ros, tp.action("result"), "move_base_msgs/MoveBaseActionResult")
         self._result_sub.subscribe(self._on_result)
         self._status_sub = T(self.ros, tp.action("status"), "actionlib_msgs/GoalStatusArray")
@@ -355,11 +373,7 @@ class RosbridgeRobot:
         self._det_sub.subscribe(self._on_detections)
         self._goal_pub = T(self.ros, tp.action("goal"), "move_base_msgs/MoveBaseActionGoal")
         self._cancel_pub = T(self.ros, tp.action("cancel"), "actionlib_msgs/GoalID")
-        self._map_pub = T(self.ros, tp.probability_map, "nav_msgs/OccupancyGrid", latch=True)
-        self._marker_pub = T(self.ros, tp.markers, "visualization_msgs/MarkerArray")
-        for t in (self._goal_pub, self._cancel_pub, self._map_pub, self._marker_pub):
-            t.advertise()
-        self._camera_sub = None
+        return self._goal_pub, self._cancel_pub
 
     def _init_state(self, topics=None, on_event=None, pose_timeout_s=15.0, reconnect_timeout_s=30.0, max_reconnects=5,
                     class_names=None, auth=None):
@@ -580,12 +594,7 @@ class RosbridgeRobot:
                     now = time.monotonic()
                     last = max(self._pose_t, self._status_t, t_sent)
                     if now - last > self.pose_timeout_s:
-                        self.active_goal = None
-                        self._lock.release()
-                        try:
-                            self.cancel(gid)
-                        finally:
-                            self._lock.acquire()
+                        self._cancel_in_loop(gid)
                         raise RobotError(f"no pose on {self.topics.pose} and no status on {self.topics.action('status')} "
                                          f"for {self.pose_timeout_s:g} s during a goal: canceled it")
                     if (now - t_sent > self.STATUS_GRACE_S and self._status_t > t_sent
@@ -597,6 +606,15 @@ class RosbridgeRobot:
                     self._lock.wait(timeout=0.1)
             if not self._connected:
                 self.on_event("goal_interrupted", goal_id=gid)
+
+    def _cancel_in_loop(self, gid):
+        """Cancel ``gid`` from a goal's wait loop, which holds the lock that the callbacks need."""
+        self.active_goal = None
+        self._lock.release()
+        try:
+            self.cancel(gid)
+        finally:
+            self._lock.acquire()
 
     def cancel(self, goal_id: str | None = None) -> None:
         """Cancel one goal by its id. The stamp stays zero: actionlib reads a non-zero stamp as
@@ -816,23 +834,14 @@ class Ros2Robot(RosbridgeRobot):
 
     # -- topics ----------------------------------------------------------------------------------
 
-    def _setup_topics(self):
-        import roslibpy
+    _t = staticmethod(rosmsg.ros2_type)
 
-        T = roslibpy.Topic
-        tp = self.topics
-        self._pose_sub = T(self.ros, tp.pose, "geometry_msgs/msg/PoseWithCovarianceStamped")
-        self._pose_sub.subscribe(self._on_pose)
-        self._tf_sub = T(self.ros, "/tf", "tf2_msgs/msg/TFMessage", throttle_rate=50)
-        self._tf_sub.subscribe(self._on_tf)
+    def _setup_navigation(self) -> tuple:
+        """Goals travel in action ops, not topics: only the detections (once their type is known)."""
         self._det_sub = None
-        if tp.detections_type is not None:
-            self._subscribe_detections(tp.detections_type)
-        self._map_pub = T(self.ros, tp.probability_map, "nav_msgs/msg/OccupancyGrid", latch=True)
-        self._marker_pub = T(self.ros, tp.markers, "visualization_msgs/msg/MarkerArray")
-        for t in (self._map_pub, self._marker_pub):
-            t.advertise()
-        self._camera_sub = None
+        if self.topics.detections_type is not None:
+            self._subscribe_detections(self.topics.detections_type)
+        return ()
 
     def _subscribe_detections(self, msg_type):
         import roslibpy
@@ -1065,12 +1074,7 @@ class Ros2Robot(RosbridgeRobot):
                             self._lock.acquire()
                     last = max(self._pose_t, fb_t or 0.0, t_sent)
                     if fb_t is not None and now - last > self.pose_timeout_s:
-                        self.active_goal = None
-                        self._lock.release()
-                        try:
-                            self.cancel(gid)
-                        finally:
-                            self._lock.acquire()
+                        self._cancel_in_loop(gid)
                         raise RobotError(f"no pose on {self.topics.pose} or /tf and no feedback from "
                                          f"{self.topics.nav_action} for {self.pose_timeout_s:g} s during a goal: canceled it")
                     self._lock.wait(timeout=0.1)

@@ -666,9 +666,11 @@ class SimRobot:
         frame = np.full((480, 640, 3), 90, np.uint8)
         ok, jpg = cv2.imencode(".jpg", frame)
         data = base64.b64encode(jpg.tobytes()).decode()
+        raw = self.topics.camera_type.endswith("/Image")  # sensor_msgs/Image: rosbridge sends uint8[] as base64
+        msg = {"height": 480, "width": 640, "encoding": "rgb8", "is_bigendian": 0, "step": 640 * 3,
+               "data": base64.b64encode(frame.tobytes()).decode()} if raw else {"format": "jpeg", "data": data}
         while True:
-            await self.publish(self.topics.camera, {"header": rosmsg.header("camera_rgb_optical_frame", ros=self.ros),
-                                                    "format": "jpeg", "data": data})
+            await self.publish(self.topics.camera, {"header": rosmsg.header("camera_rgb_optical_frame", ros=self.ros), **msg})
             await asyncio.sleep(0.5)
 
     async def serve(self, host="127.0.0.1", port=9090, ready=None, ssl_context=None):

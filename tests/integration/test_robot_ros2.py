@@ -127,8 +127,8 @@ def test_sigint_cancels_our_goal_only_then_resume(sim, tmp_path, mode):
     results = {e["id"]: e["status"] for e in s.events() if e["event"] == "result"}
     assert results[ours] == rosmsg.GoalStatus2.CANCELED  # our goal, on the main connection, not held back
     # the other client's goal ran on to its end
-    out = json.loads(other.stdout.readline())
-    other.wait(timeout=10)
+    rest_other, _ = other.communicate(timeout=20)
+    out = json.loads(rest_other.strip().splitlines()[-1])
     assert out["status"] == rosmsg.GoalStatus2.SUCCEEDED and out["values"]["total_elapsed_time"]["sec"] == 400
     saved = json.loads(state.read_text())
     assert saved["loop"]["found"] is False
@@ -145,6 +145,24 @@ def test_connection_dropped_mid_goal_reconnects_and_sends_again(sim, tmp_path):
     sent = [e["goal_id"] for e in ev if e["event"] == "goal_sent"]
     assert sent[1] == sent[0] + ".1"  # the lost goal sent again under a new id
     assert sum(1 for e in s.events() if e["event"] == "connected") >= 4  # both connections came back
+
+
+@pytest.mark.parametrize("raw", [False, True], ids=["CompressedImage", "Image"])
+def test_in_process_detector_on_ros2_camera_frames(sim, tmp_path, raw):
+    torch = pytest.importorskip("torch")
+    import warnings
+
+    from ..test_detector import FixedYolo, v8_tensor
+
+    onnx = tmp_path / "v8.onnx"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        torch.onnx.export(FixedYolo(v8_tensor()).eval(), torch.zeros(1, 3, 640, 640), str(onnx), dynamo=False)
+    s = sim(*ROS2, "--camera-raw" if raw else "--camera", "--p-detect", "0")  # only the model can find the cup
+    code, ev, err = serve(s.url, *ROS2, "--detector", f"model:{onnx}")
+    assert code == 0, err
+    assert kinds(ev)[-2:] == ["detected", "found"] and ev[-2]["score"] == pytest.approx(0.9, abs=1e-5)
+    assert "malformed" not in kinds(ev)
 
 
 @needs_openssl

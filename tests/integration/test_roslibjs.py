@@ -47,3 +47,30 @@ def test_roslibjs_client_against_sim_robot(sim, pkg):  # noqa: F811
     # one of two subscriptions dropped: it got nothing more, the other went on
     assert out["poses_a"] == out["poses_a_at_unsubscribe"]
     assert out["poses_b"] > out["poses_b_at_unsubscribe"]
+
+
+@pytest.mark.parametrize("mode", ["blocking", "threaded"])
+def test_roslibjs_2_drives_nav2_on_sim_robot_ros2(sim, mode):  # noqa: F811
+    """roslibjs 2.x's ROSLIB.Action against sim-robot --ros 2: a goal to its end, then a goal canceled at
+    its first feedback on the same connection. With rosbridge 2.1.0's default (blocking) goal mode the
+    cancel waits behind the running goal, which therefore ends SUCCEEDED; threaded, it is CANCELED."""
+    pkg = line("v2")
+    if not isinstance(pkg, Path):
+        pytest.skip(pkg.marks[0].kwargs["reason"])
+    s = sim("--ros", "2", "--goal-mode", mode)
+    r = subprocess.run(["node", str(JS / "client2.mjs"), str(pkg), s.url, "5.2", "-3.5", "7.525", "1.525"],
+                       capture_output=True, text=True, timeout=90)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert out["version"] == json.loads((pkg / "package.json").read_text())["dependencies"]["roslib"]
+    # ROS 2's spelling: type names with /msg/, builtin_interfaces stamps
+    assert out["map"] == {"width": 500, "height": 500, "resolution": 0.05, "stamp": ["nanosec", "sec"]}
+    assert out["topic_type"] == "geometry_msgs/msg/PoseWithCovarianceStamped"
+    assert out["result"]["ok"] is True and out["result"]["values"] == {"error_code": 0, "error_msg": ""}
+    assert out["feedback"] >= 1 and out["distance"] >= 0
+    assert out["at_goal"]["x"] == pytest.approx(5.2) and out["at_goal"]["y"] == pytest.approx(-3.5)
+    if mode == "threaded":
+        assert out["second"] == {"ok": False, "err": 'GoalError: Action was canceled: {"error_code":0,"error_msg":"canceled"}'}
+    else:
+        assert out["second"]["ok"] is True
+    assert [e["id"].startswith("send_action_goal:/navigate_to_pose:") for e in s.events() if e["event"] == "cancel"] == [True]
