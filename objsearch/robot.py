@@ -829,6 +829,7 @@ class Ros2Robot(RosbridgeRobot):
         self._goal_details: dict = {}
         self._det_type_auto = (topics or rosmsg.TopicNames()).detections_type is None
         self._recheck_at = None  # when to ask rosapi again about a detection topic not yet published
+        self._recheck_until = 0.0
         self._feedback_event_t = 0.0
         super().__init__(url, topics, **kw)
 
@@ -923,11 +924,16 @@ class Ros2Robot(RosbridgeRobot):
         self.on_event("detection_type", topic=tp.detections, type=published, source="rosapi")
         return None
 
+    RECHECK_FOR_S = 30.0  # rosapi still knows no type after this: subscribe with the default one
+
     def check_detection_topic(self, timeout_s=3.0) -> str | None:
         """With no --detection-type: the detection topic's type from rosapi when it is one
-        serve-robot reads; std_msgs/msg/String when rosapi is absent, or nothing publishes the topic
-        yet (asked again every ``RECHECK_S`` while looking, until something does). With one: refused
-        when rosapi reports another. Returns a problem as one line, or None."""
+        serve-robot reads; std_msgs/msg/String when rosapi is absent. While nothing publishes the
+        topic (rosapi answers '') it is not subscribed to at all, since a subscription of a guessed
+        type would enter the ROS graph and rosapi would then report that type: it is asked again
+        every ``RECHECK_S`` while looking, and only after ``RECHECK_FOR_S`` is the default type
+        taken. With a type given: refused when rosapi reports another. Returns a problem as one
+        line, or None."""
         tp = self.topics
         published = self._rosapi_type(tp.detections, timeout_s)
         if not self._det_type_auto:
@@ -938,14 +944,14 @@ class Ros2Robot(RosbridgeRobot):
             return None
         if published:
             return self._use_published_type(published)
-        self._subscribe_detections(DEFAULT_DETECTION_TYPE_2)
         if published is None:
+            self._subscribe_detections(DEFAULT_DETECTION_TYPE_2)
             self.on_event("warning", msg=f"no rosapi on the bridge: reading {tp.detections} as {DEFAULT_DETECTION_TYPE_2} "
                                          "(--detection-type to choose)")
         else:
             self._recheck_at = time.monotonic() + self.RECHECK_S
-            self.on_event("warning", msg=f"nothing publishes {tp.detections} yet: reading it as {DEFAULT_DETECTION_TYPE_2} "
-                                         "until rosapi knows its type")
+            self._recheck_until = time.monotonic() + self.RECHECK_FOR_S
+            self.on_event("warning", msg=f"nothing publishes {tp.detections} yet: subscribing once rosapi knows its type")
         return None
 
     def detections(self, window_s: float) -> list:
@@ -957,6 +963,11 @@ class Ros2Robot(RosbridgeRobot):
                 if problem:
                     self.on_event("detection_topic", error=problem)
                     raise RobotError(problem)
+            elif time.monotonic() >= self._recheck_until:
+                self._recheck_at = None
+                self._subscribe_detections(DEFAULT_DETECTION_TYPE_2)
+                self.on_event("warning", msg=f"rosapi still knows no type for {self.topics.detections}: reading it as "
+                                             f"{DEFAULT_DETECTION_TYPE_2} (--detection-type to choose)")
             else:
                 self._recheck_at = time.monotonic() + self.RECHECK_S
         return super().detections(window_s)

@@ -23,10 +23,11 @@ pytest.importorskip("websockets")
 
 ROS2 = ["--ros", "2"]
 MODES = ["blocking", "threaded"]
+FAST = ["--time-scale", "100"]  # after the fixture's 40: the last one counts
 
 
 def serve2(url, *args, timeout=90):
-    return serve(url, *ROS2, "--detector", "topic:/objsearch/detections", *args, timeout=timeout)
+    return serve(url, *ROS2, "--detector", "topic:/objsearch/detections", "--look-s", "0.4", *args, timeout=timeout)
 
 
 def sim_goals(s, kind="goal"):
@@ -36,11 +37,18 @@ def sim_goals(s, kind="goal"):
 @pytest.mark.parametrize("dtype,mode", [("std_msgs/msg/String", "blocking"),
                                         ("vision_msgs/msg/Detection2DArray", "threaded")])
 def test_found_with_the_detection_type_rosapi_reports(sim, tmp_path, dtype, mode):
-    s = sim(*ROS2, "--goal-mode", mode, "--detection-type", dtype)
+    # Detection2DArray: the detector starts late, so rosapi first knows no type for its topic and
+    # is asked again while looking (no subscription in the meantime)
+    late = ["--fault", "late-detector:3"] if dtype.startswith("vision") else []
+    s = sim(*ROS2, *FAST, "--goal-mode", mode, "--detection-type", dtype, *late)
     code, ev, err = serve2(s.url, "--state", str(tmp_path / "state.json"))  # no --detection-type
     assert code == 0, err
     k = kinds(ev)
     assert ev[k.index("detection_type")]["type"] == dtype
+    if late:
+        first = next(e for e in ev if e["event"] == "warning")
+        assert "nothing publishes /objsearch/detections yet" in first["msg"]
+        assert k.index("warning") < k.index("detection_type")
     assert k[-2:] == ["detected", "found"] and "feedback" in k
     assert k.index("goal_sent") < k.index("reached") < k.index("looked")
     ids = [g["id"] for g in sim_goals(s)]
@@ -51,9 +59,12 @@ def test_found_with_the_detection_type_rosapi_reports(sim, tmp_path, dtype, mode
 
 
 def test_aborted_goal_carries_nav2s_error_code(sim, tmp_path):
-    s = sim(*ROS2, "--fault", "abort:1")
-    code, ev, err = serve2(s.url, "--state", str(tmp_path / "s.json"))
+    # and (to save a run) a latched /amcl_pose that the first subscription misses, with a base
+    # frame /tf does not have, so that the pose can only come from amcl's topic subscribed again
+    s = sim(*ROS2, *FAST, "--fault", "abort:1", "--fault", "volatile-pose")
+    code, ev, err = serve2(s.url, "--state", str(tmp_path / "s.json"), "--base-frame", "base_link")
     assert code == 0, err
+    assert any(e["event"] == "warning" and "subscribed again" in e["msg"] for e in ev)
     bad = [e for e in ev if e["event"] == "unreachable"]
     assert len(bad) == 1 and bad[0]["result"] == "aborted" and bad[0]["status"] == "ABORTED"
     assert bad[0]["error_code"] == 206 and bad[0]["error_msg"] == "Goal is occupied (fault)"
@@ -62,9 +73,9 @@ def test_aborted_goal_carries_nav2s_error_code(sim, tmp_path):
 
 @pytest.mark.parametrize("mode", MODES)
 def test_rejected_goal_gets_no_answer_and_its_connection_is_replaced(sim, mode):
-    s = sim(*ROS2, "--goal-mode", mode, "--fault", "reject:1")
+    s = sim(*ROS2, *FAST, "--goal-mode", mode, "--fault", "reject:1")
     t0 = time.monotonic()
-    code, ev, err = serve2(s.url, "--answer-timeout-s", "1.5")
+    code, ev, err = serve2(s.url, "--answer-timeout-s", "1")
     assert code == 0, err
     k = kinds(ev)
     assert k.count("goal_unanswered") == 1 and k[-1] == "found"
@@ -77,8 +88,8 @@ def test_rejected_goal_gets_no_answer_and_its_connection_is_replaced(sim, mode):
 
 
 def test_goals_nobody_answers_are_a_robot_failure(sim):
-    s = sim(*ROS2)
-    code, ev, err = serve2(s.url, "--nav-action", "/no_nav2_here", "--answer-timeout-s", "0.5")
+    s = sim(*ROS2, *FAST)
+    code, ev, err = serve2(s.url, "--nav-action", "/no_nav2_here", "--answer-timeout-s", "0.3")
     assert code == 4 and "3 goals in a row got no answer from /no_nav2_here" in err and err.count("\n") == 1
     assert kinds(ev).count("goal_unanswered") == 3 and kinds(ev)[-1] == "robot_failure"
 
@@ -100,10 +111,10 @@ ros.terminate()
 
 @pytest.mark.parametrize("mode", MODES)
 def test_sigint_cancels_our_goal_only_then_resume(sim, tmp_path, mode):
-    s = sim(*ROS2, "--goal-mode", mode)
+    s = sim(*ROS2, "--goal-mode", mode, "--time-scale", "10")  # slow enough that our goal still runs at the cancel
     port = s.url.rsplit(":", 1)[1]
-    # another client's goal (roslibpy 2.x's own ids), 400 s of simulated time = 10 s at 40x
-    other = subprocess.Popen([sys.executable, "-c", OTHER_CLIENT, port, "400"], stdout=subprocess.PIPE, text=True)
+    # another client's goal (roslibpy 2.x's own ids): 1000 s of simulated time, running all along
+    other = subprocess.Popen([sys.executable, "-c", OTHER_CLIENT, port, "1000"], stdout=subprocess.PIPE, text=True)
     other_id = json.loads(other.stdout.readline())["goal_id"]
     state = tmp_path / "s.json"
     p = subprocess.Popen(CLI + ["serve-robot", str(EXAMPLE), "--target", "cup", "--bridge", s.url, "--profile", "paper",
@@ -126,18 +137,18 @@ def test_sigint_cancels_our_goal_only_then_resume(sim, tmp_path, mode):
     assert cancels == [ours] and other_id != ours
     results = {e["id"]: e["status"] for e in s.events() if e["event"] == "result"}
     assert results[ours] == rosmsg.GoalStatus2.CANCELED  # our goal, on the main connection, not held back
-    # the other client's goal ran on to its end
-    rest_other, _ = other.communicate(timeout=20)
-    out = json.loads(rest_other.strip().splitlines()[-1])
-    assert out["status"] == rosmsg.GoalStatus2.SUCCEEDED and out["values"]["total_elapsed_time"]["sec"] == 400
+    assert other_id not in results and other.poll() is None  # the other client's goal runs on
+    other.terminate()
+    other.communicate(timeout=10)
     saved = json.loads(state.read_text())
     assert saved["loop"]["found"] is False
-    code, ev, err = serve2(s.url, "--state", str(state))
+    fast = sim(*ROS2, *FAST)  # the resume on a faster robot: the state is the search's, not the robot's
+    code, ev, err = serve2(fast.url, "--state", str(state))
     assert code == 0 and [k for k in kinds(ev) if k != "detection_type"][0] == "resumed", err
 
 
 def test_connection_dropped_mid_goal_reconnects_and_sends_again(sim, tmp_path):
-    s = sim(*ROS2, "--fault", "drop-connection:1")
+    s = sim(*ROS2, *FAST, "--fault", "drop-connection:1")
     code, ev, err = serve2(s.url)
     assert code == 0, err
     k = kinds(ev)
@@ -147,19 +158,24 @@ def test_connection_dropped_mid_goal_reconnects_and_sends_again(sim, tmp_path):
     assert sum(1 for e in s.events() if e["event"] == "connected") >= 4  # both connections came back
 
 
-@pytest.mark.parametrize("raw", [False, True], ids=["CompressedImage", "Image"])
-def test_in_process_detector_on_ros2_camera_frames(sim, tmp_path, raw):
+@pytest.fixture
+def onnx_model(tmp_path_factory):
     torch = pytest.importorskip("torch")
     import warnings
 
     from ..test_detector import FixedYolo, v8_tensor
 
-    onnx = tmp_path / "v8.onnx"
+    onnx = tmp_path_factory.mktemp("model") / "v8.onnx"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
         torch.onnx.export(FixedYolo(v8_tensor()).eval(), torch.zeros(1, 3, 640, 640), str(onnx), dynamo=False)
-    s = sim(*ROS2, "--camera-raw" if raw else "--camera", "--p-detect", "0")  # only the model can find the cup
-    code, ev, err = serve(s.url, *ROS2, "--detector", f"model:{onnx}")
+    return onnx
+
+
+def test_in_process_detector_on_raw_ros2_camera_frames(sim, onnx_model):
+    # sensor_msgs/msg/Image, its type asked of rosapi (CompressedImage: the ROS 1 test's path)
+    s = sim(*ROS2, *FAST, "--camera-raw", "--p-detect", "0")  # only the model can find the cup
+    code, ev, err = serve(s.url, *ROS2, "--detector", f"model:{onnx_model}")
     assert code == 0, err
     assert kinds(ev)[-2:] == ["detected", "found"] and ev[-2]["score"] == pytest.approx(0.9, abs=1e-5)
     assert "malformed" not in kinds(ev)
@@ -168,32 +184,11 @@ def test_in_process_detector_on_ros2_camera_frames(sim, tmp_path, raw):
 @needs_openssl
 def test_wss_with_a_private_ca(sim, tmp_path):
     ca, cert, key = _certs(tmp_path, "127.0.0.1")
-    s = sim(*ROS2, "--certfile", str(cert), "--keyfile", str(key))
+    s = sim(*ROS2, *FAST, "--certfile", str(cert), "--keyfile", str(key))
     assert s.url.startswith("wss://")
     code, ev, err = serve2(s.url, "--cafile", str(ca))  # both connections (topics, goals) verified
     assert code == 0, err
-    assert kinds(ev)[-1] == "found"
-    code, ev, err = serve2(s.url)  # the private CA is not trusted without --cafile
-    assert code == 4 and "certificate" in err and "--cafile" in err and err.count("\n") == 1, err
-
-
-def test_latched_pose_missed_by_a_first_subscription_is_subscribed_again(sim):
-    s = sim(*ROS2, "--fault", "volatile-pose")
-    # a base frame /tf does not have: the pose can only come from /amcl_pose
-    code, ev, err = serve2(s.url, "--base-frame", "base_link")
-    assert code == 0, err
-    assert any(e["event"] == "warning" and "subscribed again" in e["msg"] for e in ev)
-
-
-def test_detection_type_is_asked_again_once_the_topic_is_published(sim):
-    s = sim(*ROS2, "--detection-type", "vision_msgs/msg/Detection2DArray", "--fault", "late-detector:4")
-    code, ev, err = serve2(s.url)
-    assert code == 0, err
-    k = kinds(ev)
-    first = next(e for e in ev if e["event"] == "warning")
-    assert "nothing publishes /objsearch/detections yet" in first["msg"]
-    assert ev[k.index("detection_type")]["type"] == "vision_msgs/msg/Detection2DArray"
-    assert k.index("warning") < k.index("detection_type") < k.index("found")
+    assert kinds(ev)[-1] == "found"  # (a refused certificate: the ROS 1 test, the same code)
 
 
 @pytest.mark.parametrize("args,hint", [(["--auth-secret", "x"], "--auth-secret"),
