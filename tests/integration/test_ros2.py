@@ -140,3 +140,174 @@ def test_rosapi_names_the_detection_types(stack):
                 break
             time.sleep(0.3)  # rosapi's node may not have discovered the robot's publishers yet
         assert r["result"] and r["values"]["type"] == typ, r
+
+
+# -- serve-robot --ros 2 against the real stack ---------------------------------------------------
+
+from ..conftest import EXAMPLE, robot_priors  # noqa: E402
+
+CLI = [sys.executable, "-m", "objsearch_cli.main"]
+HOME = ("6.0", "-4.9", "1.5708")  # the example world's home pose
+CUP = ("6.9", "0.85")  # placement 0 of examples/small_house/targets.yaml
+STRING, VISION = "/objsearch/detections", "/detector/detections"
+
+
+def robot_args(*extra):
+    return ["--map", str(EXAMPLE.parent / "map.yaml"), "--x", HOME[0], "--y", HOME[1], "--yaw", HOME[2],
+            "--target-x", CUP[0], "--target-y", CUP[1], *extra]
+
+
+def serve_cmd(url, *args, detector=STRING):
+    # robot_priors(): the test's own room order, so a change of the shipped priors leaves these timed searches alone
+    return CLI + ["serve-robot", str(EXAMPLE), "--target", "cup", "--ros", "2", "--bridge", url, "--detector",
+                  f"topic:{detector}", "--look-s", "0.6", "--profile", "paper", "--priors", str(robot_priors()), *args]
+
+
+def parse(out):
+    return [json.loads(x) for x in out.splitlines() if x.startswith("{")]
+
+
+def serve(url, *args, detector=STRING, timeout=150):
+    r = subprocess.run(serve_cmd(url, *args, detector=detector), capture_output=True, text=True, timeout=timeout)
+    return r.returncode, parse(r.stdout), r.stderr
+
+
+def kinds(events):
+    return [e["event"] for e in events]
+
+
+def no_traceback(err):
+    assert "Traceback" not in err, err
+
+
+def start_and_wait(url, *args, until="goal_sent"):
+    p = subprocess.Popen(serve_cmd(url, *args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines = []
+    for line in p.stdout:
+        if line.startswith("{"):
+            lines.append(json.loads(line))
+            if lines[-1]["event"] == until:
+                break
+    return p, lines
+
+
+@pytest.mark.parametrize("topic,dtype,new_thread", [(STRING, "std_msgs/msg/String", False),
+                                                    (VISION, "vision_msgs/msg/Detection2DArray", True)])
+def test_found_with_each_detection_type_rosapi_names(stack, tmp_path, topic, dtype, new_thread):
+    """No --detection-type: serve-robot asks rosapi for the topic's type."""
+    stack.up(robot_args(), new_thread_goals=new_thread)
+    code, ev, err = serve(stack.url, "--state", str(tmp_path / "s.json"), detector=topic)
+    no_traceback(err)
+    assert code == 0, err
+    k = kinds(ev)
+    assert ev[k.index("detection_type")]["type"] == dtype
+    assert k[-2:] == ["detected", "found"] and "goal_sent" in k
+    goals = [e for e in stack.robot_events() if e["event"] == "goal"]
+    sent = [e for e in ev if e["event"] == "goal_sent"]
+    # every goal serve-robot sent reached the NavigateToPose server, in the map frame, at the planned pose
+    assert len(goals) == len(sent)
+    for g, s in zip(goals, sent):
+        assert g["frame"] == "map" and abs(g["x"] - s["x"]) < 1e-9 and abs(g["y"] - s["y"]) < 1e-9
+    found = ev[-1]
+    assert ((found["x"] - float(CUP[0])) ** 2 + (found["y"] - float(CUP[1])) ** 2) ** 0.5 <= 3.0
+    assert json.loads((tmp_path / "s.json").read_text())["loop"]["found"] is True
+
+
+def test_aborted_goal_carries_nav2s_error_and_search_goes_on(stack, tmp_path):
+    stack.up(robot_args("--abort", "1", "--abort-code", "104", "--abort-msg", "no valid path (test)"))
+    code, ev, err = serve(stack.url, "--state", str(tmp_path / "s.json"))
+    no_traceback(err)
+    assert code == 0, err
+    bad = [e for e in ev if e["event"] == "unreachable"]
+    assert len(bad) == 1 and bad[0]["result"] == "aborted" and bad[0]["status"] == "ABORTED"
+    assert bad[0]["error_code"] == 104 and bad[0]["error_msg"] == "no valid path (test)"
+    assert kinds(ev)[-1] == "found"
+
+
+@BOTH_MODES
+def test_rejected_goal_is_unreachable_and_search_goes_on(stack, new_thread):
+    """The real bridge answers a rejected goal with nothing: serve-robot times it out, replaces that
+    goal's connection (in blocking mode it processes nothing more) and goes on."""
+    stack.up(robot_args("--reject", "1"), new_thread_goals=new_thread)
+    code, ev, err = serve(stack.url, "--answer-timeout-s", "2")
+    no_traceback(err)
+    assert code == 0, err
+    k = kinds(ev)
+    assert k.count("goal_unanswered") == 1 and k[-1] == "found"
+    bad = [e for e in ev if e["event"] == "unreachable"]
+    assert len(bad) == 1 and bad[0]["result"] == "rejected"
+    results = [r["status"] for r in stack.robot_events() if r["event"] == "result"]
+    assert results[0] == "rejected" and "succeeded" in results[1:]
+
+
+@BOTH_MODES
+def test_sigint_mid_goal_cancels_saves_and_resumes(stack, tmp_path, new_thread):
+    stack.up(robot_args("--speed", "0.3"), new_thread_goals=new_thread)
+    state = tmp_path / "s.json"
+    p, lines = start_and_wait(stack.url, "--state", str(state))
+    rec = robot_logged(stack, lambda r: r["event"] == "executing")
+    assert [r["event"] for r in rec] == ["goal", "executing"]  # mid goal: the robot drives it
+    p.send_signal(2)  # SIGINT
+    out, err = p.communicate(timeout=30)
+    lines += parse(out)
+    no_traceback(err)
+    assert p.returncode == 130, err
+    assert kinds(lines)[-1] == "interrupted"
+    # serve-robot's cancel reached the robot and stopped its goal (in blocking mode too: cancels go
+    # on a connection the goal does not hold)
+    rec = robot_logged(stack, lambda r: r["event"] == "result", timeout=15.0)
+    assert [r["event"] for r in rec] == ["goal", "executing", "cancel", "result"] and rec[-1]["status"] == "canceled"
+    saved = json.loads(state.read_text())
+    assert saved["target"] == "cup" and saved["loop"]["found"] is False
+    code, ev, err = serve(stack.url, "--state", str(state))
+    k = kinds(ev)
+    assert code == 0 and k[-1] == "found", err
+    # resumed before any goal (the ROS 2 client first reports the detection type rosapi named)
+    assert "resumed" in k and ("goal_sent" not in k or k.index("resumed") < k.index("goal_sent")), k
+
+
+@BOTH_MODES
+def test_bridge_killed_and_restarted_mid_goal(stack, tmp_path, new_thread):
+    stack.up(robot_args("--speed", "0.5"), new_thread_goals=new_thread)
+    p, lines = start_and_wait(stack.url, "--state", str(tmp_path / "s.json"))
+    robot_logged(stack, lambda r: r["event"] == "executing")
+    port = stack.bridge_port
+    stack.kill("rosbridge")
+    time.sleep(1.0)
+    stack.start_bridge()
+    assert stack.bridge_port == port
+    out, err = p.communicate(timeout=150)
+    lines += parse(out)
+    no_traceback(err)
+    assert p.returncode == 0, err
+    k = kinds(lines)
+    assert "connection_lost" in k and "reconnected" in k and k[-1] == "found"
+    assert k.index("connection_lost") < k.index("reconnected")
+
+
+@BOTH_MODES
+def test_another_clients_goal_survives_our_cancel(stack, tmp_path, new_thread):
+    """Another client's goal (plain roslibpy, its own connection) runs while serve-robot's goal is
+    canceled by SIGINT: only serve-robot's goal is canceled, the other one succeeds."""
+    stack.up(robot_args("--speed", "0.5"), new_thread_goals=new_thread)
+    other = subprocess.Popen([sys.executable, str(GOAL), stack.url, "6.0", "-2.9", "--hold", "--timeout", "90"],
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert "sent" in json.loads(other.stdout.readline()), other.stderr.read()
+        first = robot_logged(stack, lambda r: r["event"] == "executing")
+        other_id = next(r["id"] for r in first if r["event"] == "executing")
+        p, lines = start_and_wait(stack.url, "--state", str(tmp_path / "s.json"))
+        rec = robot_logged(stack, lambda r: r["event"] == "executing" and r["id"] != other_id)
+        ours = next(r["id"] for r in rec if r["event"] == "executing" and r["id"] != other_id)
+        p.send_signal(2)
+        _, err = p.communicate(timeout=30)
+        assert p.returncode == 130, err
+        out, err = other.communicate("\n", timeout=120)
+        result = json.loads(out.strip().splitlines()[-1])
+    finally:
+        if other.poll() is None:
+            other.kill()
+    assert result["status"] == SUCCEEDED, (result, err)
+    rec = stack.robot_events()
+    assert {r["id"] for r in rec if r["event"] == "cancel"} == {ours}
+    assert {r["id"]: r["status"] for r in rec if r["event"] == "result"} == {ours: "canceled", other_id: "succeeded"}
