@@ -46,8 +46,10 @@ rm -rf "$prefix"
 mkdir -p "$prefix/src" "$prefix/build"
 venv="$prefix/venv"
 "$py" -m venv "$venv"
-"$venv/bin/python" -m pip install -q --upgrade pip
-"$venv/bin/pip" install -q -r "$here/requirements.txt"
+# (pip's notes on this machine's local find-links/extra indexes lacking a name are noise here)
+quiet() { grep -v '^WARNING: Location' >&2 || true; }
+"$venv/bin/python" -m pip install -q --upgrade pip 2> >(quiet)
+"$venv/bin/pip" install -q -r "$here/requirements.txt" 2> >(quiet)
 echo "setup_ros2: wheels installed ($(( SECONDS - t0 )) s)" >&2
 pyver="$("$venv/bin/python" -c 'import sys; print(f"{sys.version_info[0]}.{sys.version_info[1]}")')"
 tag="cp${pyver/./}-cp${pyver/./}"
@@ -169,6 +171,6 @@ from vision_msgs.msg import Detection2DArray
 from tf2_msgs.msg import TFMessage
 from rosapi_msgs.srv import TopicType
 from rosbridge_msgs.msg import ConnectedClients
-'
+' >/dev/null
 echo "$key" >"$prefix/ready"
 echo "setup_ros2: built $prefix in $(( SECONDS - t0 )) s" >&2
