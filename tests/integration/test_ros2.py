@@ -74,6 +74,7 @@ def test_dds_stays_on_the_loopback(stack):
     assert all(seen[n] for n in ("robot", "rosapi", "rosbridge")), seen  # DDS did open its sockets
     multicast = {ip for socks in seen.values() for _, ip, _ in socks if ipaddress.ip_address(ip).is_multicast}
     groups = ros2.igmp_groups()
+    assert multicast and multicast <= set(groups.get("lo", [])), (multicast, groups)  # discovery: on lo
     for dev, joined in groups.items():
         if dev != "lo":
             assert not multicast & set(joined), f"{dev} joined {multicast & set(joined)}: {groups}"
@@ -90,11 +91,12 @@ def test_raw_roslibpy_goal_succeeds(stack, new_thread):
     assert abs(goals[0]["x"] - 3.0) < 1e-9 and abs(goals[0]["y"] - 1.0) < 1e-9
 
 
-@BOTH_MODES
-def test_raw_roslibpy_goal_aborted_carries_nav2s_error(stack, new_thread):
-    stack.up(["--abort", "1", "--abort-code", "9001", "--abort-msg", "no path (test)"], new_thread_goals=new_thread)
+def test_raw_roslibpy_goal_aborted_carries_nav2s_error(stack):
+    """ABORTED comes as an action_result with its status (roslibpy's result callback, not the
+    error callback) and nav2's error_code / error_msg in its values."""
+    stack.up(["--abort", "1", "--abort-code", "9001", "--abort-msg", "no path (test)"])
     out = raw_goal(stack.url, 3.0, 1.0)
-    assert out["status"] == ABORTED, out
+    assert out["outcome"] == "result" and out["status"] == ABORTED, out
     values = out["values"]
     assert values.get("error_code") == 9001 and values.get("error_msg") == "no path (test)", out
 
@@ -266,9 +268,10 @@ def test_sigint_mid_goal_cancels_saves_and_resumes(stack, tmp_path, new_thread):
     assert "resumed" in k and ("goal_sent" not in k or k.index("resumed") < k.index("goal_sent")), k
 
 
-@BOTH_MODES
-def test_bridge_killed_and_restarted_mid_goal(stack, tmp_path, new_thread):
-    stack.up(robot_args("--speed", "0.5"), new_thread_goals=new_thread)
+def test_bridge_killed_and_restarted_mid_goal(stack, tmp_path):
+    """In 2.1.0's default mode; the goal modes differ in what one connection does, not in how a
+    restarted bridge is reached again."""
+    stack.up(robot_args("--speed", "0.5"))
     p, lines = start_and_wait(stack.url, "--state", str(tmp_path / "s.json"))
     robot_logged(stack, lambda r: r["event"] == "executing")
     port = stack.bridge_port
