@@ -11,6 +11,7 @@ timeouts that raise, outcomes as enums, teardown in ``finally``.
 from __future__ import annotations
 
 import base64
+import functools
 import json
 import logging
 import math
@@ -743,7 +744,7 @@ class _ActionLink:
         self.ros = roslibpy.Ros(host, port, is_secure=secure)
         self.ros.on("ready", self._on_ready)
         self.ros.on("close", self._on_close)
-        self.client = _NavActionClient(self.ros, robot.topics.nav_action, rosmsg.NAV_ACTION_TYPE)
+        self.client = _nav_action_client(self.ros, robot.topics.nav_action, rosmsg.NAV_ACTION_TYPE)
         try:
             self.ros.run(timeout=timeout_s)
         except Exception as exc:
@@ -776,6 +777,7 @@ class _ActionLink:
             pass
 
 
+@functools.lru_cache(maxsize=None)
 def _nav_action_client_class():
     import roslibpy
 
@@ -796,7 +798,7 @@ def _nav_action_client_class():
     return NavActionClient
 
 
-def _NavActionClient(ros, name, action_type):
+def _nav_action_client(ros, name, action_type):
     return _nav_action_client_class()(ros, name, action_type)
 
 
@@ -1017,7 +1019,7 @@ class Ros2Robot(RosbridgeRobot):
             self._feedback_event_t = now
             fields = {"goal_id": gid}
             for key, name in (("distance_remaining", "distance_remaining_m"), ("number_of_recoveries", "recoveries")):
-                v = fb.get(key) if isinstance(fb, dict) or hasattr(fb, "get") else None
+                v = fb.get(key) if hasattr(fb, "get") else None  # roslibpy's Feedback is a UserDict
                 if isinstance(v, (int, float)) and not isinstance(v, bool):
                     fields[name] = round(float(v), 3) if key == "distance_remaining" else int(v)
             if pose is not None:

@@ -246,3 +246,22 @@ def test_raw_image_by_hand():
                      ({**msg, "step": 5}, "step"), (msg, "up to 10 bytes")]:
         with pytest.raises(ValueError, match=why):
             rosmsg.raw_image_bgr(bad, 10 if why.startswith("up to") else 1000)
+
+
+def test_how_each_nav2_ending_reads():
+    """rosbridge 2.x's action_result (status, values, result) as serve-robot reads it, without a bridge."""
+    from objsearch.episode import NavResult
+    from objsearch.robot import RobotError, Ros2Robot
+
+    r = Ros2Robot.__new__(Ros2Robot)
+    r.topics = rosmsg.TopicNames()
+    G = rosmsg.GoalStatus2
+    assert r._ending("g", G.SUCCEEDED, {"error_code": 0, "error_msg": ""}, True) is NavResult.SUCCEEDED
+    assert r.goal_details() == {"status": "SUCCEEDED", "error_code": 0, "error_msg": ""}
+    assert r._ending("g", G.ABORTED, {"error_code": 208, "error_msg": "No valid path found"}, True) is NavResult.ABORTED
+    assert r.goal_details() == {"status": "ABORTED", "error_code": 208, "error_msg": "No valid path found"}
+    assert r._ending("g", G.CANCELED, {}, True) is NavResult.PREEMPTED and r.goal_details() == {"status": "CANCELED"}
+    assert r._ending("g", G.UNKNOWN, {}, True) is NavResult.LOST
+    assert r._ending("g", 17, "?", True) is NavResult.LOST and r.goal_details() == {"status": "17"}
+    with pytest.raises(RobotError, match="could not send a goal to /navigate_to_pose .*Unable to load"):
+        r._ending("g", G.UNKNOWN, "Unable to load the goal", False)
