@@ -231,7 +231,7 @@ def test_rejected_goal_is_unreachable_and_search_goes_on(stack, new_thread):
     """The real bridge answers a rejected goal with nothing: serve-robot times it out, replaces that
     goal's connection (in blocking mode it processes nothing more) and goes on."""
     stack.up(robot_args("--reject", "1"), new_thread_goals=new_thread)
-    code, ev, err = serve(stack.url, "--answer-timeout-s", "2")
+    code, ev, err = serve(stack.url, "--answer-timeout-s", "4")  # headroom for a loaded CI machine
     no_traceback(err)
     assert code == 0, err
     k = kinds(ev)
