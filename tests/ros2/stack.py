@@ -129,6 +129,7 @@ class Stack:
             # rosapi says nothing when it is up: the bridge's call of /rosapi/topics below waits for it
             self.start("rosapi", [str(PYTHON), str(RB / "rosapi/scripts/rosapi_node")])
         self.start_bridge()
+        self.wait_bridge_sees_robot()
         if rosapi:
             self.wait_rosapi()
         return self
@@ -158,6 +159,29 @@ class Stack:
 
         self.start("rosbridge", argv, ready=ready)
         assert not restart or port is None or self.bridge_port == port
+
+    def wait_bridge_sees_robot(self, timeout=60.0):
+        """Until a message of the robot's reaches a websocket client through the bridge: the bridge's
+        DDS participant has discovered the robot's. Before that, rosbridge 2.1.0 loses a goal: its
+        send_action_goal waits 1 s for the action server, then sends the goal anyway, to a server it
+        has not matched, and waits for the answer forever (measured: the first goal right after the
+        stack came up, about 1 in 8 times)."""
+        from websockets.sync.client import connect
+
+        deadline = time.monotonic() + timeout
+        with connect(self.url, open_timeout=timeout, close_timeout=1) as ws:
+            # the stand-in publishes its String detections at 5 Hz whatever it sees
+            ws.send(json.dumps({"op": "subscribe", "id": "stack-ready", "topic": "/objsearch/detections",
+                                "type": "std_msgs/msg/String"}))
+            while time.monotonic() < deadline:
+                try:
+                    msg = json.loads(ws.recv(timeout=1.0))
+                except TimeoutError:
+                    continue
+                if msg.get("op") == "publish" and msg.get("topic") == "/objsearch/detections":
+                    ws.send(json.dumps({"op": "unsubscribe", "id": "stack-ready", "topic": "/objsearch/detections"}))
+                    return
+        raise RuntimeError(f"the bridge saw nothing of the robot within {timeout:g} s: {self.log('rosbridge')[-2000:]}")
 
     def wait_rosapi(self, timeout=60.0):
         """Until rosapi answers through the bridge (its node discovered, its services up)."""
