@@ -130,6 +130,15 @@ def test_raw_rejected_goal_gets_no_answer(stack):
     assert [r["status"] for r in stack.robot_events() if r["event"] == "result"] == ["rejected"]
 
 
+def test_raw_goal_the_robot_never_answers(stack):
+    """The stand-in's --hang: accepted, then no feedback and no result (what serve-robot's
+    answer timeout is for)."""
+    stack.up(["--hang", "1"], new_thread_goals=True)
+    out = raw_goal(stack.url, 3.0, 0.0, "--timeout", "3")
+    assert out["outcome"] == "timeout" and out["feedback"] == 0, out
+    assert [r["event"] for r in stack.robot_events()] == ["goal", "executing"]
+
+
 def test_rosapi_names_the_detection_types(stack):
     """What serve-robot asks rosapi when no --detection-type is given."""
     stack.up()
