@@ -23,6 +23,7 @@ from ..ros2 import stack as ros2
 
 pytestmark = pytest.mark.skipif(ros2.missing() is not None, reason=str(ros2.missing()))
 pytest.importorskip("roslibpy")
+pytest.importorskip("websockets")  # stack.py's raw protocol checks
 
 GOAL = ros2.HERE / "roslibpy_goal.py"
 BOTH_MODES = pytest.mark.parametrize("new_thread", [False, True], ids=["goals-blocking", "goals-in-threads"])

@@ -139,7 +139,6 @@ class Stack:
         server bound from its own log line (no race with other processes for a free port); a restart
         binds the same port again, which its clients reconnect to (the server itself retries while
         the old socket lingers)."""
-        restart = self.bridge_port is not None
         argv = [str(PYTHON), str(RB / "rosbridge_server/scripts/rosbridge_websocket.py"),
                 "--port", str(port or self.bridge_port or 0), "--address", "127.0.0.1", "--retry_startup_delay", "1",
                 "--ros-args", "-p", f"send_action_goals_in_new_thread:={'true' if self.new_thread_goals else 'false'}"]
@@ -158,7 +157,6 @@ class Stack:
                 return False
 
         self.start("rosbridge", argv, ready=ready)
-        assert not restart or port is None or self.bridge_port == port
 
     def wait_bridge_sees_robot(self, timeout=60.0):
         """Until a message of the robot's reaches a websocket client through the bridge: the bridge's

@@ -23,6 +23,7 @@ Every goal, cancel and result is appended to ``--log`` (JSON Lines) for the test
 """
 
 import argparse
+import collections
 import json
 import math
 import os
@@ -109,6 +110,7 @@ class StandinRobot(Node):
         self.last_amcl = None
         self.log = open(args.log, "a") if args.log else None
         self.hung = set()
+        self.accepted = collections.deque()  # goal numbers, in the order rclpy will execute them
         self.map_pub = self.create_publisher(OccupancyGrid, "/map", LATCHED)
         self.amcl_pub = self.create_publisher(PoseWithCovarianceStamped, "/amcl_pose", LATCHED)
         self.tf_pub = self.create_publisher(TFMessage, "/tf", 10)
@@ -206,6 +208,8 @@ class StandinRobot(Node):
         if n == self.args.reject:
             self.record(event="result", n=n, status="rejected")
             return GoalResponse.REJECT
+        with self.lock:
+            self.accepted.append(n)
         return GoalResponse.ACCEPT
 
     def on_cancel(self, goal_handle):
@@ -217,7 +221,7 @@ class StandinRobot(Node):
     def execute(self, goal_handle):
         a = self.args
         with self.lock:
-            n = self.goals  # on_goal and execute alternate per goal: the server accepts one at a time here
+            n = self.accepted.popleft()  # the goal callback sees the request only, not its id
         gid = bytes(goal_handle.goal_id.uuid).hex()
         self.record(event="executing", n=n, id=gid)
         p = goal_handle.request.pose.pose
