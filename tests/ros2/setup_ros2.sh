@@ -111,15 +111,17 @@ source "$prefix/env.sh"
 export PATH="$venv/bin:$PATH"
 
 # No build type: no optimisation flags, the quickest compile (the generated code only copies fields).
-# -j2: CI's machine has two cores. BUILD_TESTING off: no tests or linters of the packages.
-build() {  # build NAME SRCDIR [cmake args...]: configure, make -j2, install into the venv
+# BUILD_TESTING off: no tests or linters of the packages. Two packages build at a time, each -j1 (CI's
+# machine has two cores): rosidl's code generation is one single-threaded Python process per
+# package, and the other package's compile overlaps it.
+build() {  # build NAME SRCDIR [cmake args...]: configure, make -j1, install into the venv
   local name="$1" src="$2"
   shift 2
   local b="$prefix/build/$name"
   cmake -S "$src" -B "$b" -DCMAKE_INSTALL_PREFIX="$venv" -DCMAKE_PREFIX_PATH="$venv" \
     -DCMAKE_BUILD_TYPE= -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$venv/bin/python" \
     -DPython3_FIND_VIRTUALENV=ONLY "$@" >"$b.log" 2>&1 || { tail -40 "$b.log" >&2; exit 1; }
-  cmake --build "$b" -j2 >>"$b.log" 2>&1 || { tail -40 "$b.log" >&2; exit 1; }
+  cmake --build "$b" -j1 >>"$b.log" 2>&1 || { tail -40 "$b.log" >&2; exit 1; }
   cmake --install "$b" >>"$b.log" 2>&1 || { tail -40 "$b.log" >&2; exit 1; }
   echo "setup_ros2: built $name ($(( SECONDS - t0 )) s)" >&2
 }
@@ -152,15 +154,28 @@ iface() {  # iface NAME DEFDIR DEPS(;-separated) FILES(;-separated, relative to 
   build "$name" "$s" -DOBJSEARCH_IFACE_PKG="$name" -DOBJSEARCH_IFACE_DEPS="$deps" -DOBJSEARCH_IFACE_FILES="$files"
 }
 
-# rosbridge_suite's two interface packages, with their own CMakeLists
-build rosapi_msgs "$rb/rosapi_msgs"
-build rosbridge_msgs "$rb/rosbridge_msgs"
-# nav2_msgs: the one action serve-robot drives (its own CMakeLists needs nav2_common and geographic_msgs)
-iface nav2_msgs "$prefix/src/nav2_msgs-jazzy/nav2_msgs" "builtin_interfaces;geometry_msgs;action_msgs" \
-  "action/NavigateToPose.action"
-vfiles="$(cd "$prefix/src/vision_msgs-4.1.1-msg" && ls msg/*.msg | paste -sd';')"
-iface vision_msgs "$prefix/src/vision_msgs-4.1.1-msg" "std_msgs;geometry_msgs" "$vfiles"
-iface tf2_msgs "$prefix/src/tf2_msgs-msg" "geometry_msgs" "msg/TFMessage.msg"
+# Two lanes, each package alone in its own (none needs another of these five): rosapi_msgs (24
+# services, rosapi imports them all) takes about as long as the four others together.
+lane_a() {
+  # rosbridge_suite's interface packages, with their own CMakeLists
+  build rosapi_msgs "$rb/rosapi_msgs"
+}
+lane_b() {
+  build rosbridge_msgs "$rb/rosbridge_msgs"
+  # nav2_msgs: the one action serve-robot drives (its own CMakeLists needs nav2_common and geographic_msgs)
+  iface nav2_msgs "$prefix/src/nav2_msgs-jazzy/nav2_msgs" "builtin_interfaces;geometry_msgs;action_msgs" \
+    "action/NavigateToPose.action"
+  # vision_msgs: Detection2DArray and what it is made of, not the other 9 messages
+  iface vision_msgs "$prefix/src/vision_msgs-4.1.1-msg" "std_msgs;geometry_msgs" \
+    "msg/Detection2DArray.msg;msg/Detection2D.msg;msg/ObjectHypothesisWithPose.msg;msg/ObjectHypothesis.msg;msg/BoundingBox2D.msg;msg/Pose2D.msg;msg/Point2D.msg"
+  iface tf2_msgs "$prefix/src/tf2_msgs-msg" "geometry_msgs" "msg/TFMessage.msg"
+}
+lane_a & pa=$!
+lane_b & pb=$!
+ok=1
+wait "$pa" || ok=0
+wait "$pb" || ok=0
+((ok)) || { echo "setup_ros2: an interface package failed to build (above; logs in $prefix/build)" >&2; exit 1; }
 rm -rf "$prefix/build"
 
 # A smoke test before the stamp: every package rosbridge and the tests import, in the stack's env
