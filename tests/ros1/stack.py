@@ -7,13 +7,12 @@ Needs the stack that tests/ros1/setup_ros1.sh builds (``OBJSEARCH_ROS1``, defaul
 from __future__ import annotations
 
 import os
-import shlex
-import signal
 import socket
 import subprocess
-import time
 import xmlrpc.client
 from pathlib import Path
+
+from ..processes import Processes, free_port, sourced_env
 
 HERE = Path(__file__).resolve().parent
 PREFIX = Path(os.environ.get("OBJSEARCH_ROS1", "/opt/objsearch-ros1"))
@@ -29,17 +28,9 @@ def missing() -> str | None:
     return None
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def stack_env(tmp: Path, master_port: int) -> dict:
     """The environment of env.sh, plus loopback-only ROS settings and a private ROS_HOME."""
-    out = subprocess.run(["bash", "-c", f"source {shlex.quote(str(PREFIX / 'env.sh'))} && env -0"], capture_output=True,
-                         check=True, env={"PATH": "/usr/bin:/bin"}).stdout
-    env = dict(x.split("=", 1) for x in out.decode().split("\0") if "=" in x)
+    env = sourced_env(PREFIX / "env.sh")
     env.pop("ROS_HOSTNAME", None)
     home = tmp / "ros_home"
     home.mkdir(exist_ok=True)
@@ -48,53 +39,12 @@ def stack_env(tmp: Path, master_port: int) -> dict:
     return env
 
 
-class Stack:
+class Stack(Processes):
     def __init__(self, tmp: Path):
-        self.tmp = Path(tmp)
         self.master_port = free_port()
-        self.env = stack_env(self.tmp, self.master_port)
-        self.procs: dict[str, subprocess.Popen] = {}
+        super().__init__(tmp, stack_env(Path(tmp), self.master_port))
         self.bridge_port = None
         self.secret_file = None
-
-    # -- processes ------------------------------------------------------------------------------
-
-    def start(self, name, argv, ready=None, timeout=30.0):
-        with open(self.tmp / f"{name}.log", "ab") as log:  # the child keeps its own descriptor
-            p = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=self.env, cwd=self.tmp,
-                                 start_new_session=True)
-        self.procs[name] = p
-        if ready is not None:
-            t0 = time.monotonic()
-            while not ready():
-                if p.poll() is not None:
-                    raise RuntimeError(f"{name} exited with {p.returncode}: {self.log(name)[-2000:]}")
-                if time.monotonic() - t0 > timeout:
-                    raise RuntimeError(f"{name} not ready within {timeout:g} s: {self.log(name)[-2000:]}")
-                time.sleep(0.1)
-        return p
-
-    def log(self, name) -> str:
-        path = self.tmp / f"{name}.log"
-        return path.read_text(errors="replace") if path.exists() else ""
-
-    def stop(self, name, sig=signal.SIGINT, timeout=10.0):
-        p = self.procs.pop(name, None)
-        if p is None or p.poll() is not None:
-            return
-        p.send_signal(sig)
-        try:
-            p.wait(timeout)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait(5)
-
-    def kill(self, name):
-        self.stop(name, signal.SIGKILL)
-
-    def close(self):
-        for name in reversed(list(self.procs)):
-            self.stop(name)
 
     # -- the graph -----------------------------------------------------------------------------
 

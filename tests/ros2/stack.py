@@ -12,12 +12,12 @@ from __future__ import annotations
 import json
 import os
 import re
-import shlex
-import signal
 import socket
 import subprocess
 import time
 from pathlib import Path
+
+from ..processes import Processes, sourced_env
 
 HERE = Path(__file__).resolve().parent
 PREFIX = Path(os.environ.get("OBJSEARCH_ROS2_PREFIX", "/opt/objsearch-ros2"))
@@ -30,12 +30,6 @@ def missing() -> str | None:
     if not (PREFIX / "ready").exists() or not (PREFIX / "env.sh").exists():
         return f"no ROS 2 test stack in {PREFIX}: run tests/ros2/setup_ros2.sh (see docs/testing.md)"
     return None
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def claim_domain() -> tuple[int, object]:
@@ -57,9 +51,7 @@ def claim_domain() -> tuple[int, object]:
 
 def stack_env(tmp: Path, domain: int) -> dict:
     """The environment of env.sh, with a private ROS_HOME and the stack's domain id."""
-    out = subprocess.run(["bash", "-c", f"source {shlex.quote(str(PREFIX / 'env.sh'))} && env -0"],
-                         capture_output=True, check=True, env={"PATH": "/usr/bin:/bin"}).stdout
-    env = dict(x.split("=", 1) for x in out.decode().split("\0") if "=" in x)
+    env = sourced_env(PREFIX / "env.sh")
     home = tmp / "ros_home"
     home.mkdir(exist_ok=True)
     env.update(ROS_DOMAIN_ID=str(domain), ROS_HOME=str(home), ROS_LOG_DIR=str(home / "log"), PYTHONUNBUFFERED="1",
@@ -67,53 +59,18 @@ def stack_env(tmp: Path, domain: int) -> dict:
     return env
 
 
-class Stack:
+class Stack(Processes):
+    START_TIMEOUT_S = 60.0
+    LOG_TAIL = 3000
+
     def __init__(self, tmp: Path):
-        self.tmp = Path(tmp)
         self.domain, self._domain_lock = claim_domain()
-        self.env = stack_env(self.tmp, self.domain)
-        self.procs: dict[str, subprocess.Popen] = {}
+        super().__init__(tmp, stack_env(Path(tmp), self.domain))
         self.bridge_port = None
         self.new_thread_goals = False
 
-    # -- processes ------------------------------------------------------------------------------
-
-    def start(self, name, argv, ready=None, timeout=60.0):
-        with open(self.tmp / f"{name}.log", "ab") as log:  # the child keeps its own descriptor
-            p = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=self.env, cwd=self.tmp,
-                                 start_new_session=True)
-        self.procs[name] = p
-        if ready is not None:
-            t0 = time.monotonic()
-            while not ready():
-                if p.poll() is not None:
-                    raise RuntimeError(f"{name} exited with {p.returncode}: {self.log(name)[-3000:]}")
-                if time.monotonic() - t0 > timeout:
-                    raise RuntimeError(f"{name} not ready within {timeout:g} s: {self.log(name)[-3000:]}")
-                time.sleep(0.1)
-        return p
-
-    def log(self, name) -> str:
-        path = self.tmp / f"{name}.log"
-        return path.read_text(errors="replace") if path.exists() else ""
-
-    def stop(self, name, sig=signal.SIGINT, timeout=10.0):
-        p = self.procs.pop(name, None)
-        if p is None or p.poll() is not None:
-            return
-        p.send_signal(sig)
-        try:
-            p.wait(timeout)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait(5)
-
-    def kill(self, name):
-        self.stop(name, signal.SIGKILL)
-
     def close(self):
-        for name in reversed(list(self.procs)):
-            self.stop(name)
+        super().close()
         self._domain_lock.close()
 
     # -- the graph -----------------------------------------------------------------------------

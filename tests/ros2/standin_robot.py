@@ -27,11 +27,11 @@ import collections
 import json
 import math
 import os
+import sys
 import threading
 import time
 
 import rclpy
-import yaml
 from geometry_msgs.msg import PoseWithCovarianceStamped, TransformStamped
 from nav2_msgs.action import NavigateToPose
 from nav_msgs.msg import OccupancyGrid
@@ -44,59 +44,28 @@ from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 from vision_msgs.msg import Detection2D, Detection2DArray, ObjectHypothesisWithPose
 
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # tests/: mapgrid
+import mapgrid  # noqa: E402
+
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 RATE_HZ = 20.0
 
 
-def read_pgm(path):
-    """(width, height, bytes) of a binary (P5) PGM, 8-bit."""
-    with open(path, "rb") as fh:
-        data = fh.read()
-    fields, pos = [], 0
-    while len(fields) < 4:
-        while data[pos:pos + 1].isspace():
-            pos += 1
-        if data[pos:pos + 1] == b"#":
-            pos = data.index(b"\n", pos) + 1
-            continue
-        end = pos
-        while not data[end:end + 1].isspace():
-            end += 1
-        fields.append(data[pos:end])
-        pos = end
-    if fields[0] != b"P5" or int(fields[3]) > 255:
-        raise SystemExit(f"{path}: expected an 8-bit binary PGM (P5)")
-    w, h = int(fields[1]), int(fields[2])
-    return w, h, data[pos + 1:pos + 1 + w * h]
-
-
 def load_map(yaml_path):
-    """OccupancyGrid as map_server's trinary mode builds it (negate 0): p = (255 - v) / 255."""
-    with open(yaml_path) as fh:
-        doc = yaml.safe_load(fh)
-    w, h, px = read_pgm(os.path.join(os.path.dirname(yaml_path), doc["image"]))
-    occ, free = doc.get("occupied_thresh", 0.65), doc.get("free_thresh", 0.196)
+    """OccupancyGrid as map_server's trinary mode builds it (tests/mapgrid.py)."""
+    res, w, h, (ox, oy), data = mapgrid.trinary_map(yaml_path)
     grid = OccupancyGrid()
     grid.header.frame_id = "map"
-    grid.info.resolution = float(doc["resolution"])
+    grid.info.resolution = res
     grid.info.width, grid.info.height = w, h
-    grid.info.origin.position.x, grid.info.origin.position.y = float(doc["origin"][0]), float(doc["origin"][1])
+    grid.info.origin.position.x, grid.info.origin.position.y = ox, oy
     grid.info.origin.orientation.w = 1.0
-    data = []
-    for row in range(h - 1, -1, -1):  # ROS row 0 is the image's bottom row
-        for col in range(w):
-            p = (255 - px[row * w + col]) / 255.0
-            data.append(100 if p > occ else 0 if p < free else -1)
     grid.data = data
     return grid
 
 
 def set_quat(q, yaw):
     q.x, q.y, q.z, q.w = 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)
-
-
-def yaw_of(q):
-    return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
 
 
 class StandinRobot(Node):
@@ -203,7 +172,7 @@ class StandinRobot(Node):
             self.goals += 1
             n = self.goals
         p = request.pose.pose
-        self.record(event="goal", n=n, x=p.position.x, y=p.position.y, yaw=yaw_of(p.orientation),
+        self.record(event="goal", n=n, x=p.position.x, y=p.position.y, yaw=mapgrid.yaw_of(p.orientation),
                     frame=request.pose.header.frame_id, behavior_tree=request.behavior_tree)
         if n == self.args.reject:
             self.record(event="result", n=n, status="rejected")
@@ -225,7 +194,7 @@ class StandinRobot(Node):
         gid = bytes(goal_handle.goal_id.uuid).hex()
         self.record(event="executing", n=n, id=gid)
         p = goal_handle.request.pose.pose
-        gx, gy, gyaw = p.position.x, p.position.y, yaw_of(p.orientation)
+        gx, gy, gyaw = p.position.x, p.position.y, mapgrid.yaw_of(p.orientation)
         result = NavigateToPose.Result()
         if n == a.hang:
             self.hung.add(gid)
