@@ -244,7 +244,8 @@ def sim_robot(world_yaml, placements, index, host, port, time_scale, start, auth
               help="Stop (exit 4) when the connection was lost more often than this.")
 @click.option("--cafile", type=click.Path(), default=None, help="wss://: trust this CA certificate (PEM).")
 @click.option("--insecure", is_flag=True, help="wss://: do not verify the server's certificate.")
-@click.option("--base-frame", default="base_footprint", show_default=True, help="Robot frame looked up in /tf (map → it).")
+@click.option("--base-frame", default=None,
+              help="Robot frame looked up in /tf (map → it) [default: base_footprint, else base_link].")
 @click.option("--answer-timeout-s", type=float, default=5.0, show_default=True, callback=_positive,
               help="--ros 2: a goal with neither feedback nor result this long is taken as rejected.")
 @click.option("--camera-topic", default=None,

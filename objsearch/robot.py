@@ -241,6 +241,10 @@ def _compose(a, b):
     return ax + c * bx - s * by, ay + s * bx + c * by, math.atan2(math.sin(ath + bth), math.cos(ath + bth))
 
 
+#: the robot frames looked up in /tf when --base-frame is not given, in this order
+BASE_FRAMES = ("base_footprint", "base_link")
+
+
 class TransformTree:
     """The latest 2D transform of every frame to its parent from /tf (tf2_msgs/TFMessage), and the
     pose of a frame in the map frame by chaining them (map → odom → base_footprint on a TurtleBot)."""
@@ -272,6 +276,16 @@ class TransformTree:
         return None
 
 
+def base_pose(tree: TransformTree, frame: str, base_frames, now: float, max_age_s: float):
+    """The pose in ``frame`` of the first of ``base_frames`` that ``tree`` chains to it (links no
+    older than ``max_age_s``), or None."""
+    for f in base_frames:
+        pose = tree.lookup(frame, f, now, max_age_s)
+        if pose is not None:
+            return pose
+    return None
+
+
 class RosbridgeRobot:
     """amcl pose (or /tf), move_base goals and detections over one rosbridge connection (roslibpy)."""
 
@@ -282,7 +296,7 @@ class RosbridgeRobot:
 
     def __init__(self, url: str, topics: rosmsg.TopicNames | None = None, auth: Auth | None = None,
                  connect_timeout_s=10.0, reconnect_timeout_s=30.0, pose_timeout_s=15.0, on_event=None,
-                 class_names=None, max_reconnects=5, cafile=None, insecure=False, base_frame="base_footprint"):
+                 class_names=None, max_reconnects=5, cafile=None, insecure=False, base_frame=None):
         import roslibpy
 
         try:
@@ -294,7 +308,10 @@ class RosbridgeRobot:
             raise InputError(f"--bridge: expected ws://HOST:PORT or wss://HOST:PORT, got {url!r}")
         self.url = url
         self._init_state(topics, on_event, pose_timeout_s, reconnect_timeout_s, max_reconnects, class_names, auth)
-        self.base_frame = base_frame
+        # REP 105's two names for the robot's frame, the first one /tf chains to the map: a
+        # TurtleBot 2 publishes base_footprint, a TurtleBot 4 (and many nav2 robots) base_link only
+        self.base_frames = BASE_FRAMES if base_frame is None else (base_frame,)
+        self.base_frame = " or ".join(self.base_frames)
         tls = tls_options(u.hostname, cafile, insecure) if u.scheme == "wss" else None
         self._log = _QuietLog()
         for name in ("roslibpy", "twisted", "autobahn"):
@@ -467,7 +484,7 @@ class RosbridgeRobot:
         except (KeyError, TypeError, ValueError, AttributeError):
             self._malformed("/tf")
             return
-        pose = self._tf.lookup(self.topics.frame, self.base_frame, now, self.TF_MAX_AGE_S)
+        pose = base_pose(self._tf, self.topics.frame, self.base_frames, now, self.TF_MAX_AGE_S)
         if pose is not None:
             with self._lock:
                 self._pose, self._pose_t, self._tf_seen = pose, now, True

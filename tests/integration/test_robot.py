@@ -390,6 +390,26 @@ def test_transform_tree_chains_map_odom_base():
     assert t.lookup("map", "camera", 0.5, 1.0) is None  # not in the tree
 
 
+def test_without_base_frame_tf_gives_base_footprint_else_base_link():
+    """REP 105's names: a TurtleBot 2 chains map → odom → base_footprint (→ base_link), a TurtleBot
+    4 map → odom → base_link only; --base-frame given, that frame alone."""
+    from objsearch.robot import BASE_FRAMES, TransformTree, base_pose
+
+    def tf(parent, child, x):
+        return {"header": {"frame_id": parent}, "child_frame_id": child,
+                "transform": {"translation": {"x": x, "y": 0.0, "z": 0.0}, "rotation": rosmsg.quaternion(0.0)}}
+
+    tb4 = TransformTree()
+    tb4.update({"transforms": [tf("map", "odom", 1.0), tf("odom", "base_link", 2.0)]}, 0.0)
+    assert base_pose(tb4, "map", BASE_FRAMES, 0.5, 1.0) == pytest.approx((3.0, 0.0, 0.0))
+    assert base_pose(tb4, "map", ("base_footprint",), 0.5, 1.0) is None
+    tb2 = TransformTree()
+    tb2.update({"transforms": [tf("map", "odom", 1.0), tf("odom", "base_footprint", 2.0),
+                               tf("base_footprint", "base_link", 0.5)]}, 0.0)
+    assert base_pose(tb2, "map", BASE_FRAMES, 0.5, 1.0) == pytest.approx((3.0, 0.0, 0.0))  # the footprint first
+    assert base_pose(tb2, "map", ("base_link",), 0.5, 1.0) == pytest.approx((3.5, 0.0, 0.0))
+
+
 def test_detection_topic_of_another_type_is_refused_through_rosapi(sim):
     s = sim()
     code, ev, err = serve(s.url, "--detector", "topic:/amcl_pose")
