@@ -17,13 +17,11 @@ import pytest
 
 from ..conftest import EXAMPLE, robot_priors
 from ..ros1 import stack as ros1
+from .stand_in import CLI, assert_found_through_planned_goals, kinds, no_traceback, robot_args
 
 pytestmark = pytest.mark.skipif(ros1.missing() is not None, reason=str(ros1.missing()))
 pytest.importorskip("roslibpy")
 
-CLI = [sys.executable, "-m", "objsearch_cli.main"]
-HOME = ("6.0", "-4.9", "1.5708")  # the example world's home pose
-CUP = ("6.9", "0.85")  # placement 0 of examples/small_house/targets.yaml
 
 
 @pytest.fixture
@@ -31,11 +29,6 @@ def stack(tmp_path):
     s = ros1.Stack(tmp_path)
     yield s
     s.close()
-
-
-def robot_args(*extra):
-    return ["--map", str(EXAMPLE.parent / "map.yaml"), "--x", HOME[0], "--y", HOME[1], "--yaw", HOME[2],
-            "--target-x", CUP[0], "--target-y", CUP[1], *extra]
 
 
 def serve_cmd(url, *args):
@@ -49,14 +42,6 @@ def serve(url, *args, timeout=150):
     return r.returncode, [json.loads(x) for x in r.stdout.splitlines() if x.startswith("{")], r.stderr
 
 
-def kinds(events):
-    return [e["event"] for e in events]
-
-
-def no_traceback(err):
-    assert "Traceback" not in err, err
-
-
 @pytest.mark.parametrize("dtype,topic", [("std_msgs/String", "/objsearch/detections"),
                                          ("vision_msgs/Detection2DArray", "/detector/detections"),
                                          ("darknet_ros_msgs/BoundingBoxes", "/darknet_ros/bounding_boxes")])
@@ -66,16 +51,7 @@ def test_found_end_to_end(stack, tmp_path, dtype, topic):
                           "--state", str(tmp_path / "s.json"))
     no_traceback(err)
     assert code == 0, err
-    k = kinds(ev)
-    assert k[-2:] == ["detected", "found"] and "goal_sent" in k
-    goals = [e for e in stack.robot_events() if e["event"] == "goal"]
-    sent = [e for e in ev if e["event"] == "goal_sent"]
-    # every goal serve-robot sent reached actionlib's server, in the map frame, at the planned pose
-    assert len(goals) == len(sent)
-    for g, s in zip(goals, sent):
-        assert g["frame"] == "map" and abs(g["x"] - s["x"]) < 1e-9 and abs(g["y"] - s["y"]) < 1e-9
-    found = ev[-1]
-    assert ((found["x"] - float(CUP[0])) ** 2 + (found["y"] - float(CUP[1])) ** 2) ** 0.5 <= 3.0
+    assert_found_through_planned_goals(stack.robot_events(), ev)  # actionlib's server had each goal
 
 
 def test_aborted_goal_is_unreachable_and_search_goes_on(stack, tmp_path):

@@ -157,16 +157,9 @@ def test_rosapi_names_the_detection_types(stack):
 # -- serve-robot --ros 2 against the real stack ---------------------------------------------------
 
 from ..conftest import EXAMPLE, robot_priors  # noqa: E402
+from .stand_in import CLI, assert_found_through_planned_goals, kinds, no_traceback, robot_args  # noqa: E402
 
-CLI = [sys.executable, "-m", "objsearch_cli.main"]
-HOME = ("6.0", "-4.9", "1.5708")  # the example world's home pose
-CUP = ("6.9", "0.85")  # placement 0 of examples/small_house/targets.yaml
 STRING, VISION = "/objsearch/detections", "/detector/detections"
-
-
-def robot_args(*extra):
-    return ["--map", str(EXAMPLE.parent / "map.yaml"), "--x", HOME[0], "--y", HOME[1], "--yaw", HOME[2],
-            "--target-x", CUP[0], "--target-y", CUP[1], *extra]
 
 
 def serve_cmd(url, *args, detector=STRING):
@@ -182,14 +175,6 @@ def parse(out):
 def serve(url, *args, detector=STRING, timeout=150):
     r = subprocess.run(serve_cmd(url, *args, detector=detector), capture_output=True, text=True, timeout=timeout)
     return r.returncode, parse(r.stdout), r.stderr
-
-
-def kinds(events):
-    return [e["event"] for e in events]
-
-
-def no_traceback(err):
-    assert "Traceback" not in err, err
 
 
 def start_and_wait(url, *args, until="goal_sent"):
@@ -213,15 +198,7 @@ def test_found_with_each_detection_type_rosapi_names(stack, tmp_path, topic, dty
     assert code == 0, err
     k = kinds(ev)
     assert ev[k.index("detection_type")]["type"] == dtype
-    assert k[-2:] == ["detected", "found"] and "goal_sent" in k
-    goals = [e for e in stack.robot_events() if e["event"] == "goal"]
-    sent = [e for e in ev if e["event"] == "goal_sent"]
-    # every goal serve-robot sent reached the NavigateToPose server, in the map frame, at the planned pose
-    assert len(goals) == len(sent)
-    for g, s in zip(goals, sent):
-        assert g["frame"] == "map" and abs(g["x"] - s["x"]) < 1e-9 and abs(g["y"] - s["y"]) < 1e-9
-    found = ev[-1]
-    assert ((found["x"] - float(CUP[0])) ** 2 + (found["y"] - float(CUP[1])) ** 2) ** 0.5 <= 3.0
+    assert_found_through_planned_goals(stack.robot_events(), ev)  # the NavigateToPose server had each goal
     assert json.loads((tmp_path / "s.json").read_text())["loop"]["found"] is True
 
 
