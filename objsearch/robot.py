@@ -593,7 +593,7 @@ class RosbridgeRobot:
                 self.on_event("goal_resumed", goal_id=gid)
             else:
                 if sends:
-                    time.sleep(min(4.0, 0.5 * 2 ** (sends - 1)))  # back off before sending again
+                    self._back_off(sends)
                 with self._lock:
                     self.active_goal = gid
                     self._results.pop(gid, None)
@@ -624,6 +624,11 @@ class RosbridgeRobot:
                     self._lock.wait(timeout=0.1)
             if not self._connected:
                 self.on_event("goal_interrupted", goal_id=gid)
+
+    @staticmethod
+    def _back_off(sends: int) -> None:
+        """Wait before sending a goal again after ``sends`` tries: 0.5 s, doubling, at most 4 s."""
+        time.sleep(min(4.0, 0.5 * 2 ** (sends - 1)))
 
     def _cancel_in_loop(self, gid):
         """Cancel ``gid`` from a goal's wait loop, which holds the lock that the callbacks need."""
@@ -1070,7 +1075,7 @@ class Ros2Robot(RosbridgeRobot):
         while True:
             self._wait_connected()
             if sends:
-                time.sleep(min(4.0, 0.5 * 2 ** (sends - 1)))  # back off before sending again
+                self._back_off(sends)
                 self._wait_connected()
             link = self._action_link()
             gid = base if sends == 0 else f"{base}.{sends}"
