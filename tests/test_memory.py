@@ -262,7 +262,7 @@ def test_simulate_without_memory_or_with_an_empty_one_is_the_same_search(tmp_pat
     plain = invoke(*base)
     assert plain.exit_code == 0
     again = invoke(*base)
-    assert again.stdout == plain.stdout  # bit for bit
+    assert again.stdout == plain.stdout  # the same code on the same machine: a run repeats itself exactly
     mem = tmp_path / "house.memory.jsonl"
     with_memory = invoke(*base, "--memory", mem)
     assert with_memory.exit_code == 0
