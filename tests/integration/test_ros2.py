@@ -266,7 +266,12 @@ def test_bridge_killed_and_restarted_mid_goal(stack, tmp_path):
     time.sleep(1.0)
     stack.start_bridge()
     assert stack.bridge_port == port
-    out, err = p.communicate(timeout=150)
+    try:
+        out, err = p.communicate(timeout=150)
+    finally:  # a search that did not end must not outlive the test (its pipes would warn in the next one)
+        if p.poll() is None:
+            p.kill()
+            p.communicate()
     lines += parse(out)
     no_traceback(err)
     assert p.returncode == 0, err
